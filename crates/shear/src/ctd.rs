@@ -9,11 +9,17 @@
 //! (the file's `# bad_flag`, an empty field or `NaN`). Errors that make the
 //! file unusable ([`CtdError`]) name the file, the line and the column.
 //!
+//! Reading streams: [`read_ctd_from`] takes one line at a time from its
+//! reader, so memory holds the parsed scans, not the text; the `&[u8]`
+//! functions are the same parsers over a byte slice. Lines end at `\n`
+//! (a `\r` before it is removed).
+//!
 //! # Sea-Bird `.cnv`
 //!
 //! Header lines start with `*` or `#` and end at `*END*`; names are read as
 //! bytes (the files are not always UTF-8). Columns come from
-//! `# name N = code: description`. The time column is the first present of
+//! `# name N = code: description` (an index larger than the header read
+//! so far is a header error). The time column is the first present of
 //! `timeY` (seconds since 1970), `timeQ` (seconds since 2000-01-01),
 //! `timeS` (seconds since the start time) and `timeJ` (day of the year with
 //! fraction, 1.0 = 1 January 00:00 UTC of the start time's year); the
@@ -35,7 +41,7 @@
 //! double quotes around a whole field is removed.
 
 use std::fmt;
-use std::io::Read;
+use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
 
@@ -208,33 +214,112 @@ pub enum CtdError {
 /// file whose first non-blank byte is `*` or whose name ends in `.cnv` is
 /// read as `.cnv`, anything else as CSV. `name` is used in errors.
 pub fn read_ctd(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
-    let first = bytes.iter().find(|b| !b.is_ascii_whitespace());
-    if first == Some(&b'*') || name.to_ascii_lowercase().ends_with(".cnv") {
-        read_cnv(bytes, name)
+    ctd_from_lines(Lines::new(bytes), name)
+}
+
+/// [`read_ctd`] from a reader, streaming: one line at a time, so that
+/// memory holds the parsed scans, not the text.
+pub fn read_ctd_from(reader: impl Read, name: &str) -> Result<CtdSeries, CtdError> {
+    ctd_from_lines(Lines::new(BufReader::new(reader)), name)
+}
+
+fn ctd_from_lines<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdError> {
+    let first = lines
+        .peek(|l| l.iter().all(u8::is_ascii_whitespace))
+        .map_err(|e| io_error(name, e))?;
+    let star = first.is_some_and(|l| l.trim_ascii_start().starts_with(b"*"));
+    if star || name.to_ascii_lowercase().ends_with(".cnv") {
+        cnv(lines, name)
     } else {
-        read_ctd_csv(bytes, name)
+        ctd_csv(lines, name)
     }
 }
 
-/// [`read_ctd`] from a reader (read to the end first).
-pub fn read_ctd_from(mut reader: impl Read, name: &str) -> Result<CtdSeries, CtdError> {
-    let mut bytes = Vec::new();
-    reader
-        .read_to_end(&mut bytes)
-        .map_err(|source| CtdError::Io {
-            name: name.to_string(),
-            source,
-        })?;
-    read_ctd(&bytes, name)
+fn io_error(name: &str, source: io::Error) -> CtdError {
+    CtdError::Io {
+        name: name.to_string(),
+        source,
+    }
 }
 
-/// Lines of a byte buffer with their 1-based numbers, `\r` stripped.
-pub(crate) fn lines(bytes: &[u8]) -> impl Iterator<Item = (usize, &[u8])> {
-    bytes
-        .split(|&b| b == b'\n')
-        .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
+/// The lines of a reader, read one at a time into one buffer, with their
+/// 1-based numbers: split at `\n`, a final `\r` removed, exactly as
+/// `bytes.split(|&b| b == b'\n')` splits the whole input (so an input
+/// ending in `\n` has a last, empty line). Lines looked at ahead of time
+/// ([`Lines::peek`]) are kept until they are read.
+pub(crate) struct Lines<R> {
+    reader: R,
+    line: Vec<u8>,
+    ahead: std::collections::VecDeque<Vec<u8>>,
+    number: usize,
+    /// Whether a line may follow (the last one read ended in `\n`).
+    more: bool,
+}
+
+impl<R: BufRead> Lines<R> {
+    pub fn new(reader: R) -> Self {
+        Lines {
+            reader,
+            line: Vec::new(),
+            ahead: Default::default(),
+            number: 0,
+            more: true,
+        }
+    }
+
+    /// Read the next line from the reader into `out`; `false` at the end.
+    fn read_raw(&mut self, out: &mut Vec<u8>) -> io::Result<bool> {
+        out.clear();
+        if !self.more {
+            return Ok(false);
+        }
+        self.reader.read_until(b'\n', out)?;
+        if out.last() == Some(&b'\n') {
+            out.pop();
+        } else {
+            self.more = false;
+        }
+        if out.last() == Some(&b'\r') {
+            out.pop();
+        }
+        Ok(true)
+    }
+
+    /// The next line and its number, `None` after the last.
+    pub fn next_line(&mut self) -> io::Result<Option<(usize, &[u8])>> {
+        if let Some(l) = self.ahead.pop_front() {
+            self.line = l;
+        } else {
+            let mut line = std::mem::take(&mut self.line);
+            let got = self.read_raw(&mut line);
+            self.line = line;
+            if !got? {
+                return Ok(None);
+            }
+        }
+        self.number += 1;
+        Ok(Some((self.number, &self.line)))
+    }
+
+    /// The first line still to be read that `skip` does not skip, without
+    /// reading it (nor the skipped ones).
+    pub fn peek(&mut self, skip: impl Fn(&[u8]) -> bool) -> io::Result<Option<&[u8]>> {
+        let mut k = 0;
+        loop {
+            if k == self.ahead.len() {
+                let mut line = Vec::new();
+                if !self.read_raw(&mut line)? {
+                    return Ok(None);
+                }
+                self.ahead.push_back(line);
+            }
+            if !skip(&self.ahead[k]) {
+                break;
+            }
+            k += 1;
+        }
+        Ok(self.ahead.get(k).map(Vec::as_slice))
+    }
 }
 
 fn lossy(bytes: &[u8]) -> String {
@@ -388,6 +473,11 @@ impl Builder {
 
 /// Read a Sea-Bird `.cnv` file (see the module documentation).
 pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
+    cnv(Lines::new(bytes), name)
+}
+
+fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdError> {
+    let io = |e| io_error(name, e);
     let bad_header = |line, reason: String| CtdError::BadHeader {
         name: name.to_string(),
         line,
@@ -402,8 +492,9 @@ pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
     let mut lon_text: Option<(usize, String)> = None;
     let mut end_line = None;
     let mut last_header = 0;
-    let mut it = lines(bytes);
-    for (no, line) in it.by_ref() {
+    let mut header_bytes = 0;
+    while let Some((no, line)) = lines.next_line().map_err(io)? {
+        header_bytes += line.len() + 1;
         if line.starts_with(b"*END*") {
             end_line = Some(no);
             break;
@@ -425,9 +516,10 @@ pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
             let eq = rest.iter().position(|&b| b == b'=');
             let idx = eq
                 .and_then(|e| parse_f64(&rest[..e]))
-                // A column index beyond the file's size cannot be real (and
-                // must not size an allocation); negative ones neither.
-                .filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v < bytes.len() as f64);
+                // Every column below the index needs a header line of its
+                // own: an index beyond the bytes read so far cannot be real
+                // (and must not size an allocation); negative ones neither.
+                .filter(|v| v.fract() == 0.0 && *v >= 0.0 && *v < header_bytes as f64);
             let (Some(eq), Some(idx)) = (eq, idx) else {
                 return Err(bad_header(
                     no,
@@ -548,13 +640,11 @@ pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
 
     let mut b = Builder::new(optional.map(|o| o.is_some()), header_position, &time_name);
     let mut data_lines = 0;
-    let mut fields: Vec<&[u8]> = Vec::with_capacity(n_cols);
-    'scan: for (no, line) in it {
-        fields.clear();
-        fields.extend(
-            line.split(u8::is_ascii_whitespace)
-                .filter(|f| !f.is_empty()),
-        );
+    'scan: while let Some((no, line)) = lines.next_line().map_err(io)? {
+        let fields: Vec<&[u8]> = line
+            .split(u8::is_ascii_whitespace)
+            .filter(|f| !f.is_empty())
+            .collect();
         if fields.is_empty() {
             continue;
         }
@@ -617,79 +707,76 @@ pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
     b.finish(name)
 }
 
-/// A UTF-8 CSV table with `#` comment lines before its header row.
-pub(crate) struct CsvTable {
-    /// 1-based line number of the header row.
+/// A CSV table with `#` comment lines before its header row, read row by
+/// row. Fields are not quoted (the tables are numbers and times: a stray
+/// `"` must not join rows); a pair of quotes around a whole field is
+/// removed, and fields are trimmed.
+pub(crate) struct CsvTable<R> {
+    lines: Lines<R>,
+    /// 1-based line number of the header row (0 when there is none).
     pub header_line: usize,
-    /// Column names, trimmed.
+    /// Column names.
     pub columns: Vec<String>,
-    /// Data rows: 1-based line number and the trimmed fields.
-    pub rows: Vec<(usize, Vec<String>)>,
 }
 
-impl CsvTable {
-    /// Parse `bytes`: blank and `#` lines, the header row, data rows. The
-    /// error is the 1-based header line when it is not UTF-8 (data rows
-    /// are decoded lossily, so that a bad byte spoils its row only).
-    pub fn parse(bytes: &[u8]) -> Result<Self, usize> {
-        let mut skipped = 0;
-        let mut offset = 0;
-        for line in bytes.split_inclusive(|&b| b == b'\n') {
+/// Why the header row of a CSV table cannot be read.
+pub(crate) enum CsvHeaderError {
+    /// The reader failed.
+    Io(io::Error),
+    /// The header row (this 1-based line) is not UTF-8.
+    NotUtf8(usize),
+}
+
+/// One field: trimmed, a pair of quotes around it removed, decoded.
+fn csv_field(f: &[u8]) -> Result<String, String> {
+    let f = f.trim_ascii();
+    let f = f
+        .strip_prefix(b"\"")
+        .and_then(|f| f.strip_suffix(b"\""))
+        .unwrap_or(f);
+    match std::str::from_utf8(f) {
+        Ok(f) => Ok(f.trim().to_string()),
+        Err(_) => Err(lossy(f)),
+    }
+}
+
+impl<R: BufRead> CsvTable<R> {
+    /// Skip blank and `#` lines and read the header row.
+    pub fn new(mut lines: Lines<R>) -> Result<Self, CsvHeaderError> {
+        let (mut header_line, mut columns) = (0, Vec::new());
+        while let Some((no, line)) = lines.next_line().map_err(CsvHeaderError::Io)? {
             let t = line.trim_ascii();
-            if !t.is_empty() && !t.starts_with(b"#") {
-                break;
+            if t.is_empty() || t.starts_with(b"#") {
+                continue;
             }
-            skipped += 1;
-            offset += line.len();
+            header_line = no;
+            columns = line
+                .split(|&b| b == b',')
+                .map(csv_field)
+                .collect::<Result<_, _>>()
+                .map_err(|_| CsvHeaderError::NotUtf8(no))?;
+            break;
         }
-        let mut reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            // No quoted fields (the tables are numbers and times): a stray
-            // `"` must not join the following rows into one bad record.
-            .quoting(false)
-            .from_reader(&bytes[offset..]);
-        let mut table = CsvTable {
-            header_line: 0,
-            columns: Vec::new(),
-            rows: Vec::new(),
+        Ok(CsvTable {
+            lines,
+            header_line,
+            columns,
+        })
+    }
+
+    /// The next data row into `fields` (a bad byte spoils its field only:
+    /// decoded lossily, it no longer parses and the row is reported);
+    /// returns its 1-based line number, `None` after the last row.
+    pub fn next_row(&mut self, fields: &mut Vec<String>) -> io::Result<Option<usize>> {
+        let Some((no, line)) = self.lines.next_line()? else {
+            return Ok(None);
         };
-        let mut record = csv::ByteRecord::new();
-        loop {
-            let line = skipped + reader.position().line() as usize;
-            // Reading bytes from memory cannot fail but for a malformed
-            // encoding; report the line either way.
-            match reader.read_byte_record(&mut record) {
-                Ok(false) => break,
-                Ok(true) => {}
-                Err(_) => return Err(line),
-            }
-            let line = skipped + record.position().map_or(line, |p| p.line() as usize);
-            let fields = record
-                .iter()
-                .map(|f| {
-                    f.strip_prefix(b"\"")
-                        .and_then(|f| f.strip_suffix(b"\""))
-                        .unwrap_or(f)
-                })
-                .map(|f| match std::str::from_utf8(f) {
-                    Ok(f) => Ok(f.trim().to_string()),
-                    // A bad byte in a data row spoils that row only: its
-                    // field no longer parses and the row is reported.
-                    Err(_) if table.header_line != 0 => Ok(String::from_utf8_lossy(f).into_owned()),
-                    Err(e) => Err(e),
-                })
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|_| line)?;
-            if table.header_line == 0 {
-                table.header_line = line;
-                table.columns = fields;
-            } else {
-                table.rows.push((line, fields));
-            }
-        }
-        Ok(table)
+        fields.clear();
+        fields.extend(
+            line.split(|&b| b == b',')
+                .map(|f| csv_field(f).unwrap_or_else(|lossy| lossy)),
+        );
+        Ok(Some(no))
     }
 
     /// Index of a column by exact name.
@@ -713,10 +800,18 @@ pub(crate) fn csv_number(text: &str) -> Option<Result<f64, ()>> {
 /// Read a CTD time series in the interchange CSV form (see the module
 /// documentation).
 pub fn read_ctd_csv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
-    let table = CsvTable::parse(bytes).map_err(|line| CtdError::NotUtf8 {
-        name: name.to_string(),
-        line,
+    ctd_csv(Lines::new(bytes), name)
+}
+
+fn ctd_csv<R: BufRead>(lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdError> {
+    let mut table = CsvTable::new(lines).map_err(|e| match e {
+        CsvHeaderError::Io(e) => io_error(name, e),
+        CsvHeaderError::NotUtf8(line) => CtdError::NotUtf8 {
+            name: name.to_string(),
+            line,
+        },
     })?;
+    let n_columns = table.columns.len();
     let missing = |column: &str| CtdError::MissingColumn {
         name: name.to_string(),
         line: table.header_line.max(1),
@@ -728,15 +823,15 @@ pub fn read_ctd_csv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
         .ok_or_else(|| missing("pressure_dbar"))?;
     let optional = ["temperature_degC", "salinity_psu", "lat", "lon"].map(|c| table.column(c));
     let mut b = Builder::new(optional.map(|o| o.is_some()), None, "time");
-    'row: for (no, fields) in &table.rows {
-        let no = *no;
+    let mut fields = Vec::new();
+    'row: while let Some(no) = table.next_row(&mut fields).map_err(|e| io_error(name, e))? {
         if fields.len() == 1 && fields[0].is_empty() {
             continue;
         }
-        if fields.len() < table.columns.len() {
+        if fields.len() < n_columns {
             let d = CtdDefect::FieldCount {
                 found: fields.len(),
-                expected: table.columns.len(),
+                expected: n_columns,
             };
             b.note(no, true, d);
             continue;
@@ -808,7 +903,7 @@ pub fn read_ctd_csv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     const AB1705_TIME: &str = concat!(
@@ -1096,6 +1191,65 @@ mod tests {
                 text: "abc".into()
             }
         );
+    }
+
+    /// A reader handing out at most `n` bytes per call: line breaks fall
+    /// across reads.
+    pub(crate) struct Trickle<'a>(pub &'a [u8], pub usize);
+
+    impl Read for Trickle<'_> {
+        fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+            let n = self.1.min(buf.len()).min(self.0.len());
+            buf[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
+    }
+
+    /// The line reader splits exactly as `split(b'\n')` with a final `\r`
+    /// removed, and a look ahead loses nothing.
+    #[test]
+    fn lines_split_like_the_whole_buffer() {
+        for text in [
+            &b""[..],
+            b"\n",
+            b"a",
+            b"a\r\nb\n",
+            b"a\r\n\r\n\n  \nb\rc\r",
+            b"\xff\xfe\n#x\n",
+        ] {
+            let want: Vec<&[u8]> = text
+                .split(|&b| b == b'\n')
+                .map(|l| l.strip_suffix(b"\r").unwrap_or(l))
+                .collect();
+            let mut lines = Lines::new(BufReader::with_capacity(2, Trickle(text, 1)));
+            let peeked = lines.peek(|l| l.trim_ascii().is_empty()).unwrap();
+            let first_full = want.iter().find(|l| !l.trim_ascii().is_empty());
+            assert_eq!(peeked, first_full.copied());
+            let mut got = Vec::new();
+            while let Some((no, l)) = lines.next_line().unwrap() {
+                assert_eq!(no, got.len() + 1);
+                got.push(l.to_vec());
+            }
+            assert_eq!(got, want, "{:?}", String::from_utf8_lossy(text));
+        }
+    }
+
+    /// Streaming from a reader gives exactly the slice parser's result,
+    /// whatever the read sizes.
+    #[test]
+    fn reading_from_a_trickling_reader_equals_the_slice_read() {
+        let bytes = std::fs::read(AB1705_PROFILE).unwrap();
+        let whole = read_ctd(&bytes, "p.cnv").unwrap();
+        let streamed = read_ctd_from(Trickle(&bytes, 7), "p.cnv").unwrap();
+        // Debug text: the profile's missing positions are NaN (not `==`).
+        assert_eq!(format!("{streamed:?}"), format!("{whole:?}"));
+        assert_eq!(streamed.dropped_scans(), 10);
+        let csv = b"# c\ntime,pressure_dbar\n2017-05-09T02:11:24Z,1\nx\n2017-05-09T02:11:25Z,2\n";
+        let whole = read_ctd(csv, "c.csv").unwrap();
+        assert_eq!(whole.time.len(), 2);
+        assert_eq!(whole.diagnostics[0].line, 4);
+        assert_eq!(read_ctd_from(Trickle(csv, 3), "c.csv").unwrap(), whole);
     }
 
     #[test]

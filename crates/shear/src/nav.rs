@@ -10,6 +10,11 @@
 //! [`NavDiagnostic`] with its 1-based line; NMEA sentences other than GGA and
 //! RMC are ignored.
 //!
+//! Reading streams ([`read_nav_from`], one line at a time: memory holds
+//! the parsed fixes and diagnostics, not the text), and
+//! [`read_nav_within`] keeps only the fixes inside given time spans,
+//! counting the others in [`NavSeries::outside_window`].
+//!
 //! # NMEA 0183
 //!
 //! `$..GGA` and `$..RMC` of any talker (text before the `$`, e.g. a logger
@@ -30,11 +35,11 @@
 //! (the shorter way), so tracks may cross the antimeridian.
 
 use std::fmt;
-use std::io::Read;
+use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
 
-use crate::ctd::{CsvTable, CtdSeries, csv_number, lines};
+use crate::ctd::{CsvHeaderError, CsvTable, CtdSeries, Lines, csv_number};
 
 /// The default largest gap between fixes across which [`NavSeries::interpolate`]
 /// interpolates, seconds: two 5-minute fixes apart.
@@ -57,6 +62,9 @@ pub struct NavSeries {
     /// Fixes dropped because another fix with the same time and position
     /// came first.
     pub merged_duplicates: usize,
+    /// Valid fixes left out because they lie outside the time spans asked
+    /// for ([`read_nav_within`]); 0 when reading everything.
+    pub outside_window: usize,
     /// Records not used, in file order.
     pub diagnostics: Vec<NavDiagnostic>,
 }
@@ -245,6 +253,9 @@ fn wrap_lon(lon: f64) -> f64 {
 struct Collector {
     fixes: Vec<(UtcTime, f64, f64, usize)>,
     diagnostics: Vec<NavDiagnostic>,
+    /// Sorted, disjoint spans whose fixes are kept (all when `None`).
+    keep: Option<Vec<(UtcTime, UtcTime)>>,
+    outside: usize,
 }
 
 impl Collector {
@@ -259,6 +270,11 @@ impl Collector {
         } else if !lon.is_finite() || lon.abs() > 360.0 {
             let text = lon.to_string();
             self.note(line, NavDefect::BadField { field: "lon", text });
+        } else if self.keep.as_ref().is_some_and(|k| {
+            let i = k.partition_point(|s| s.1.0 < time.0);
+            k.get(i).is_none_or(|s| time.0 < s.0.0)
+        }) {
+            self.outside += 1;
         } else {
             self.fixes.push((time, lat, wrap_lon(lon), line));
         }
@@ -271,6 +287,7 @@ impl Collector {
             lat_deg: Vec::with_capacity(self.fixes.len()),
             lon_deg: Vec::with_capacity(self.fixes.len()),
             merged_duplicates: 0,
+            outside_window: self.outside,
             diagnostics: Vec::new(),
         };
         for &(t, lat, lon, line) in &self.fixes {
@@ -294,7 +311,9 @@ impl Collector {
         }
         self.diagnostics.sort_by_key(|d| d.line);
         s.diagnostics = self.diagnostics;
-        if s.time.is_empty() {
+        // Fixes that were all outside the spans asked for are no defect of
+        // the file: an empty series, and each cast finds no navigation.
+        if s.time.is_empty() && s.outside_window == 0 {
             return Err(NavError::NoFixes {
                 name: name.to_string(),
                 dropped: s.diagnostics.len(),
@@ -307,37 +326,92 @@ impl Collector {
 /// Read navigation, NMEA or CSV: a name ending in `.nmea` or `.txt`, or a
 /// first non-comment line containing `$`, means NMEA.
 pub fn read_nav(bytes: &[u8], name: &str) -> Result<NavSeries, NavError> {
+    nav_from_lines(Lines::new(bytes), name, Collector::default())
+}
+
+/// [`read_nav`] from a reader, streaming: one line at a time, so that
+/// memory holds the parsed fixes (and diagnostics), not the text.
+pub fn read_nav_from(reader: impl Read, name: &str) -> Result<NavSeries, NavError> {
+    nav_from_lines(
+        Lines::new(BufReader::new(reader)),
+        name,
+        Collector::default(),
+    )
+}
+
+/// [`read_nav_from`] keeping only the fixes whose time lies in one of the
+/// closed `spans` (UTC, in any order, may overlap), e.g. each cast's time
+/// span with a margin: a whole-cruise 1 Hz file then costs memory for the
+/// casts' fixes only. The valid fixes left out are counted in
+/// [`NavSeries::outside_window`]; defective records are diagnosed wherever
+/// they are. A file whose fixes all lie outside the spans gives an empty
+/// series (not [`NavError::NoFixes`]).
+pub fn read_nav_within(
+    reader: impl Read,
+    name: &str,
+    spans: &[(UtcTime, UtcTime)],
+) -> Result<NavSeries, NavError> {
+    let mut keep: Vec<(UtcTime, UtcTime)> = spans.iter().filter(|s| s.0 <= s.1).copied().collect();
+    keep.sort_by(|a, b| a.0.0.total_cmp(&b.0.0));
+    let mut merged: Vec<(UtcTime, UtcTime)> = Vec::with_capacity(keep.len());
+    for s in keep {
+        match merged.last_mut() {
+            Some(last) if s.0 <= last.1 => last.1 = UtcTime(last.1.0.max(s.1.0)),
+            _ => merged.push(s),
+        }
+    }
+    let c = Collector {
+        keep: Some(merged),
+        ..Collector::default()
+    };
+    nav_from_lines(Lines::new(BufReader::new(reader)), name, c)
+}
+
+fn nav_from_lines<R: BufRead>(
+    mut lines: Lines<R>,
+    name: &str,
+    c: Collector,
+) -> Result<NavSeries, NavError> {
     let lower = name.to_ascii_lowercase();
-    let first = lines(bytes)
-        .map(|(_, l)| l.trim_ascii())
-        .find(|l| !l.is_empty() && !l.starts_with(b"#"));
+    let first = lines
+        .peek(|l| {
+            let l = l.trim_ascii();
+            l.is_empty() || l.starts_with(b"#")
+        })
+        .map_err(|e| io_error(name, e))?;
     if lower.ends_with(".nmea")
         || lower.ends_with(".txt")
         || first.is_some_and(|l| l.contains(&b'$'))
     {
-        read_nmea(bytes, name)
+        nmea(lines, name, c)
     } else {
-        read_nav_csv(bytes, name)
+        nav_csv(lines, name, c)
     }
 }
 
-/// [`read_nav`] from a reader (read to the end first).
-pub fn read_nav_from(mut reader: impl Read, name: &str) -> Result<NavSeries, NavError> {
-    let mut bytes = Vec::new();
-    reader
-        .read_to_end(&mut bytes)
-        .map_err(|source| NavError::Io {
-            name: name.to_string(),
-            source,
-        })?;
-    read_nav(&bytes, name)
+fn io_error(name: &str, source: io::Error) -> NavError {
+    NavError::Io {
+        name: name.to_string(),
+        source,
+    }
 }
 
 /// Read the interchange navigation CSV: `time` (ISO 8601 UTC), `lat`, `lon`.
 pub fn read_nav_csv(bytes: &[u8], name: &str) -> Result<NavSeries, NavError> {
-    let table = CsvTable::parse(bytes).map_err(|line| NavError::NotUtf8 {
-        name: name.to_string(),
-        line,
+    nav_csv(Lines::new(bytes), name, Collector::default())
+}
+
+fn nav_csv<R: BufRead>(
+    lines: Lines<R>,
+    name: &str,
+    mut c: Collector,
+) -> Result<NavSeries, NavError> {
+    let mut table = CsvTable::new(lines).map_err(|e| match e {
+        CsvHeaderError::Io(e) => io_error(name, e),
+        CsvHeaderError::NotUtf8(line) => NavError::NotUtf8 {
+            name: name.to_string(),
+            line,
+        },
     })?;
     let col = |column: &'static str| {
         table.column(column).ok_or_else(|| NavError::MissingColumn {
@@ -347,16 +421,16 @@ pub fn read_nav_csv(bytes: &[u8], name: &str) -> Result<NavSeries, NavError> {
         })
     };
     let idx = [col("time")?, col("lat")?, col("lon")?];
-    let mut c = Collector::default();
-    'row: for (line, fields) in &table.rows {
-        let line = *line;
+    let n_columns = table.columns.len();
+    let mut fields = Vec::new();
+    'row: while let Some(line) = table.next_row(&mut fields).map_err(|e| io_error(name, e))? {
         if fields.len() == 1 && fields[0].is_empty() {
             continue;
         }
-        if fields.len() < table.columns.len() {
+        if fields.len() < n_columns {
             let d = NavDefect::FieldCount {
                 found: fields.len(),
-                expected: table.columns.len(),
+                expected: n_columns,
             };
             c.note(line, d);
             continue;
@@ -453,10 +527,17 @@ fn nmea_coordinate(value: &str, hemi: &str, lat: bool) -> Result<Option<f64>, Na
 
 /// Read NMEA 0183 text (see the module documentation).
 pub fn read_nmea(bytes: &[u8], name: &str) -> Result<NavSeries, NavError> {
-    let mut c = Collector::default();
+    nmea(Lines::new(bytes), name, Collector::default())
+}
+
+fn nmea<R: BufRead>(
+    mut lines: Lines<R>,
+    name: &str,
+    mut c: Collector,
+) -> Result<NavSeries, NavError> {
     // Date of the last RMC: (days since 1970, its time of day in seconds).
     let mut date: Option<(i64, f64)> = None;
-    for (line, raw) in lines(bytes) {
+    while let Some((line, raw)) = lines.next_line().map_err(|e| io_error(name, e))? {
         let text = raw.trim_ascii();
         if text.is_empty() {
             continue;
@@ -829,12 +910,41 @@ $GPGGA,1235
         assert_eq!(e.to_string(), "x.nmea: no usable fixes (1 records dropped)");
     }
 
+    /// Only the fixes inside the spans are kept, the others counted; the
+    /// diagnostics are those of the whole file. With the spans around the
+    /// first two seconds (12:35:19 and 12:35:20 on 23 March 1994, and the
+    /// repeat of 12:35:19, merged), the evening RMC and the GGA after
+    /// midnight are outside; with no span, all five valid records are.
+    #[test]
+    fn a_time_window_keeps_its_fixes_and_counts_the_others() {
+        let whole = read_nav(NMEA.as_bytes(), "track.nmea").unwrap();
+        let spans = [
+            (iso("1994-03-23T12:35:20Z"), iso("1994-03-23T12:36:00Z")),
+            (iso("1994-03-23T12:35:00Z"), iso("1994-03-23T12:35:19Z")),
+            (iso("1994-03-23T13:00:00Z"), iso("1994-03-23T12:00:00Z")), // reversed: none
+        ];
+        let reader = crate::ctd::tests::Trickle(NMEA.as_bytes(), 5);
+        let nav = read_nav_within(reader, "track.nmea", &spans).unwrap();
+        assert_eq!(nav.time, whole.time[..2]);
+        assert_eq!(nav.lat_deg, whole.lat_deg[..2]);
+        assert_eq!(nav.outside_window, 2);
+        assert_eq!(nav.merged_duplicates, 1);
+        assert_eq!(nav.diagnostics, whole.diagnostics);
+        let none = read_nav_within(NMEA.as_bytes(), "track.nmea", &[]).unwrap();
+        assert!(none.time.is_empty());
+        assert_eq!(none.outside_window, 5);
+        // A file without a valid fix is still an error.
+        let e = read_nav_within(&b"$GPGGA,1235\n"[..], "x.nmea", &[]).unwrap_err();
+        assert_eq!(e.to_string(), "x.nmea: no usable fixes (1 records dropped)");
+    }
+
     fn series(fixes: &[(f64, f64, f64)]) -> NavSeries {
         NavSeries {
             time: fixes.iter().map(|f| UtcTime(f.0)).collect(),
             lat_deg: fixes.iter().map(|f| f.1).collect(),
             lon_deg: fixes.iter().map(|f| f.2).collect(),
             merged_duplicates: 0,
+            outside_window: 0,
             diagnostics: Vec::new(),
         }
     }
