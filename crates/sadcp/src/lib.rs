@@ -131,7 +131,7 @@ pub use codas::{read_codas_nc, write_codas_nc};
 pub use compare::{CompareError, CompareOptions, ComparisonPlan, CruiseStats, Metrics};
 pub use ladcp_units::UtcTime;
 pub use mat::read_mat;
-pub use table::{read_csv, write_csv};
+pub use table::{CsvRowDefect, CsvRowDiagnostic, read_csv, write_csv};
 pub use window::{
     CastSadcp, PositionWarning, SadcpWindow, SelectError, WindowCell, WindowOptions, select_cast,
 };
@@ -167,7 +167,7 @@ pub struct SadcpProfile {
 }
 
 /// What a reader left out, counted (nothing is dropped silently).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ReadDiagnostics {
     /// Profiles returned (including those without good cells).
     pub n_profiles: usize,
@@ -183,6 +183,8 @@ pub struct ReadDiagnostics {
     pub n_bad_time_profiles: usize,
     /// Profiles kept without a position (latitude or longitude missing).
     pub n_no_position_profiles: usize,
+    /// Damaged rows skipped, with their lines (CSV only).
+    pub damaged_rows: Vec<CsvRowDiagnostic>,
 }
 
 /// SADCP profiles of a cruise, in increasing time, and what reading left out.

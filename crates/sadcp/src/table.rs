@@ -1,10 +1,10 @@
 //! The SADCP CSV long form: one row per profile and depth cell.
 
-use std::io::{Read, Write};
+use std::fmt;
+use std::io::{BufRead, BufReader, Read, Write};
 
 use crate::{
-    DEFAULT_DURATION_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime, finish_cells,
-    finish_diagnostics,
+    DEFAULT_DURATION_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime, finish_diagnostics,
 };
 
 /// The columns of the long form, in the order [`write_csv`] writes them.
@@ -18,174 +18,392 @@ const COLUMNS: [&str; 7] = [
     "duration_s",
 ];
 
-/// Read the SADCP CSV long form (`name` is used in errors).
+/// A damaged row of an SADCP CSV file, skipped by [`read_csv`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvRowDiagnostic {
+    /// One-based line number.
+    pub line: u64,
+    /// What was wrong.
+    pub defect: CsvRowDefect,
+}
+
+/// What was wrong with a row of an SADCP CSV file.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CsvRowDefect {
+    /// The row has another number of fields than the header.
+    FieldCount {
+        /// Fields found.
+        found: usize,
+        /// Fields in the header.
+        expected: usize,
+    },
+    /// A field is not a time (`time`), not a finite number, out of range
+    /// (`lat`, `lon`) or not a positive duration (`duration_s`).
+    BadValue {
+        /// Column name.
+        column: &'static str,
+        /// The field as found (lossily decoded).
+        text: String,
+    },
+    /// The row's position or duration differs from the rest of its profile
+    /// (the value most of the profile's rows share).
+    DiffersInProfile {
+        /// Column name (`lat`, `lon` or `duration_s`).
+        column: &'static str,
+        /// This row's value.
+        value: f64,
+        /// The profile's value.
+        profile: f64,
+    },
+    /// Another row of the profile has the same depth (both are skipped:
+    /// which one is damaged cannot be told).
+    DuplicateDepth {
+        /// The depth, m.
+        depth_m: f64,
+    },
+    /// A single row whose time neither belongs to the profile around it
+    /// nor lies between the profiles before and after it.
+    OutOfOrder {
+        /// The row's time.
+        time: UtcTime,
+    },
+}
+
+impl fmt::Display for CsvRowDiagnostic {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "line {}: ", self.line)?;
+        match &self.defect {
+            CsvRowDefect::FieldCount { found, expected } => {
+                write!(f, "{found} fields, expected {expected}")?
+            }
+            CsvRowDefect::BadValue { column, text } => {
+                write!(f, "column `{column}`: bad value '{text}'")?
+            }
+            CsvRowDefect::DiffersInProfile {
+                column,
+                value,
+                profile,
+            } => write!(
+                f,
+                "column `{column}`: {value} differs from {profile} of the rest of its profile"
+            )?,
+            CsvRowDefect::DuplicateDepth { depth_m } => {
+                write!(f, "depth {depth_m} m twice in its profile")?
+            }
+            CsvRowDefect::OutOfOrder { time } => write!(
+                f,
+                "time {time} is out of order (neither in the profile around it nor between its neighbours)"
+            )?,
+        }
+        f.write_str(" (row skipped)")
+    }
+}
+
+/// One parsed row.
+struct Row {
+    line: u64,
+    time: UtcTime,
+    /// Latitude, longitude, duration (NaN position when missing).
+    key: [f64; 3],
+    /// `None` for a fill cell (depth, `u` or `v` missing).
+    cell: Option<SadcpCell>,
+}
+
+/// Column indexes of the long form's fields in a file.
+struct Columns {
+    index: [usize; 6],
+    duration: Option<usize>,
+    n: usize,
+}
+
+fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect> {
+    let fields: Vec<&str> = text
+        .split(',')
+        .map(|f| {
+            let f = f.trim();
+            f.strip_prefix('"')
+                .and_then(|f| f.strip_suffix('"'))
+                .unwrap_or(f)
+        })
+        .collect();
+    if fields.len() != cols.n {
+        return Err(CsvRowDefect::FieldCount {
+            found: fields.len(),
+            expected: cols.n,
+        });
+    }
+    let bad = |column, text: &str| CsvRowDefect::BadValue {
+        column,
+        text: text.to_string(),
+    };
+    let number = |col: usize, column: &'static str| -> Result<Option<f64>, CsvRowDefect> {
+        let t = fields.get(col).copied().unwrap_or("");
+        if t.is_empty() || t.eq_ignore_ascii_case("nan") {
+            return Ok(None);
+        }
+        match t.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(Some(x)),
+            _ => Err(bad(column, t)),
+        }
+    };
+    let [time_i, lat_i, lon_i, depth_i, u_i, v_i] = cols.index;
+    let time_text = fields.get(time_i).copied().unwrap_or("");
+    let time = UtcTime::parse_iso8601(time_text).map_err(|_| bad("time", time_text))?;
+    let lat_deg = number(lat_i, "lat")?.unwrap_or(f64::NAN);
+    if lat_deg.abs() > 90.0 {
+        return Err(bad("lat", fields.get(lat_i).copied().unwrap_or("")));
+    }
+    let lon_deg = number(lon_i, "lon")?.unwrap_or(f64::NAN);
+    if !(-180.0..=360.0).contains(&lon_deg) && !lon_deg.is_nan() {
+        return Err(bad("lon", fields.get(lon_i).copied().unwrap_or("")));
+    }
+    let duration_s = match cols.duration {
+        Some(col) => match number(col, "duration_s")? {
+            Some(d) if d <= 0.0 => return Err(bad("duration_s", fields[col])),
+            d => d.unwrap_or(DEFAULT_DURATION_S),
+        },
+        None => DEFAULT_DURATION_S,
+    };
+    let cell = match (
+        number(depth_i, "depth_m")?,
+        number(u_i, "u_m_s")?,
+        number(v_i, "v_m_s")?,
+    ) {
+        (Some(depth_m), Some(u_m_s), Some(v_m_s)) => Some(SadcpCell {
+            depth_m,
+            u_m_s,
+            v_m_s,
+        }),
+        _ => None,
+    };
+    Ok(Row {
+        line,
+        time,
+        key: [lat_deg, lon_deg, duration_s],
+        cell,
+    })
+}
+
+/// Equal, or both missing.
+fn same_value(x: f64, y: f64) -> bool {
+    x == y || (x.is_nan() && y.is_nan())
+}
+
+/// Builds profiles from runs of rows with one time.
+struct Profiles<'a> {
+    name: &'a str,
+    data: SadcpData,
+}
+
+impl Profiles<'_> {
+    fn skip(&mut self, line: u64, defect: CsvRowDefect) {
+        let d = CsvRowDiagnostic { line, defect };
+        self.data.diagnostics.damaged_rows.push(d);
+    }
+
+    /// Add the profile of a run of rows, `next` the time of the run after it.
+    fn push(&mut self, run: Vec<Row>, next: Option<UtcTime>) -> Result<(), ReadError> {
+        let Some(first) = run.first() else {
+            return Ok(());
+        };
+        let (time, line) = (first.time, first.line);
+        let previous = self.data.profiles.last().map(|p| p.time);
+        if previous.is_some_and(|p| time <= p)
+            || (run.len() == 1 && next.is_some_and(|n| time >= n))
+        {
+            if run.len() == 1 {
+                self.skip(line, CsvRowDefect::OutOfOrder { time });
+                return Ok(());
+            }
+            return Err(ReadError::CsvField {
+                file: self.name.to_string(),
+                line,
+                column: "time".into(),
+                reason: format!(
+                    "{time} is not after the previous profile's {}: the rows of a profile must \
+                     lie together and profiles come in increasing time",
+                    previous.unwrap_or(time)
+                ),
+            });
+        }
+        // The profile's position and duration: those most rows share (the
+        // first such on a tie); a row with others is damaged.
+        let same = |a: &[f64; 3], b: &[f64; 3]| a.iter().zip(b).all(|(&x, &y)| same_value(x, y));
+        let key = run
+            .iter()
+            .map(|r| (run.iter().filter(|o| same(&o.key, &r.key)).count(), r.key))
+            .fold(
+                (0, [f64::NAN; 3]),
+                |best, c| if c.0 > best.0 { c } else { best },
+            )
+            .1;
+        let mut cells: Vec<(SadcpCell, u64)> = Vec::with_capacity(run.len());
+        for r in run {
+            if let Some(k) = (0..3).find(|&k| !same_value(r.key[k], key[k])) {
+                let column = ["lat", "lon", "duration_s"][k];
+                let (value, profile) = (r.key[k], key[k]);
+                self.skip(
+                    r.line,
+                    CsvRowDefect::DiffersInProfile {
+                        column,
+                        value,
+                        profile,
+                    },
+                );
+                continue;
+            }
+            match r.cell {
+                Some(c) => cells.push((c, r.line)),
+                None => self.data.diagnostics.n_fill_cells += 1,
+            }
+        }
+        cells.sort_by(|a, b| a.0.depth_m.total_cmp(&b.0.depth_m).then(a.1.cmp(&b.1)));
+        let mut kept = Vec::with_capacity(cells.len());
+        for (i, &(c, line)) in cells.iter().enumerate() {
+            let twin = |j: usize| {
+                cells
+                    .get(j)
+                    .is_some_and(|o: &(SadcpCell, u64)| o.0.depth_m == c.depth_m)
+            };
+            if twin(i + 1) || i.checked_sub(1).is_some_and(twin) {
+                self.skip(line, CsvRowDefect::DuplicateDepth { depth_m: c.depth_m });
+            } else {
+                kept.push(c);
+            }
+        }
+        self.data.profiles.push(SadcpProfile {
+            time,
+            lat_deg: key[0],
+            lon_deg: key[1],
+            duration_s: key[2],
+            cells: kept,
+        });
+        Ok(())
+    }
+}
+
+/// Read the SADCP CSV long form, streaming (memory holds the profiles read
+/// and two profiles' rows); `name` is used in errors.
 ///
 /// Columns `time` (ISO 8601, centre of the averaging interval), `lat`,
 /// `lon`, `depth_m`, `u_m_s`, `v_m_s`, optional `duration_s` (300 s when
-/// absent or empty); `#` lines before the header are comments, extra columns are ignored, a
-/// missing number is an empty field or `NaN`. The rows of one profile share
-/// one time and lie together; profiles come in increasing time, with one
-/// position and duration each. A row whose depth, `u` or `v` is missing is
-/// a fill cell: counted, not returned (a profile of such rows only is kept,
-/// without cells).
+/// absent or empty); `#` lines (and blank lines) before the header are
+/// comments, extra columns are ignored, a missing number is an empty field
+/// or `NaN`, fields are not quoted (a pair of quotes around a whole field
+/// is removed). The rows of one profile share one time and lie together;
+/// profiles come in increasing time, with one position and duration each.
+/// A row whose depth, `u` or `v` is missing is a fill cell: counted, not
+/// returned (a profile of such rows only is kept, without cells).
+///
+/// A damaged row is skipped and reported in
+/// [`ReadDiagnostics::damaged_rows`](crate::ReadDiagnostics) with its line
+/// (and column): another field count than the header's, a bad time or
+/// number, a latitude beyond 90 or longitude outside -180..360 degrees, a
+/// duration not positive, a position or duration other than the rest of
+/// its profile's (the value most of its rows share), a depth twice in a
+/// profile (both rows), or a single row whose time belongs neither to the
+/// profile around it nor between the profiles before and after it. Blank
+/// data lines are skipped. Errors (structure, not rows): the input cannot
+/// be read, no header line, the header is not UTF-8 or lacks a required
+/// column, and a profile of two or more rows whose time is not after the
+/// previous profile's (rows not sorted by time, or a profile's rows apart).
 pub fn read_csv<R: Read>(reader: R, name: &str) -> Result<SadcpData, ReadError> {
+    let mut reader = BufReader::new(reader);
+    let io = |source| ReadError::Io {
+        file: name.to_string(),
+        source,
+    };
     let line_error = |line: u64, reason: String| ReadError::CsvLine {
         file: name.to_string(),
         line,
         reason,
     };
-    let field_error = |line: u64, column: &str, reason: String| ReadError::CsvField {
-        file: name.to_string(),
-        line,
-        column: column.to_string(),
-        reason,
+    let mut buf = Vec::new();
+    let mut line: u64 = 0;
+    // The next line into `buf` without its line break; `false` at the end.
+    let mut next = |buf: &mut Vec<u8>, line: &mut u64| -> Result<bool, ReadError> {
+        buf.clear();
+        if reader.read_until(b'\n', buf).map_err(io)? == 0 {
+            return Ok(false);
+        }
+        *line += 1;
+        while buf.last().is_some_and(|&b| b == b'\n' || b == b'\r') {
+            buf.pop();
+        }
+        Ok(true)
     };
-    let mut text = String::new();
-    let mut reader = reader;
-    reader
-        .read_to_string(&mut text)
-        .map_err(|source| ReadError::Io {
-            file: name.to_string(),
-            source,
-        })?;
-    // `#` comment lines (and blank lines) before the header are skipped here,
-    // so that the CSV parser's line numbers only need this offset.
-    let mut skipped: u64 = 0;
-    let mut body = text.strip_prefix('\u{feff}').unwrap_or(&text);
-    while let Some(line) = body.split_inclusive('\n').next()
-        && (line.starts_with('#') || line.trim().is_empty())
-        && !line.is_empty()
-    {
-        body = &body[line.len()..];
-        skipped += 1;
-    }
-    let line_of = |p: Option<&csv::Position>| p.map_or(0, csv::Position::line) + skipped;
-    let csv_error = |e: csv::Error| line_error(line_of(e.position()), e.to_string());
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(body.as_bytes());
-    let header = rdr.headers().map_err(csv_error)?.clone();
-    let header_line = line_of(header.position());
+    let header: Vec<String> = loop {
+        if !next(&mut buf, &mut line)? {
+            return Err(line_error(line.max(1), "no header line".into()));
+        }
+        let text = buf.strip_prefix("\u{feff}".as_bytes()).unwrap_or(&buf);
+        let t = text.trim_ascii();
+        if t.is_empty() || t.starts_with(b"#") {
+            continue;
+        }
+        let text = std::str::from_utf8(text)
+            .map_err(|_| line_error(line, "the header is not UTF-8".into()))?;
+        break text.split(',').map(|h| h.trim().to_string()).collect();
+    };
     let find = |col: &str| header.iter().position(|h| h == col);
     let mut index = [0usize; 6];
     for (slot, col) in index.iter_mut().zip(COLUMNS) {
         *slot = find(col)
-            .ok_or_else(|| line_error(header_line, format!("no column `{col}` in the header")))?;
+            .ok_or_else(|| line_error(line, format!("no column `{col}` in the header")))?;
     }
-    let duration_col = find("duration_s");
-
-    let finish = |p: &mut SadcpProfile, first_line: u64| {
-        finish_cells(&mut p.cells).map_err(|z| {
-            line_error(
-                first_line,
-                format!("the profile starting here has depth {z} m twice"),
-            )
-        })
+    let cols = Columns {
+        index,
+        duration: find("duration_s"),
+        n: header.len(),
     };
-    let mut data = SadcpData::default();
-    let mut first_line = header_line;
-    let mut current: Option<SadcpProfile> = None;
-    let mut record = csv::StringRecord::new();
-    loop {
-        if !rdr.read_record(&mut record).map_err(csv_error)? {
-            break;
+
+    let mut out = Profiles {
+        name,
+        data: SadcpData::default(),
+    };
+    // The last two runs of rows with one time: a single row between two
+    // parts of one profile is damaged, which only the row after it shows.
+    let mut previous: Option<Vec<Row>> = None;
+    let mut current: Vec<Row> = Vec::new();
+    while next(&mut buf, &mut line)? {
+        if buf.trim_ascii().is_empty() {
+            continue;
         }
-        let line = line_of(record.position());
-        let text = |col: usize| record.get(col).unwrap_or("");
-        let number = |col: usize, column: &str| -> Result<Option<f64>, ReadError> {
-            let t = text(col);
-            if t.is_empty() || t.eq_ignore_ascii_case("nan") {
-                return Ok(None);
-            }
-            match t.parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(Some(x)),
-                _ => Err(field_error(
-                    line,
-                    column,
-                    format!("'{t}' is not a finite number"),
-                )),
+        let row = match parse_row(line, &String::from_utf8_lossy(&buf), &cols) {
+            Ok(row) => row,
+            Err(defect) => {
+                out.skip(line, defect);
+                continue;
             }
         };
-        let time = UtcTime::parse_iso8601(text(index[0]))
-            .map_err(|e| field_error(line, "time", e.to_string()))?;
-        let lat_deg = number(index[1], "lat")?.unwrap_or(f64::NAN);
-        let lon_deg = number(index[2], "lon")?.unwrap_or(f64::NAN);
-        let duration_s = match duration_col {
-            Some(col) => number(col, "duration_s")?.unwrap_or(DEFAULT_DURATION_S),
-            None => DEFAULT_DURATION_S,
-        };
-        if !(duration_s.is_finite() && duration_s > 0.0) {
-            return Err(field_error(
-                line,
-                "duration_s",
-                format!("{duration_s} is not a positive duration"),
-            ));
-        }
-        let same_profile = current.as_ref().is_some_and(|p| p.time == time);
-        if same_profile {
-            let p = current
-                .as_ref()
-                .map(|p| (p.lat_deg, p.lon_deg, p.duration_s));
-            for (column, here, there) in [
-                ("lat", lat_deg, p.map(|p| p.0)),
-                ("lon", lon_deg, p.map(|p| p.1)),
-                ("duration_s", duration_s, p.map(|p| p.2)),
-            ] {
-                if let Some(there) = there
-                    && !(here == there || (here.is_nan() && there.is_nan()))
-                {
-                    return Err(field_error(
-                        line,
-                        column,
-                        format!("{here} differs from {there} earlier in the same profile"),
-                    ));
-                }
-            }
-        } else {
-            if let Some(mut done) = current.take() {
-                finish(&mut done, first_line)?;
-                data.profiles.push(done);
-            }
-            if let Some(prev) = data.profiles.last()
-                && time <= prev.time
+        match current.first() {
+            None => current.push(row),
+            Some(c) if c.time == row.time => current.push(row),
+            Some(c)
+                if current.len() == 1
+                    && previous.as_ref().is_some_and(|p| p[0].time == row.time) =>
             {
-                return Err(field_error(
-                    line,
-                    "time",
-                    format!(
-                        "{time} is not after the previous profile's {}: the rows of a profile must \
-                         lie together and profiles come in increasing time",
-                        prev.time
-                    ),
-                ));
+                let time = c.time;
+                out.skip(c.line, CsvRowDefect::OutOfOrder { time });
+                current = previous.take().unwrap_or_default();
+                current.push(row);
             }
-            first_line = line;
-            current = Some(SadcpProfile {
-                time,
-                lat_deg,
-                lon_deg,
-                duration_s,
-                cells: Vec::new(),
-            });
-        }
-        let cell = (
-            number(index[3], "depth_m")?,
-            number(index[4], "u_m_s")?,
-            number(index[5], "v_m_s")?,
-        );
-        match (cell, current.as_mut()) {
-            ((Some(depth_m), Some(u_m_s), Some(v_m_s)), Some(p)) => p.cells.push(SadcpCell {
-                depth_m,
-                u_m_s,
-                v_m_s,
-            }),
-            _ => data.diagnostics.n_fill_cells += 1,
+            Some(c) => {
+                let time = c.time;
+                if let Some(p) = previous.take() {
+                    out.push(p, Some(time))?;
+                }
+                previous = Some(std::mem::replace(&mut current, vec![row]));
+            }
         }
     }
-    if let Some(mut done) = current.take() {
-        finish(&mut done, first_line)?;
-        data.profiles.push(done);
+    let time = current.first().map(|c| c.time);
+    if let Some(p) = previous.take() {
+        out.push(p, time)?;
     }
+    out.push(current, None)?;
+    let mut data = out.data;
+    data.diagnostics.damaged_rows.sort_by_key(|d| d.line);
     finish_diagnostics(&mut data);
     Ok(data)
 }

@@ -109,53 +109,127 @@ fn csv_error(text: &str) -> String {
         .to_string()
 }
 
+/// The damaged rows of a read, as their messages.
+fn csv_skipped(text: &str) -> (SadcpData, Vec<String>) {
+    let d = read_csv(text.as_bytes(), "bad.csv").unwrap();
+    let rows = d
+        .diagnostics
+        .damaged_rows
+        .iter()
+        .map(|r| r.to_string())
+        .collect();
+    (d, rows)
+}
+
 const HEADER: &str = "time,lat,lon,depth_m,u_m_s,v_m_s\n";
 
 #[test]
-fn csv_errors_name_the_line_and_column() {
-    let e = csv_error(&format!(
-        "{HEADER}2015-01-13T00:00:00Z,27,-79,20,0.1,0.2\n2015-01-13T00:00:00Z,27,-79,30,0.1x,0.2\n"
+fn csv_damaged_rows_are_skipped_and_named_by_line_and_column() {
+    let (d, rows) = csv_skipped(&format!(
+        "{HEADER}2015-01-13T00:00:00Z,27,-79,20,0.1,0.2\n2015-01-13T00:00:00Z,27,-79,30,0.1x,0.2\n\
+         2015-01-13T00:00:00Z,27,-79,40,inf,0.2\n2015-13-13T00:00:00Z,27,-79,50,0.1,0.2\n\
+         2015-01-13T00:00:00Z,27,-79,60,0.1\n2015-01-13T00:00:00Z,97,-79,70,0.1,0.2\n\
+         2015-01-13T00:00:00Z,27,-79,80,0.3,0.4\n"
     ));
     assert_eq!(
-        e,
-        "bad.csv: line 3, column `u_m_s`: '0.1x' is not a finite number"
+        rows,
+        [
+            "line 3: column `u_m_s`: bad value '0.1x' (row skipped)",
+            "line 4: column `u_m_s`: bad value 'inf' (row skipped)",
+            "line 5: column `time`: bad value '2015-13-13T00:00:00Z' (row skipped)",
+            "line 6: 5 fields, expected 6 (row skipped)",
+            "line 7: column `lat`: bad value '97' (row skipped)",
+        ]
     );
+    // The intact rows 2 and 8: one profile of two cells.
+    assert_eq!(d.profiles.len(), 1);
+    let depths: Vec<f64> = d.profiles[0].cells.iter().map(|c| c.depth_m).collect();
+    assert_eq!(depths, [20.0, 80.0]);
+    assert_eq!(d.profiles[0].cells[1].v_m_s, 0.4);
     // Comment lines count in the line numbers.
-    let e = csv_error(&format!(
+    let (_, rows) = csv_skipped(&format!(
         "# one\n# two\n{HEADER}2015-01-13T00:00:00Z,27,-79,20,0.1,0.2\n2015-01-13T00:00:00Z,27,-79,30,0.1,2x\n"
     ));
     assert_eq!(
-        e,
-        "bad.csv: line 5, column `v_m_s`: '2x' is not a finite number"
+        rows,
+        ["line 5: column `v_m_s`: bad value '2x' (row skipped)"]
     );
-    let e = csv_error(&format!("{HEADER}2015-01-13T00:00:00Z,27,-79,20,inf,0.2\n"));
-    assert_eq!(
-        e,
-        "bad.csv: line 2, column `u_m_s`: 'inf' is not a finite number"
-    );
-    let e = csv_error("# c\ntime,lat,lon,depth_m,u_m_s\n");
-    assert_eq!(e, "bad.csv: line 2: no column `v_m_s` in the header");
-    let e = csv_error(&format!("{HEADER}2015-13-13T00:00:00Z,27,-79,20,0.1,0.2\n"));
-    assert!(e.starts_with("bad.csv: line 2, column `time`: "), "{e}");
-    let e = csv_error(&format!("{HEADER}2015-01-13T00:00:00Z,27,-79,20,0.1\n"));
-    assert!(e.starts_with("bad.csv: line 2: "), "{e}");
 }
 
 #[test]
-fn csv_profiles_must_be_contiguous_consistent_and_without_repeated_depths() {
+fn csv_structural_errors_name_the_line() {
+    let e = csv_error("# c\ntime,lat,lon,depth_m,u_m_s\n");
+    assert_eq!(e, "bad.csv: line 2: no column `v_m_s` in the header");
+    assert_eq!(csv_error("# only\n\n"), "bad.csv: line 2: no header line");
+    assert_eq!(
+        read_csv(&b"time,lat,lon,depth_m,u_\xffm_s,v_m_s\n"[..], "bad.csv")
+            .unwrap_err()
+            .to_string(),
+        "bad.csv: line 1: the header is not UTF-8"
+    );
+    // Two profiles of two rows each, the second earlier: not sorted.
     let a = "2015-01-13T00:00:00Z,27,-79";
     let b = "2015-01-13T00:05:00Z,27,-79";
-    let e = csv_error(&format!("{HEADER}{a},20,0,0\n{b},20,0,0\n{a},30,0,0\n"));
-    assert!(e.starts_with("bad.csv: line 4, column `time`: "), "{e}");
     let e = csv_error(&format!(
-        "{HEADER}{a},20,0,0\n2015-01-13T00:00:00Z,27.5,-79,30,0,0\n"
+        "{HEADER}{b},20,0,0\n{b},30,0,0\n{a},20,0,0\n{a},30,0,0\n"
     ));
-    assert!(e.starts_with("bad.csv: line 3, column `lat`: "), "{e}");
-    let e = csv_error(&format!("{HEADER}{b},20,0,0\n{b},30,0,0\n{b},20,0,0\n"));
-    assert_eq!(
-        e,
-        "bad.csv: line 2: the profile starting here has depth 20 m twice"
+    assert!(e.starts_with("bad.csv: line 4, column `time`: "), "{e}");
+}
+
+#[test]
+fn csv_rows_inconsistent_with_their_profile_are_skipped() {
+    let a = "2015-01-13T00:00:00Z,27,-79";
+    let b = "2015-01-13T00:05:00Z,27,-79";
+    let c = "2015-01-13T00:10:00Z,27,-79";
+    // A single row of time b inside profile a (a damaged time): skipped;
+    // profile a keeps its other three rows.
+    let (d, rows) = csv_skipped(&format!(
+        "{HEADER}{a},20,0,0\n{b},30,0,0\n{a},30,0,0\n{a},40,0,0\n{c},20,0,0\n"
+    ));
+    assert_eq!(rows.len(), 1);
+    assert!(
+        rows[0].starts_with("line 3: time 2015-01-13T00:05:00"),
+        "{}",
+        rows[0]
     );
+    assert_eq!(d.profiles.len(), 2);
+    assert_eq!(d.profiles[0].cells.len(), 3);
+    // A single row later than the next profile (profile a's last row
+    // damaged to 00:15): skipped; a row between two profiles is a profile.
+    let (d, rows) = csv_skipped(&format!(
+        "{HEADER}{a},20,0,0\n2015-01-13T00:15:00Z,27,-79,30,0,0\n{c},20,0,0\n{c},30,0,0\n"
+    ));
+    assert_eq!(rows.len(), 1);
+    assert!(
+        rows[0].starts_with("line 3: time 2015-01-13T00:15:00"),
+        "{}",
+        rows[0]
+    );
+    assert_eq!(d.profiles.len(), 2);
+    let (d, rows) = csv_skipped(&format!("{HEADER}{a},20,0,0\n{b},20,0,0\n{c},20,0,0\n"));
+    assert!(rows.is_empty());
+    assert_eq!(d.profiles.len(), 3);
+    // One row's latitude differs from the two others of its profile.
+    let (d, rows) = csv_skipped(&format!(
+        "{HEADER}{a},20,0,0\n2015-01-13T00:00:00Z,27.5,-79,30,0,0\n{a},40,0,0\n"
+    ));
+    assert_eq!(
+        rows,
+        ["line 3: column `lat`: 27.5 differs from 27 of the rest of its profile (row skipped)"]
+    );
+    assert_eq!(d.profiles[0].lat_deg, 27.0);
+    assert_eq!(d.profiles[0].cells.len(), 2);
+    // Depth 20 twice: neither row can be trusted; 30 is kept.
+    let (d, rows) = csv_skipped(&format!("{HEADER}{b},20,0,0\n{b},30,0,0\n{b},20,0.1,0\n"));
+    assert_eq!(
+        rows,
+        [
+            "line 2: depth 20 m twice in its profile (row skipped)",
+            "line 4: depth 20 m twice in its profile (row skipped)"
+        ]
+    );
+    assert_eq!(d.profiles[0].cells.len(), 1);
+    assert_eq!(d.profiles[0].cells[0].depth_m, 30.0);
 }
 
 /// Write a hand-made CODAS-like file with netcdf3 directly.

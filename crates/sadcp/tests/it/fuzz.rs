@@ -4,14 +4,16 @@
 //! holds. Seeds: an excerpt of the real WS1501 CSV (`tests/corpus/csv/`),
 //! a CODAS NetCDF written from it, and the real WS1501 MATLAB file.
 //!
-//! The CSV reader is strict: a damaged row is an error naming that row's
-//! line (it never skips a row silently); the property checked is exactly
-//! that, or, when the damage leaves the row valid, that every other row's
-//! cell is returned.
+//! The CSV reader skips a damaged row with a diagnostic naming its line;
+//! the property checked is that every other row is returned unchanged and
+//! the damaged one named or, when the damage leaves a valid row, returned
+//! as it reads.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use ladcp_sadcp::{ReadError, SadcpData, read_codas_nc, read_csv, read_mat, write_codas_nc};
+use ladcp_sadcp::{
+    ReadError, SadcpData, UtcTime, read_codas_nc, read_csv, read_mat, write_codas_nc,
+};
 
 const ITERATIONS: usize = 4_000;
 
@@ -67,47 +69,135 @@ fn check(result: Result<SadcpData, ReadError>, name: &str) -> Option<SadcpData> 
     }
 }
 
+/// A row of the long form read by the test's own reading of the format
+/// (fields split at commas and trimmed, a missing number empty or `NaN`):
+/// time, [lat, lon, duration], and the cell (depth, u, v) unless a fill.
+type TestRow = (UtcTime, [f64; 3], Option<[f64; 3]>);
+
+fn test_row(line: &str) -> Option<TestRow> {
+    let f: Vec<&str> = line.split(',').map(str::trim).collect();
+    if f.len() != 7 {
+        return None;
+    }
+    let num = |t: &str| -> Option<f64> {
+        if t.is_empty() || t.eq_ignore_ascii_case("nan") {
+            Some(f64::NAN)
+        } else {
+            t.parse::<f64>().ok().filter(|x| x.is_finite())
+        }
+    };
+    let time = UtcTime::parse_iso8601(f[0]).ok()?;
+    let v: Vec<f64> = f[1..].iter().map(|t| num(t)).collect::<Option<_>>()?;
+    let duration = if v[5].is_nan() { 300.0 } else { v[5] };
+    let ok = (v[0].is_nan() || v[0].abs() <= 90.0)
+        && (v[1].is_nan() || (-180.0..=360.0).contains(&v[1]))
+        && duration > 0.0;
+    let cell = [v[2], v[3], v[4]];
+    ok.then_some((
+        time,
+        [v[0], v[1], duration],
+        cell.iter().all(|x| x.is_finite()).then_some(cell),
+    ))
+}
+
+fn same(a: f64, b: f64) -> bool {
+    a == b || (a.is_nan() && b.is_nan())
+}
+
+/// Whether the read returned this row: a profile at its time with its
+/// position and duration, holding its cell.
+fn returned(d: &SadcpData, row: &TestRow) -> bool {
+    let (time, key, cell) = row;
+    d.profiles.iter().any(|p| {
+        p.time == *time
+            && same(p.lat_deg, key[0])
+            && same(p.lon_deg, key[1])
+            && p.duration_s == key[2]
+            && cell.is_none_or(|c| {
+                p.cells
+                    .iter()
+                    .any(|x| x.depth_m == c[0] && x.u_m_s == c[1] && x.v_m_s == c[2])
+            })
+    })
+}
+
+/// One data row of the real excerpt damaged (up to four bytes replaced,
+/// never by a line break): the file still reads; every other row is
+/// returned unchanged, or named by a diagnostic (a damaged row can make
+/// one intact row suspect: the same depth twice in a profile names both,
+/// a profile of two rows that disagree names the second), at most one
+/// such; the damaged row is named, or it is a valid row by the format and
+/// returned as it now reads.
 #[test]
 fn csv_one_damaged_row_is_named_or_harmless() {
     let seed = seed_csv();
     let clean = read_csv(&seed[..], "s.csv").unwrap();
+    assert!(clean.diagnostics.damaged_rows.is_empty());
     let text = std::str::from_utf8(&seed).unwrap();
     let starts: Vec<usize> = std::iter::once(0)
         .chain(text.match_indices('\n').map(|(i, _)| i + 1))
         .collect();
     let header = text.lines().position(|l| l.starts_with("time,")).unwrap();
-    let (n, ok) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let rows: Vec<(usize, TestRow)> = text
+        .lines()
+        .enumerate()
+        .skip(header + 1)
+        .map(|(k, l)| (k + 1, test_row(l).expect("seed row")))
+        .collect();
+    assert!(rows.iter().all(|(_, r)| returned(&clean, r)));
+    let (n, named) = (AtomicUsize::new(0), AtomicUsize::new(0));
     bolero::check!()
         .with_iterations(ITERATIONS)
         .with_type::<(u16, Vec<(u8, u8)>)>()
         .for_each(|(pick, edits)| {
-            let data_lines = starts.len() - 2 - header;
-            let k = header + 1 + usize::from(*pick) % data_lines;
-            let (a, b) = (starts[k], starts[k + 1] - 1);
+            let k = usize::from(*pick) % rows.len();
+            let line = rows[k].0;
+            let (a, b) = (starts[line - 1], starts[line] - 1);
             let mut bytes = seed.clone();
             for &(at, v) in edits.iter().take(4) {
                 let v = if v == b'\n' || v == b'\r' { b'~' } else { v };
                 bytes[a + usize::from(at) % (b - a)] = v;
             }
-            let r = read_csv(&bytes[..], "s.csv");
-            if let Err(ReadError::CsvLine { line, .. } | ReadError::CsvField { line, .. }) = &r {
-                // The damaged row, or (a profile split or merged by a damaged
-                // time) the row where the reader notices.
-                assert!(*line as usize > k, "error at {line}, damage at {}", k + 1);
+            let d = check(read_csv(&bytes[..], "s.csv"), "s.csv")
+                .unwrap_or_else(|| panic!("one damaged row (line {line}) rejected the file"));
+            let is_named = |l: usize| {
+                d.diagnostics
+                    .damaged_rows
+                    .iter()
+                    .any(|r| r.line == l as u64)
+            };
+            let mut suspect = 0;
+            for (j, (l, row)) in rows.iter().enumerate() {
+                if j != k && !returned(&d, row) {
+                    assert!(
+                        is_named(*l),
+                        "line {l} lost without a diagnostic (damage on {line})"
+                    );
+                    suspect += 1;
+                }
             }
-            if let Some(d) = check(r, "s.csv") {
-                let cells: usize = d.profiles.iter().map(|p| p.cells.len()).sum();
-                let fill = d.diagnostics.n_fill_cells;
+            assert!(
+                suspect <= 1,
+                "{suspect} intact rows named (damage on {line})"
+            );
+            let damaged = String::from_utf8_lossy(&bytes[a..b]).into_owned();
+            if !is_named(line) {
+                let row = test_row(&damaged)
+                    .unwrap_or_else(|| panic!("invalid row {line} not named: {damaged}"));
                 assert!(
-                    cells + fill >= clean.diagnostics.n_good_cells,
-                    "{cells} cells + {fill} fill < {}",
-                    clean.diagnostics.n_good_cells
+                    returned(&d, &row),
+                    "row {line} neither named nor returned: {damaged}"
                 );
-                ok.fetch_add(1, Ordering::Relaxed);
+            } else {
+                named.fetch_add(1, Ordering::Relaxed);
             }
             n.fetch_add(1, Ordering::Relaxed);
         });
-    count("sadcp csv one damaged row", &n, &ok, ITERATIONS);
+    eprintln!(
+        "sadcp csv one damaged row: {} damaged rows named, the others valid and returned",
+        named.load(Ordering::Relaxed)
+    );
+    count("sadcp csv one damaged row", &n, &n, ITERATIONS);
 }
 
 /// Byte edits anywhere in a NetCDF or MATLAB file (header, lengths, data)
