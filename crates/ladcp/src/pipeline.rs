@@ -18,9 +18,10 @@ use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, CruiseStats, Metrics, SadcpData, WindowOptions,
     select_cast,
 };
-use ladcp_shear::ctd::{CtdSeries, read_ctd};
-use ladcp_shear::nav::{NavSeries, read_nav};
+use ladcp_shear::ctd::{CtdSeries, read_ctd_from};
+use ladcp_shear::nav::{DEFAULT_MAX_GAP_S, NavSeries, read_nav_within};
 use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, process_cast};
+use ladcp_units::UtcTime;
 use rayon::prelude::*;
 
 use crate::atomic::write_bytes_atomic;
@@ -55,6 +56,10 @@ pub struct CruiseInputs {
     pub nav: Option<NavSeries>,
     /// Shipboard ADCP, when configured.
     pub sadcp: Option<SadcpData>,
+    /// Lines describing recoverable defects of the navigation and SADCP
+    /// files (records skipped, with file and line), and the navigation
+    /// fixes left out as outside the casts' time spans.
+    pub defects: Vec<String>,
 }
 
 /// One cast's outcome.
@@ -94,8 +99,9 @@ pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
         .ctd
         .as_deref()
         .map(|p| -> Result<CtdSeries> {
-            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-            let series = read_ctd(&bytes, &p.display().to_string())?;
+            let file =
+                std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+            let series = read_ctd_from(file, &p.display().to_string())?;
             for d in &series.diagnostics {
                 defects.push(format!("{}: {d}", p.display()));
             }
@@ -110,22 +116,103 @@ pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
     })
 }
 
-/// Read the cruise-level files.
+/// The time spans (UTC) in which the casts can use navigation: each cast's
+/// downlooker ensemble times (streamed, not kept) less its clock offset
+/// (LADCP minus CTD clock: the configured one; else, with a CTD, any in
+/// the offset search range plus the per-window search), widened by the
+/// longest navigation gap interpolated across (`nav_max_gap_s`, at least
+/// [`DEFAULT_MAX_GAP_S`]) and a minute. Casts whose PD0 file cannot be
+/// opened have none (they fail when read); `None` when no cast has one.
+fn nav_spans(cruise: &Cruise) -> Option<Vec<(UtcTime, UtcTime)>> {
+    let spans: Vec<(UtcTime, UtcTime)> = cruise
+        .casts
+        .par_iter()
+        .filter_map(|cast| {
+            let file = std::fs::File::open(&cast.down).ok()?;
+            let (first, last) = ladcp_rdi::Decoder::new(std::io::BufReader::new(file))
+                .filter_map(|e| e.ok()?.time().unix_seconds())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+                    (a.min(t), b.max(t))
+                });
+            if first > last {
+                return None;
+            }
+            let cfg = shear_config(cruise, cast);
+            let (low, high) = match (cfg.processing.clock_offset_s, &cast.ctd) {
+                (Some(o), _) => (o, o),
+                (None, Some(_)) => {
+                    let lag = &cfg.lag;
+                    let half = lag.search_half_width_s.abs() + lag.window_search_s.abs();
+                    (lag.search_center_s - half, lag.search_center_s + half)
+                }
+                (None, None) => (0.0, 0.0),
+            };
+            let margin = cfg.processing.nav_max_gap_s.max(DEFAULT_MAX_GAP_S) + 60.0;
+            Some((UtcTime(first - high - margin), UtcTime(last - low + margin)))
+        })
+        .collect();
+    (!spans.is_empty()).then_some(spans)
+}
+
+/// Read the cruise-level files, streaming: navigation only within the
+/// casts' time spans ([`nav_spans`]; all of it when none is known). Their
+/// recoverable defects go to [`CruiseInputs::defects`] and, counted, to
+/// standard error.
 pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
+    let mut defects = Vec::new();
     let nav = cruise
         .nav
         .as_deref()
         .map(|p| -> Result<NavSeries> {
-            let bytes = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
-            Ok(read_nav(&bytes, &p.display().to_string())?)
+            let file =
+                std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
+            let name = p.display().to_string();
+            let nav = match nav_spans(cruise) {
+                Some(spans) => read_nav_within(file, &name, &spans)?,
+                None => ladcp_shear::nav::read_nav_from(file, &name)?,
+            };
+            for d in &nav.diagnostics {
+                defects.push(format!("{name}: {d}"));
+            }
+            if let Some(first) = nav.diagnostics.first() {
+                eprintln!(
+                    "warning: {name}: {} records not used (first: {first})",
+                    nav.diagnostics.len()
+                );
+            }
+            if nav.outside_window > 0 {
+                defects.push(format!(
+                    "{name}: {} fixes outside the casts' time spans not kept",
+                    nav.outside_window
+                ));
+            }
+            Ok(nav)
         })
         .transpose()?;
     let sadcp = cruise
         .sadcp
         .as_deref()
-        .map(ladcp_sadcp::read_path)
+        .map(|p| -> Result<SadcpData> {
+            let data = ladcp_sadcp::read_path(p)?;
+            let rows = &data.diagnostics.damaged_rows;
+            for d in rows {
+                defects.push(format!("{}: {d}", p.display()));
+            }
+            if let Some(first) = rows.first() {
+                eprintln!(
+                    "warning: {}: {} damaged rows skipped (first: {first})",
+                    p.display(),
+                    rows.len()
+                );
+            }
+            Ok(data)
+        })
         .transpose()?;
-    Ok(CruiseInputs { nav, sadcp })
+    Ok(CruiseInputs {
+        nav,
+        sadcp,
+        defects,
+    })
 }
 
 /// The shear configuration of one cast: the cruise's, with the cast's overrides.
