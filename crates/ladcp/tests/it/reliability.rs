@@ -337,6 +337,46 @@ fn sadcp_with_every_cell_flagged_fits_nothing_and_says_why() {
     }
 }
 
+/// The example's SADCP as the CSV long form with one row damaged: the
+/// driver reads every other row and names the damaged one, with its file
+/// and line, in the cruise's input defects.
+#[test]
+fn a_damaged_sadcp_csv_row_is_skipped_and_named() {
+    let dir = scratch("sadcp-csv");
+    let cruise_path = example_copy(&dir, &["001"], false);
+    let nc = std::fs::read(dir.join("sadcp/sadcp.nc")).unwrap();
+    let clean = ladcp_sadcp::read_codas_nc(&nc, "sadcp.nc").unwrap();
+    let mut csv = Vec::new();
+    ladcp_sadcp::write_csv(&clean, &mut csv).unwrap();
+    let mut lines: Vec<String> = String::from_utf8(csv)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    // Line 100 (a cell row): its u becomes `0.1.2`.
+    let mut fields: Vec<&str> = lines[99].split(',').collect();
+    fields[4] = "0.1.2";
+    lines[99] = fields.join(",");
+    std::fs::write(dir.join("sadcp/sadcp.csv"), lines.join("\n") + "\n").unwrap();
+    let toml = std::fs::read_to_string(&cruise_path)
+        .unwrap()
+        .replace("sadcp/sadcp.nc", "sadcp/sadcp.csv");
+    std::fs::write(&cruise_path, toml).unwrap();
+    let inputs = read_cruise_inputs(&Cruise::load(&cruise_path).unwrap()).unwrap();
+    let s = inputs.sadcp.as_ref().unwrap();
+    assert_eq!(s.profiles.len(), clean.profiles.len());
+    assert_eq!(
+        s.diagnostics.n_good_cells,
+        clean.diagnostics.n_good_cells - 1
+    );
+    let named: Vec<&String> = inputs
+        .defects
+        .iter()
+        .filter(|d| d.contains("sadcp.csv: line 100: column `u_m_s`: bad value '0.1.2'"))
+        .collect();
+    assert_eq!(named.len(), 1, "{:?}", inputs.defects);
+}
+
 // ---- cruise.toml ----
 
 #[test]
@@ -520,9 +560,15 @@ fn kill_and_rerun(command: &str, casts: &[&str], kills: usize, span_ms: u64) {
     let status = spawn(true).wait().unwrap();
     assert!(status.success(), "rerun: {status}");
     let n = assert_complete(&out, false);
-    assert!(out.join("summary.csv").is_file());
-    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    assert_eq!(summary.lines().count(), 1 + casts.len());
+    if command == "report" {
+        // The index and one page per cast.
+        assert!(out.join("index.html").is_file());
+        let pages = std::fs::read_dir(out.join("casts")).unwrap().count();
+        assert_eq!(pages, casts.len());
+    } else {
+        let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+        assert_eq!(summary.lines().count(), 1 + casts.len());
+    }
     eprintln!(
         "kill {command}: {kills} kills ({killed_with_files} left files, all complete), rerun wrote {n} complete files"
     );
@@ -538,6 +584,13 @@ fn killed_process_leaves_only_complete_files_and_a_rerun_completes() {
 fn killed_heading_leaves_only_complete_files_and_a_rerun_completes() {
     // Three casts take about 6 s; kills fall in 0-6 s.
     kill_and_rerun("heading", &["001", "002", "011"], 4, 6000);
+}
+
+#[test]
+fn killed_report_leaves_only_complete_files_and_a_rerun_completes() {
+    // Two casts: process, heading fit, corrected pass and the pages take
+    // about 4 s; kills fall in 0-4.8 s.
+    kill_and_rerun("report", &["001", "002"], 4, 4800);
 }
 
 /// The long variant (10 kills on the whole example cruise for each
@@ -640,5 +693,146 @@ fn streaming_decoder_memory_does_not_grow_with_length() {
     assert!(
         at_200 < at_20 + 4096,
         "peak grew from {at_20} kB to {at_200} kB"
+    );
+}
+
+/// NMEA `$GPRMC` sentences at 1 Hz from 2018-08-01T00:00:00Z, made on the
+/// fly until `left` bytes have been handed out (never stored): a ship on
+/// station at 26 N, 79 W. Records the peak resident memory when 20 MB
+/// have gone out.
+struct NmeaStream {
+    second: u64,
+    line: Vec<u8>,
+    at: usize,
+    left: u64,
+    out: u64,
+    hwm_at_20_mb: u64,
+}
+
+const NMEA_START_S: f64 = 1_533_081_600.0; // 2018-08-01T00:00:00Z
+
+impl NmeaStream {
+    fn next_line(&mut self) {
+        let c = ladcp_units::UtcTime(NMEA_START_S + self.second as f64).to_civil();
+        let body = format!(
+            "GPRMC,{:02}{:02}{:02}.00,A,2600.0000,N,07900.0000,W,0.0,0.0,{:02}{:02}{:02},,",
+            c.hour,
+            c.minute,
+            c.second as u32,
+            c.day,
+            c.month,
+            c.year % 100
+        );
+        let sum = body.bytes().fold(0u8, |a, b| a ^ b);
+        self.line.clear();
+        self.line
+            .extend_from_slice(format!("${body}*{sum:02X}\r\n").as_bytes());
+        self.at = 0;
+        self.second += 1;
+    }
+}
+
+impl std::io::Read for NmeaStream {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.at == self.line.len() {
+            self.next_line();
+        }
+        let n = buf
+            .len()
+            .min(self.line.len() - self.at)
+            .min(usize::try_from(self.left).unwrap_or(usize::MAX));
+        buf[..n].copy_from_slice(&self.line[self.at..self.at + n]);
+        self.at += n;
+        self.left -= n as u64;
+        self.out += n as u64;
+        if self.hwm_at_20_mb == 0 && self.out >= 20_000_000 {
+            self.hwm_at_20_mb = vm_hwm_kb();
+        }
+        Ok(n)
+    }
+}
+
+/// Navigation read within a cast's time span (one hour, 01:00 to 02:00 on
+/// the first day) from 200 MB of 1 Hz NMEA made on the fly (about 33
+/// days): exactly the 3601 fixes of that hour are kept and every other
+/// complete sentence is counted outside; the peak resident memory after
+/// 200 MB exceeds that after 20 MB by less than 4 MB (keeping the fixes,
+/// 32 bytes each, or the text would add 90 MB or 180 MB). In a child
+/// process, as the PD0 test; `LADCP_NAV_STREAM_BYTES` sets another length
+/// (the figures in docs/reliability.md come from a release run of this
+/// test with 4 GB).
+#[test]
+fn streaming_navigation_memory_does_not_grow_with_length() {
+    let bytes: u64 = std::env::var("LADCP_NAV_STREAM_BYTES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(200_000_000);
+    if std::env::var_os("LADCP_STREAM_CHILD").is_some() {
+        let mut stream = NmeaStream {
+            second: 0,
+            line: Vec::new(),
+            at: 0,
+            left: bytes,
+            out: 0,
+            hwm_at_20_mb: 0,
+        };
+        let t0 = Instant::now();
+        let span = (
+            ladcp_units::UtcTime(NMEA_START_S + 3600.0),
+            ladcp_units::UtcTime(NMEA_START_S + 7200.0),
+        );
+        let nav = ladcp_shear::nav::read_nav_within(&mut stream, "big.nmea", &[span]).unwrap();
+        println!(
+            "NAVSTREAM {} {} {} {} {} {} {:.1}",
+            stream.hwm_at_20_mb,
+            vm_hwm_kb(),
+            stream.out,
+            stream.second,
+            nav.time.len(),
+            nav.outside_window,
+            t0.elapsed().as_secs_f64()
+        );
+        return;
+    }
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "reliability::streaming_navigation_memory_does_not_grow_with_length",
+            "--exact",
+            "--nocapture",
+        ])
+        .env("LADCP_STREAM_CHILD", "1")
+        .env("LADCP_NAV_STREAM_BYTES", bytes.to_string())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("NAVSTREAM "))
+        .unwrap_or_else(|| panic!("child said: {text}"));
+    let v: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+    let (at_20, at_end, out_bytes, sentences, kept, outside) = (
+        v[0] as u64,
+        v[1] as u64,
+        v[2] as u64,
+        v[3] as u64,
+        v[4] as u64,
+        v[5] as u64,
+    );
+    eprintln!(
+        "nav stream: VmHWM {at_20} kB at 20 MB, {at_end} kB at {out_bytes} B ({sentences} sentences, {kept} kept, {outside} outside, {} s)",
+        v[6]
+    );
+    assert_eq!(out_bytes, bytes);
+    // 01:00:00 to 02:00:00 inclusive.
+    assert_eq!(kept, 3601);
+    // Every sentence made was complete but perhaps the last, cut by the
+    // length limit (then a bad checksum or too few fields: not a fix).
+    assert!(
+        outside == sentences - kept || outside == sentences - kept - 1,
+        "{outside} outside of {sentences}"
+    );
+    assert!(
+        at_end < at_20 + 4096,
+        "peak grew from {at_20} kB to {at_end} kB"
     );
 }
