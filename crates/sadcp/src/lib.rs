@@ -28,7 +28,8 @@
 //!   depth, plus [`ReadDiagnostics`] counting what was left out. A profile
 //!   with no good cell is kept (its time and position are real) and counted.
 //!   Every error names the file and the variable (NetCDF, MATLAB) or the
-//!   line and column (CSV).
+//!   line and column (CSV). A damaged CSV row is skipped and named in
+//!   [`ReadDiagnostics::damaged_rows`]; the CSV reader streams.
 //! - Writing, for synthetic cruises: [`write_codas_nc`] in exactly the form
 //!   [`read_codas_nc`] reads, and [`write_csv`].
 //! - A cast: [`select_cast`] averages the profiles of the first and the last

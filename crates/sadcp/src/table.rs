@@ -229,14 +229,17 @@ impl Profiles<'_> {
         // The profile's position and duration: those most rows share (the
         // first such on a tie); a row with others is damaged.
         let same = |a: &[f64; 3], b: &[f64; 3]| a.iter().zip(b).all(|(&x, &y)| same_value(x, y));
-        let key = run
-            .iter()
-            .map(|r| (run.iter().filter(|o| same(&o.key, &r.key)).count(), r.key))
-            .fold(
-                (0, [f64::NAN; 3]),
-                |best, c| if c.0 > best.0 { c } else { best },
-            )
-            .1;
+        let key = if run.iter().all(|r| same(&r.key, &first.key)) {
+            first.key
+        } else {
+            run.iter()
+                .map(|r| (run.iter().filter(|o| same(&o.key, &r.key)).count(), r.key))
+                .fold(
+                    (0, [f64::NAN; 3]),
+                    |best, c| if c.0 > best.0 { c } else { best },
+                )
+                .1
+        };
         let mut cells: Vec<(SadcpCell, u64)> = Vec::with_capacity(run.len());
         for r in run {
             if let Some(k) = (0..3).find(|&k| !same_value(r.key[k], key[k])) {
