@@ -155,7 +155,7 @@ fn nav_spans(cruise: &Cruise) -> Option<Vec<(UtcTime, UtcTime)>> {
 }
 
 /// Read the cruise-level files, streaming: navigation only within the
-/// casts' time spans ([`nav_spans`]; all of it when none is known). Their
+/// casts' time spans (see `nav_spans`; all of it when none is known). Their
 /// recoverable defects go to [`CruiseInputs::defects`] and, counted, to
 /// standard error.
 pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
