@@ -12,6 +12,12 @@ use crate::search::{CastProblem, Comparison, SearchConfig, nelder_mead};
 /// stops seeing every heading and the correction's series stops converging.
 pub const MAX_R: f64 = 0.95;
 
+/// Polar scan of the per-cast exact fit (r steps, alpha steps): coarse, as
+/// the start from the cast's sinusoid result is usually close.
+const EXACT_SCAN: (usize, usize) = (8, 12);
+/// Polar scan of the group field fit: 0.04 in r (as `S / H_min`), 10 degrees.
+const FIELD_SCAN: (usize, usize) = (24, 36);
+
 /// The heading-correction series of the exact 2-D model, `None` when `r` is
 /// out of range or the series does not converge within the response's harmonics.
 fn planar_series(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<RotationSeries> {
@@ -67,20 +73,59 @@ fn first_harmonic_of(p: &Planar) -> (f64, f64) {
     (fh.sinusoid.a_deg, fh.sinusoid.b_deg)
 }
 
-/// Minimise `f(r, alpha)` over `r <= MAX_R` in Cartesian coordinates
-/// `(r cos alpha, r sin alpha)` (no wrap-around), from `start`.
-fn fit_planar(start: (f64, f64), mut f: impl FnMut(f64, f64) -> f64) -> (f64, f64) {
+/// Minimise `f(r, alpha)` over `r <= MAX_R`: evaluate `f` at `starts` and on
+/// a polar scan (`r` in steps of `MAX_R / scan_r` from `MAX_R / (2 scan_r)`,
+/// `alpha` in steps of `360 / scan_alpha` degrees), then polish the three
+/// best points with Nelder-Mead in Cartesian coordinates
+/// `(r cos alpha, r sin alpha)` (no wrap-around) and keep the lowest.
+///
+/// The criterion of a group of casts has local minima (each vane cast only
+/// constrains the correction at its own heading, a curve in `(r, alpha)`),
+/// and a single local search from a start taken from the sinusoid fit was
+/// seen to stop on the `MAX_R` bound with a total criterion 37 % above the
+/// truth's (north-atlantic group B with instrument noise), hence the scan.
+fn fit_planar(
+    starts: &[(f64, f64)],
+    (scan_r, scan_alpha): (usize, usize),
+    mut f: impl FnMut(f64, f64) -> f64,
+) -> (f64, f64) {
     let polar = |x: [f64; 2]| {
         let r = x[0].hypot(x[1]).min(MAX_R);
         (r, x[1].atan2(x[0]).to_degrees().rem_euclid(360.0))
     };
-    let a0 = start.1.to_radians();
-    let x0 = [start.0 * a0.cos(), start.0 * a0.sin()];
-    let best = nelder_mead(x0, 0.02, 1e-9, 400, |x| {
+    let cartesian = |(r, a): (f64, f64)| {
+        let a = a.to_radians();
+        [r * a.cos(), r * a.sin()]
+    };
+    let mut points: Vec<(f64, [f64; 2])> = Vec::new();
+    let mut try_point = |x: [f64; 2], f: &mut dyn FnMut(f64, f64) -> f64| {
         let (r, a) = polar(x);
-        f(r, a)
-    });
-    polar(best)
+        points.push((f(r, a), x));
+    };
+    for &start in starts {
+        try_point(cartesian(start), &mut f);
+    }
+    for i in 0..scan_r {
+        let r = MAX_R * (i as f64 + 0.5) / scan_r as f64;
+        for k in 0..scan_alpha {
+            try_point(cartesian((r, 360.0 * k as f64 / scan_alpha as f64)), &mut f);
+        }
+    }
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points.dedup_by(|a, b| a.1 == b.1);
+    let mut best = (f64::INFINITY, [0.0, 0.0]);
+    for &(_, x0) in points.iter().take(3) {
+        let x = nelder_mead(x0, 0.02, 1e-9, 400, |x| {
+            let (r, a) = polar(x);
+            f(r, a)
+        });
+        let (r, a) = polar(x);
+        let v = f(r, a);
+        if v < best.0 {
+            best = (v, x);
+        }
+    }
+    polar(best.1)
 }
 
 /// Per cast, the exact 2-D model fitted to its smoothed criterion (the mean
@@ -115,7 +160,7 @@ pub fn fit_exact(
                 a.to_radians().hypot(b.to_radians()).min(0.9),
                 b.atan2(a).to_degrees(),
             );
-            let (r, alpha_deg) = fit_planar(start, &mut f);
+            let (r, alpha_deg) = fit_planar(&[start], EXACT_SCAN, &mut f);
             let p = Planar::new(r, alpha_deg).ok()?;
             let (a_deg, b_deg) = first_harmonic_of(&p);
             let after = planar_series(r, alpha_deg, n_harm, cfg.series_tol)
@@ -196,7 +241,7 @@ pub fn fit_field(
             let (x, alpha_deg) = if compared.is_empty() {
                 (0.0, 0.0)
             } else {
-                fit_planar(start, &mut f)
+                fit_planar(&[start], FIELD_SCAN, &mut f)
             };
             let strength_nt = x * h_min;
             let per_cast = members

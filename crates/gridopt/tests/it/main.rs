@@ -314,14 +314,23 @@ fn exact_and_field_models_recover_the_physical_field() {
         );
         assert!(fit.after.unwrap().mean_magnitude_m_s < 1e-3);
     }
-    let field = fit_field(&casts, &h_nt, (0.3, 0.0), &cfg);
-    assert_eq!(field.len(), 1);
-    let f = &field[0];
-    assert!(
-        (f.strength_nt - strength).abs() < 30.0,
-        "S = {}",
-        f.strength_nt
-    );
-    assert!((f.alpha_deg - alpha).abs() < 0.3, "alpha = {}", f.alpha_deg);
-    assert_eq!(f.casts.len(), 6);
+    // From a start near the truth, and from one opposite it and near the
+    // r bound (a local search from there stops on the bound or in the wrong
+    // valley; the fit's polar scan must not depend on the start).
+    for start in [(0.3, 0.0), (0.9, alpha + 180.0)] {
+        let field = fit_field(&casts, &h_nt, start, &cfg);
+        assert_eq!(field.len(), 1);
+        let f = &field[0];
+        assert!(
+            (f.strength_nt - strength).abs() < 30.0,
+            "start {start:?}: S = {}",
+            f.strength_nt
+        );
+        assert!(
+            (f.alpha_deg - alpha).abs() < 0.3,
+            "start {start:?}: alpha = {}",
+            f.alpha_deg
+        );
+        assert_eq!(f.casts.len(), 6);
+    }
 }
