@@ -128,7 +128,11 @@ pub struct SearchConfig {
     pub min_heading_coverage: f64,
     /// Flag when the flow past the package is below this, m/s.
     pub min_flow_m_s: f64,
-    /// Flag when the 1-sigma uncertainty of A or B exceeds this, degrees (a flat field).
+    /// Flag when the 1-sigma uncertainty of A or B exceeds this, degrees (a
+    /// flat field). Default 2: a heading error of 2 degrees makes about
+    /// 1 cm/s of velocity error at 0.3 m/s of flow past the package, the
+    /// accuracy of a 5-minute shipboard ADCP average; a correction known
+    /// less well than that is not one to trust.
     pub max_sigma_deg: f64,
     /// Flag when the ratio of the principal curvatures exceeds this (a valley).
     pub max_curvature_ratio: f64,
@@ -146,7 +150,7 @@ impl Default for SearchConfig {
             refine: true,
             min_heading_coverage: 0.5,
             min_flow_m_s: 0.05,
-            max_sigma_deg: 5.0,
+            max_sigma_deg: 2.0,
             max_curvature_ratio: 25.0,
             series_tol: 1e-12,
         }
@@ -228,8 +232,13 @@ pub struct CastResult {
     pub a_deg: f64,
     /// See `a_deg`.
     pub b_deg: f64,
-    /// 1-sigma uncertainty of A and B, degrees (from the curvature).
+    /// 1-sigma uncertainty of A and B, degrees: the larger of the
+    /// curvature estimate ([`uncertainty`]) and the leave-one-cast-out one
+    /// (`sigma_jackknife_deg`), per component.
     pub sigma_deg: Option<(f64, f64)>,
+    /// Leave-one-cast-out (jackknife) standard errors of A and B, degrees,
+    /// over the casts of the running mean (at least 3).
+    pub sigma_jackknife_deg: Option<(f64, f64)>,
     /// Effective number of independent compared cells in the window, after
     /// the vertical correlation of the differences ([`effective_cells`]).
     pub effective_cells: f64,
@@ -384,6 +393,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 a_deg: 0.0,
                 b_deg: 0.0,
                 sigma_deg: None,
+                sigma_jackknife_deg: None,
                 effective_cells: 0.0,
                 before: cast.compare(0.0, 0.0, cfg.series_tol),
                 after: None,
@@ -451,8 +461,25 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             if f_uncorrected - f0 < f0 / n_eff.max(1.0).sqrt() {
                 result.flags.push(Flag::NoContrast);
             }
+            let jack = jackknife(
+                win,
+                &raw,
+                &axis,
+                |skip, a, b, buf| {
+                    win.iter()
+                        .filter(|&&k| k != skip)
+                        .filter_map(|&k| casts[k].cost(a, b, cfg.series_tol, buf))
+                        .sum::<f64>()
+                        / (win.len() - 1) as f64
+                },
+                cfg,
+                &mut buf,
+            );
+            result.sigma_jackknife_deg = jack;
             match uncertainty(faa, fbb, fab, f0, n_eff) {
                 Some((sa, sb, ratio)) => {
+                    let (ja, jb) = jack.unwrap_or((0.0, 0.0));
+                    let (sa, sb) = (sa.max(ja), sb.max(jb));
                     result.sigma_deg = Some((sa, sb));
                     if sa.max(sb) > cfg.max_sigma_deg {
                         result.flags.push(Flag::FlatField);
@@ -468,6 +495,64 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             result
         })
         .collect()
+}
+
+/// Leave-one-cast-out (jackknife) standard errors of the smoothed minimum
+/// of window `win`: for each cast left out, the grid
+/// minimum of the mean of the other casts' raw fields, refined with
+/// Nelder-Mead on `cost(skip, a, b)`; then `sqrt((m - 1) / m sum (x_i - mean)^2)`
+/// per component. `None` for windows of fewer than 3 casts.
+///
+/// The curvature estimate ([`uncertainty`]) assumes differences that are
+/// noise independent between (effective) cells. The LADCP profile's own
+/// error is not: it is smooth over the compared depths, so a few cells'
+/// worth of it can pull the minimum by many times the curvature sigma
+/// (north-atlantic group A, instrument noise only: minima 10-17 degrees
+/// from the truth with curvature sigmas of 0.5-1 degree). Errors
+/// independent between casts show in the spread of the leave-one-out
+/// minima whatever their vertical structure.
+fn jackknife(
+    win: &[usize],
+    raw: &[Option<Field>],
+    axis: &[f64],
+    mut cost: impl FnMut(usize, f64, f64, &mut Scratch) -> f64,
+    cfg: &SearchConfig,
+    buf: &mut Scratch,
+) -> Option<(f64, f64)> {
+    let m = win.len();
+    if m < 3 {
+        return None;
+    }
+    let (lo, hi) = (cfg.min_deg, cfg.max_deg);
+    let mut minima = Vec::with_capacity(m);
+    for &skip in win {
+        let mut values = vec![0.0; axis.len() * axis.len()];
+        for &k in win.iter().filter(|&&k| k != skip) {
+            for (v, x) in values.iter_mut().zip(&raw[k].as_ref()?.values) {
+                *v += x;
+            }
+        }
+        let field = Field {
+            axis_deg: axis.to_vec(),
+            values,
+        };
+        let (ia, ib, _) = field.argmin();
+        let start = [axis[ia], axis[ib]];
+        let x = if cfg.refine {
+            nelder_mead(start, cfg.step_deg, 1e-6, 200, |x| {
+                cost(skip, x[0].clamp(lo, hi), x[1].clamp(lo, hi), buf)
+            })
+        } else {
+            start
+        };
+        minima.push((x[0].clamp(lo, hi), x[1].clamp(lo, hi)));
+    }
+    let mean = |f: fn(&(f64, f64)) -> f64| minima.iter().map(f).sum::<f64>() / m as f64;
+    let (ma, mb) = (mean(|x| x.0), mean(|x| x.1));
+    let scale = (m as f64 - 1.0) / m as f64;
+    let var_a = scale * minima.iter().map(|x| (x.0 - ma).powi(2)).sum::<f64>();
+    let var_b = scale * minima.iter().map(|x| (x.1 - mb).powi(2)).sum::<f64>();
+    Some((var_a.sqrt(), var_b.sqrt()))
 }
 
 /// 1-sigma uncertainties of A and B, and the ratio of principal curvatures,

@@ -80,6 +80,11 @@ fn ocean(t: &Toy, k: usize) -> (f64, f64) {
 }
 
 fn problem(t: &Toy, seed: u64, bias_u: f64) -> CastProblem {
+    problem_biased(t, seed, (bias_u, 0.0))
+}
+
+/// A toy cast whose SADCP is the true ocean plus `bias` (u, v), m/s, at every cell.
+fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
     let n = t.headings.len();
     assert_eq!(n, N_CELLS * PER_CELL);
     let n_out = 2 * N_CELLS;
@@ -114,7 +119,7 @@ fn problem(t: &Toy, seed: u64, bias_u: f64) -> CastProblem {
     let resp = HarmonicResponse::new(&t.headings, &p, &q, &base, 256, false).unwrap();
     let (u, v): (Vec<f64>, Vec<f64>) = (0..N_CELLS)
         .map(|k| ocean(t, k))
-        .map(|(u, v)| (u + bias_u, v))
+        .map(|(u, v)| (u + bias.0, v + bias.1))
         .unzip();
     CastProblem {
         id: t.id.to_string(),
@@ -129,6 +134,16 @@ fn problem(t: &Toy, seed: u64, bias_u: f64) -> CastProblem {
 fn spinning(n: usize, period: f64) -> Vec<f64> {
     (0..n)
         .map(|k| (k as f64 * 360.0 / period + 17.0) % 360.0)
+        .collect()
+}
+
+/// Headings wandering slowly over 240 degrees and back, from `start_deg`.
+fn wandering(n: usize, start_deg: f64) -> Vec<f64> {
+    (0..n)
+        .map(|k| {
+            let x = std::f64::consts::PI * k as f64 / n as f64;
+            (start_deg + 240.0 * x.sin()).rem_euclid(360.0)
+        })
         .collect()
 }
 
@@ -184,6 +199,63 @@ fn recovers_a_known_sinusoid_and_respects_groups() {
         let (sa, sb) = r.sigma_deg.unwrap();
         assert!(sa > 0.0 && sa < 5.0 && sb > 0.0 && sb < 5.0);
     }
+}
+
+#[test]
+fn uncertainty_covers_errors_shared_by_a_casts_cells() {
+    // Each cast's comparison is off by one vector of 1 cm/s in a random
+    // direction at every cell (as a smooth LADCP profile error over the
+    // compared depths is), and has no cell-to-cell noise at all; the
+    // package's heading wanders slowly, so a heading correction can mimic
+    // part of such an error and the minima scatter from cast to cast. The
+    // curvature estimate counts cells as independent and misses that
+    // scatter; the leave-one-cast-out estimate must catch it. The errors
+    // over the casts with a full window, scaled by their sigmas, must have
+    // an RMS near 1 (within a factor 2: a leave-one-out estimate from 5
+    // casts has a relative spread of about 1 / sqrt(2 (5 - 1)) = 35 %, and
+    // neighbouring windows share 4 of their 5 casts).
+    let (a_true, b_true) = (15.0, -8.0);
+    let mut state = 99u64;
+    let n = 40;
+    let ids: Vec<String> = (0..n).map(|k| format!("{k:03}")).collect();
+    let toys: Vec<Toy> = (0..n)
+        .map(|k| Toy {
+            id: Box::leak(ids[k].clone().into_boxed_str()),
+            group: "g",
+            delta_true: sinusoid(a_true, b_true),
+            declination_deg: 0.0,
+            headings: wandering(N_CELLS * PER_CELL, 37.0 * k as f64),
+            speed: 0.4,
+            ocean: (0.2, -0.1),
+        })
+        .collect();
+    let casts: Vec<CastProblem> = toys
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let phi = 2.0 * std::f64::consts::PI * lcg(&mut state);
+            problem_biased(t, k as u64 + 7, (0.01 * phi.cos(), 0.01 * phi.sin()))
+        })
+        .collect();
+    let results = search(&casts, &SearchConfig::default());
+    let (mut z2, mut jack_larger) = (Vec::new(), 0);
+    for r in results.iter().filter(|r| r.n_smoothed == 5) {
+        let (sa, sb) = r.sigma_deg.unwrap();
+        let (ja, jb) = r.sigma_jackknife_deg.unwrap();
+        assert!(sa >= ja && sb >= jb);
+        jack_larger += usize::from(sa == ja) + usize::from(sb == jb);
+        z2.push(((r.a_deg - a_true) / sa).powi(2));
+        z2.push(((r.b_deg - b_true) / sb).powi(2));
+    }
+    let rms = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
+    assert!(z2.len() >= 70, "{}", z2.len());
+    // The case this test is about: the leave-one-out term decides.
+    assert!(
+        jack_larger * 10 >= z2.len() * 8,
+        "{jack_larger} of {}",
+        z2.len()
+    );
+    assert!((0.5..2.0).contains(&rms), "RMS error / sigma = {rms}");
 }
 
 #[test]
