@@ -213,7 +213,7 @@ fn heading_recovers_the_true_first_harmonic() {
     ];
     assert_eq!(&h[..spec.len()], spec.map(String::from).as_slice());
     let truth = truth();
-    let mut well_defined = 0;
+    let mut with_sigma = 0;
     for row in &rows {
         let t = truth
             .casts
@@ -224,22 +224,19 @@ fn heading_recovers_the_true_first_harmonic() {
         let (a, b) = (num(&row[1]), num(&row[2]));
         // Amplitude and phase as the interchange spec defines them.
         assert!((num(&row[3]) - a.hypot(b)).abs() < 1e-5);
-        if flags.is_empty() {
-            well_defined += 1;
-            // Within three of its own standard errors (plus half a degree for
-            // the exact model's higher harmonics, r^2/8 of the amplitude) of
-            // the truth's first harmonic: the fit and its uncertainty must
-            // both be right. (Issue 8's 2-degree bar is assessed on the
-            // larger north-atlantic cruise in docs/validation.md.)
-            let (sa, sb) = (
-                num(&row[col(&h, "sigma_a_deg")]),
-                num(&row[col(&h, "sigma_b_deg")]),
-            );
-            assert!(
-                sa > 0.0 && sb > 0.0 && sa < 5.0 && sb < 5.0,
-                "cast {}: sigma ({sa}, {sb})",
-                row[0]
-            );
+        let (sa, sb) = (
+            num(&row[col(&h, "sigma_a_deg")]),
+            num(&row[col(&h, "sigma_b_deg")]),
+        );
+        if sa.is_finite() && sb.is_finite() {
+            with_sigma += 1;
+            // Every cast with an uncertainty, flagged or not, within three of
+            // its own standard errors (plus half a degree for the exact
+            // model's higher harmonics, r^2/8 of the amplitude) of the
+            // truth's first harmonic: the uncertainty must be honest where
+            // the fit is poor. (Issue 8's 2-degree bar is assessed in
+            // docs/validation.md.)
+            assert!(sa > 0.0 && sb > 0.0, "cast {}: sigma ({sa}, {sb})", row[0]);
             let (ea, eb) = ((a - f(t, "a_deg")).abs(), (b - f(t, "b_deg")).abs());
             assert!(
                 ea < 3.0 * sa + 0.5 && eb < 3.0 * sb + 0.5,
@@ -248,6 +245,9 @@ fn heading_recovers_the_true_first_harmonic() {
                 f(t, "a_deg"),
                 f(t, "b_deg")
             );
+        }
+        if flags.is_empty() {
+            // A well-defined correction does not make its own cast worse.
             assert!(
                 num(&row[6]) <= num(&row[5]) * 1.05,
                 "cast {}: worse after",
@@ -255,7 +255,7 @@ fn heading_recovers_the_true_first_harmonic() {
             );
         }
     }
-    assert!(well_defined >= 8, "{well_defined} well-defined casts");
+    assert!(with_sigma >= 8, "{with_sigma} casts with an uncertainty");
 }
 
 #[test]
