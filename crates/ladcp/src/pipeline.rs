@@ -487,6 +487,28 @@ fn cast_log(cruise: &Cruise, o: &CastOutcome) -> String {
     s
 }
 
+/// Write `logs/inputs.log`: the cruise-wide inputs (navigation, SADCP) and
+/// every recoverable defect found reading them, one `input defect:` line
+/// each (the per-cast files' defects are in the cast logs).
+pub fn write_inputs_log(out: &Path, cruise: &Cruise, inputs: &CruiseInputs) -> Result<()> {
+    std::fs::create_dir_all(out.join("logs"))?;
+    let mut log = format!("cruise {}\n", cruise.name);
+    let path = |p: &Option<PathBuf>| {
+        p.as_ref()
+            .map_or("none".into(), |p| p.display().to_string())
+    };
+    let _ = writeln!(log, "navigation {}", path(&cruise.nav));
+    let _ = writeln!(log, "sadcp {}", path(&cruise.sadcp));
+    for d in &inputs.defects {
+        let _ = writeln!(log, "input defect: {d}");
+    }
+    let _ = writeln!(log, "{} input defects", inputs.defects.len());
+    Ok(write_bytes_atomic(
+        &out.join("logs").join("inputs.log"),
+        log.as_bytes(),
+    )?)
+}
+
 /// Write `summary.csv`, `profiles/<cast>.csv` and `logs/<cast>.log` under `out`.
 pub fn write_cast_tables(out: &Path, cruise: &Cruise, outcomes: &[CastOutcome]) -> Result<()> {
     std::fs::create_dir_all(out.join("profiles"))?;

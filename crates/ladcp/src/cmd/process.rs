@@ -11,7 +11,7 @@ use crate::convert::cruise_product;
 use crate::pipeline::{
     CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, corrections, fit_headings,
     process_all, process_uncorrected, read_all, read_cruise_inputs, write_cast_tables,
-    write_heading,
+    write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, netcdf, plot, report};
@@ -161,6 +161,7 @@ impl Run {
 /// `ladcp process`: profiles of every cast, no heading fit.
 pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let run = Run::start(load(args)?, verbosity, false)?;
+    write_inputs_log(&args.out, &run.cruise, &run.inputs)?;
     write_cast_tables(&args.out, &run.cruise, &run.before)?;
     let product = cruise_product(&run.cruise, &run.before, None);
     write_products(&args.out, &run.cruise, &product)?;
@@ -186,6 +187,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let out = &args.cruise.out;
     let run = Run::start(cruise, verbosity, true)?;
     let (fit, after) = run.fit_and_correct(verbosity)?;
+    write_inputs_log(out, &run.cruise, &run.inputs)?;
     write_cast_tables(out, &run.cruise, &after)?;
     let table = write_heading(out, &run.cruise, &run.before, &after, &fit)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit)));

@@ -375,6 +375,22 @@ fn a_damaged_sadcp_csv_row_is_skipped_and_named() {
         .filter(|d| d.contains("sadcp.csv: line 100: column `u_m_s`: bad value '0.1.2'"))
         .collect();
     assert_eq!(named.len(), 1, "{:?}", inputs.defects);
+    // `ladcp process` keeps it in the cruise's input log.
+    let out = dir.join("out");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_ladcp"))
+        .args(["-q", "process"])
+        .arg(&cruise_path)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success(), "{status}");
+    let log = std::fs::read_to_string(out.join("logs/inputs.log")).unwrap();
+    assert!(
+        log.lines()
+            .any(|l| l.starts_with("input defect: ") && l.contains("line 100")),
+        "{log}"
+    );
 }
 
 // ---- cruise.toml ----
