@@ -10,7 +10,7 @@
 //!
 //! | row | equation | sigma (config key) |
 //! | --- | --- | --- |
-//! | every kept bin `j` of ensemble `i` in cell `k` | `x_k - p_i = u_j` | `bin_sigma_m_s` |
+//! | every kept bin `j` of ensemble `i` in cell `k` | `x_k - p_i = u_j` | `bin_sigma_m_s`, times `128 / c_j` with `weight_by_correlation` |
 //! | every kept bottom-track value | `p_i = -u_bt,i` | `bottom_track_sigma_m_s` |
 //! | barotropic (navigation) | `sum_i p_i dt_i = X_ship` | `barotropic_sigma_m` |
 //! | reference velocity at depth `z` | `x_k(z) = u_ref` | the reference's own |
@@ -43,8 +43,9 @@
 //!
 //! As in LDEO IX, the package velocities of the combined inversion are
 //! added back to the bins: the down-cast (up-cast) profile in cell `k` is the
-//! mean of `u_j + p_i` over the kept bins in that cell of ensembles up to
-//! (after) the deepest one; its error is the standard error of that mean.
+//! mean of `u_j + p_i`, weighted as the rows are, over the kept bins in that
+//! cell of ensembles up to (after) the deepest one; its error is the
+//! standard error of that mean.
 
 use faer::linalg::solvers::{DenseSolveCore, Llt};
 use faer::prelude::*;
@@ -66,6 +67,16 @@ pub struct InversionConfig {
     /// ensemble). Only ratios of the sigmas change the profile; the errors
     /// are rescaled by the residual chi-square.
     pub bin_sigma_m_s: f64,
+    /// Weight each bin by its correlation, as LDEO IX does (weights
+    /// proportional to correlation): the bin's standard error is
+    /// `bin_sigma_m_s * 128 / c`, `c` its smallest beam correlation in
+    /// counts (below 32 taken as 32). A Doppler estimate's variance grows
+    /// as the echo decorrelates, and the bins near the end of the range,
+    /// where correlation falls, are the noisiest; a good Workhorse echo
+    /// correlates at about 128, so `bin_sigma_m_s` remains the error of a
+    /// good bin. Default true. The down-cast and up-cast profiles are the
+    /// same weighted means of their bins.
+    pub weight_by_correlation: bool,
     /// Standard error of one bottom-track velocity, m/s. Default 0.02.
     pub bottom_track_sigma_m_s: f64,
     /// Standard error of the ship displacement over the cast, metres
@@ -86,6 +97,7 @@ impl Default for InversionConfig {
         InversionConfig {
             dz_m: None,
             bin_sigma_m_s: 0.05,
+            weight_by_correlation: true,
             bottom_track_sigma_m_s: 0.02,
             barotropic_sigma_m: 20.0,
             smoothness_sigma_m_s: 0.1,
@@ -295,6 +307,8 @@ pub(crate) struct BinRow {
     pub bin: usize,
     /// Belongs to the down-cast (ensemble index up to the deepest).
     pub down_cast: bool,
+    /// Weight (1 / sigma^2) of the row.
+    pub w2: f64,
 }
 
 /// The heading-independent part of the inversion: geometry, weights and the
@@ -313,7 +327,6 @@ pub(crate) struct System {
     pub rows: Vec<BinRow>,
     pub row_start: Vec<usize>,
     pub bt: Vec<bool>,
-    pub w_bin2: f64,
     pub w_bt2: f64,
     /// Barotropic weight squared (0 without navigation).
     pub w_g2: f64,
@@ -412,12 +425,18 @@ impl System {
                 let Some(h) = e.head(looking) else { continue };
                 for (j, (b, &k)) in h.bins.iter().zip(mask.bins(i, looking)).enumerate() {
                     if k {
+                        let w2 = if cfg.weight_by_correlation {
+                            w_bin2 * (f64::from(b.correlation.max(32)) / 128.0).powi(2)
+                        } else {
+                            w_bin2
+                        };
                         rows.push(BinRow {
                             cell: (cell_of(b.depth_m) - kmin) as usize,
                             ens,
                             looking,
                             bin: j,
                             down_cast: i <= bottom,
+                            w2,
                         });
                     }
                 }
@@ -455,8 +474,11 @@ impl System {
         }
         let d: Vec<f64> = (0..n)
             .map(|a| {
-                let nb = (row_start[a + 1] - row_start[a]) as f64;
-                nb * w_bin2 + if bt[a] { w_bt2 } else { 0.0 }
+                let wb: f64 = rows[row_start[a]..row_start[a + 1]]
+                    .iter()
+                    .map(|r| r.w2)
+                    .sum();
+                wb + if bt[a] { w_bt2 } else { 0.0 }
             })
             .collect();
 
@@ -500,10 +522,10 @@ impl System {
         for a in 0..n {
             cells.clear();
             for r in &rows[row_start[a]..row_start[a + 1]] {
-                s[(r.cell, r.cell)] += w_bin2;
+                s[(r.cell, r.cell)] += r.w2;
                 match cells.iter_mut().find(|(c, _)| *c == r.cell) {
-                    Some((_, w)) => *w -= w_bin2,
-                    None => cells.push((r.cell, -w_bin2)),
+                    Some((_, w)) => *w -= r.w2,
+                    None => cells.push((r.cell, -r.w2)),
                 }
             }
             for &(c1, w1) in &cells {
@@ -585,7 +607,6 @@ impl System {
             rows,
             row_start,
             bt,
-            w_bin2,
             w_bt2,
             w_g2,
             dinv_g,
@@ -614,14 +635,13 @@ impl System {
         }
     }
 
-    /// `(Apx x)_i = -w sum over bins of i of x_cell`.
+    /// `(Apx x)_i = -sum over bins of i of w x_cell`.
     pub(crate) fn apx(&self, x: &[f64], out: &mut [f64]) {
         for (a, o) in out.iter_mut().enumerate() {
-            *o = -self.w_bin2
-                * self.rows[self.row_start[a]..self.row_start[a + 1]]
-                    .iter()
-                    .map(|r| x[r.cell])
-                    .sum::<f64>();
+            *o = -self.rows[self.row_start[a]..self.row_start[a + 1]]
+                .iter()
+                .map(|r| r.w2 * x[r.cell])
+                .sum::<f64>();
         }
     }
 
@@ -629,7 +649,7 @@ impl System {
     pub(crate) fn axp(&self, q: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
         for r in &self.rows {
-            out[r.cell] -= self.w_bin2 * q[r.ens];
+            out[r.cell] -= r.w2 * q[r.ens];
         }
     }
 }
@@ -697,8 +717,8 @@ fn solve_component(
     let mut bx = vec![0.0; sys.m];
     let mut bp = vec![0.0; n];
     for (r, &u) in sys.rows.iter().zip(data) {
-        bx[r.cell] += sys.w_bin2 * u;
-        bp[r.ens] -= sys.w_bin2 * u;
+        bx[r.cell] += r.w2 * u;
+        bp[r.ens] -= r.w2 * u;
     }
     for a in 0..n {
         if sys.bt[a] {
@@ -727,14 +747,54 @@ fn solve_component(
     Component { x, p }
 }
 
-/// Per-cell accumulator for the down/up profiles.
+/// Per-cell accumulator for the down/up profiles and the shear method's
+/// cell-mean shears: weighted sums (`w` the
+/// rows' weights) for the mean, and sums in `w^2` for its standard error.
 #[derive(Clone, Copy, Default)]
-struct Acc {
-    n: usize,
+pub(crate) struct Acc {
+    pub n: usize,
+    sw: f64,
     su: f64,
     sv: f64,
-    suu: f64,
-    svv: f64,
+    sw2: f64,
+    sw2u: f64,
+    sw2v: f64,
+    sw2uu: f64,
+    sw2vv: f64,
+}
+
+impl Acc {
+    pub(crate) fn add(&mut self, w: f64, u: f64, v: f64) {
+        let w2 = w * w;
+        self.n += 1;
+        self.sw += w;
+        self.su += w * u;
+        self.sv += w * v;
+        self.sw2 += w2;
+        self.sw2u += w2 * u;
+        self.sw2v += w2 * v;
+        self.sw2uu += w2 * u * u;
+        self.sw2vv += w2 * v * v;
+    }
+
+    /// Weighted mean and its standard error (the sandwich estimate
+    /// `sqrt(n / (n - 1) sum w^2 (x - mean)^2) / sum w`; for equal weights
+    /// the standard error of the mean).
+    pub(crate) fn mean(&self) -> ((f64, f64), (f64, f64)) {
+        let (mu, mv) = (self.su / self.sw, self.sv / self.sw);
+        let n = self.n as f64;
+        let dev = |s2x: f64, s2xx: f64, m: f64| {
+            let ss = (s2xx - 2.0 * m * s2x + m * m * self.sw2).max(0.0);
+            (n / (n - 1.0) * ss).sqrt() / self.sw
+        };
+        (
+            (mu, mv),
+            (
+                dev(self.sw2u, self.sw2uu, mu),
+                dev(self.sw2v, self.sw2vv, mv),
+            ),
+        )
+    }
 }
 
 /// The inversion for a fixed editing outcome and heading changes; also
@@ -770,8 +830,8 @@ pub(crate) fn solve(
         let rv = cv.x[r.cell] - cv.p[r.ens] - v;
         res.push((ru, rv));
         bin_ss += ru * ru + rv * rv;
+        chi2 += r.w2 * (ru * ru + rv * rv);
     }
-    chi2 += sys.w_bin2 * bin_ss;
     let mut bt_ss = 0.0;
     let mut n_bt = 0;
     for a in 0..sys.used.len() {
@@ -826,13 +886,7 @@ pub(crate) fn solve(
         } else {
             &mut acc_u[r.cell]
         };
-        let ou = u + cu.p[r.ens];
-        let ov = v + cv.p[r.ens];
-        acc.n += 1;
-        acc.su += ou;
-        acc.sv += ov;
-        acc.suu += ou * ou;
-        acc.svv += ov * ov;
+        acc.add(r.w2, u + cu.p[r.ens], v + cv.p[r.ens]);
     }
     let mut counts = vec![0usize; sys.m];
     for r in &sys.rows {
@@ -848,12 +902,9 @@ pub(crate) fn solve(
             if a.n == 0 {
                 continue;
             }
-            let n = a.n as f64;
-            let (mu, mv) = (a.su / n, a.sv / n);
+            let ((mu, mv), (eu, ev)) = a.mean();
             let (eu, ev) = if a.n >= 2 {
-                let vu = ((a.suu - n * mu * mu) / (n - 1.0)).max(0.0);
-                let vv = ((a.svv - n * mv * mv) / (n - 1.0)).max(0.0);
-                ((vu / n).sqrt(), (vv / n).sqrt())
+                (eu, ev)
             } else {
                 (combined.u_err_m_s[k], combined.v_err_m_s[k])
             };

@@ -105,8 +105,11 @@ impl HeadingResponse {
         let n = sys.used.len();
         // Per-cell counts of the down and up halves, and the outputs.
         let mut n_half = [vec![0usize; m], vec![0usize; m]];
+        // Sums of the rows' weights: the halves are weighted means.
+        let mut w_half = [vec![0.0; m], vec![0.0; m]];
         for r in &sys.rows {
             n_half[usize::from(!r.down_cast)][r.cell] += 1;
+            w_half[usize::from(!r.down_cast)][r.cell] += r.w2;
         }
         let mut cells = Vec::new();
         let mut outs: Vec<(ProfileKind, usize)> = Vec::new();
@@ -148,9 +151,9 @@ impl HeadingResponse {
                 ProfileKind::Combined => t[(k, o)] = 1.0,
                 ProfileKind::Down | ProfileKind::Up => {
                     let half = usize::from(kind == ProfileKind::Up);
-                    let nk = n_half[half][k] as f64;
+                    let wk = w_half[half][k];
                     for &j in &cell_rows[half][k] {
-                        qo[sys.rows[j].ens] += 1.0 / nk;
+                        qo[sys.rows[j].ens] += sys.rows[j].w2 / wk;
                     }
                     sys.apply_m_inv(qo);
                     sys.axp(qo, &mut tmp);
@@ -241,11 +244,11 @@ impl HeadingResponse {
             let qm = &qm_rm[r.ens * kk..(r.ens + 1) * kk];
             let al = &mut alpha[e * kk..(e + 1) * kk];
             for ((x, l), qv) in al.iter_mut().zip(lam).zip(qm) {
-                *x += sys.w_bin2 * (l - qv) * u;
+                *x += r.w2 * (l - qv) * u;
             }
             let be = &mut beta[e * kk..(e + 1) * kk];
             for ((x, l), qv) in be.iter_mut().zip(lam).zip(qm) {
-                *x += sys.w_bin2 * (l - qv) * v;
+                *x += r.w2 * (l - qv) * v;
             }
         }
         for (o, &(kind, k)) in outs.iter().enumerate() {
@@ -255,10 +258,11 @@ impl HeadingResponse {
                 ProfileKind::Up => Some(1),
                 ProfileKind::Combined => None,
             } {
-                let od = 1.0 / n_half[half][k].max(1) as f64;
+                let wk = w_half[half][k];
                 for &j in &cell_rows[half][k] {
                     let (u, v) = measured(&sys.rows[j]);
                     let e = entry_of_row[j];
+                    let od = sys.rows[j].w2 / wk;
                     alpha[e * kk + o] += od * u;
                     beta[e * kk + o] += od * v;
                 }

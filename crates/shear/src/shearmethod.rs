@@ -2,7 +2,8 @@
 //!
 //! For every ensemble and head, the vertical shear between neighbouring kept
 //! bins, `(u_j+1 - u_j) / (z_j+1 - z_j)`, is assigned to the cell of its
-//! mid-depth; the cell means (cells without any: linear interpolation between
+//! mid-depth, weighted by the inverse of the sum of the two bins' variances
+//! (the inversion's row weights); the cell means (cells without any: linear interpolation between
 //! the nearest cells with shear) are integrated down from the top cell, which
 //! is exact for a shear constant within each cell. The relative profile
 //! `U_rel` is then referenced by one constant per component:
@@ -19,16 +20,7 @@
 //! cell-mean shears (a random walk), plus that of the referencing constant.
 
 use crate::cast::{Cast, Deltas};
-use crate::invert::{Data, InversionError, Profile, Referencing, System};
-
-#[derive(Clone, Copy, Default)]
-struct Acc {
-    n: usize,
-    su: f64,
-    sv: f64,
-    suu: f64,
-    svv: f64,
-}
+use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System};
 
 /// The shear-method profile on the inversion's cells.
 pub(crate) fn shear_profile(
@@ -58,12 +50,8 @@ pub(crate) fn shear_profile(
         let sv = (data.v[a + 1] - data.v[a]) / dzb;
         let zm = 0.5 * (z1 + z2);
         let k = ((zm / sys.dz_m).floor() as i64 - sys.k0).clamp(0, m as i64 - 1) as usize;
-        let c = &mut acc[k];
-        c.n += 1;
-        c.su += su;
-        c.sv += sv;
-        c.suu += su * su;
-        c.svv += sv * sv;
+        // The difference of two bins has the sum of their variances.
+        acc[k].add(1.0 / (1.0 / r1.w2 + 1.0 / r2.w2), su, sv);
     }
     let filled: Vec<usize> = (0..m).filter(|&k| acc[k].n > 0).collect();
     if filled.is_empty() {
@@ -72,14 +60,9 @@ pub(crate) fn shear_profile(
     // Cell means and their variances; interpolate the empty cells.
     let mut s = vec![(0.0, 0.0, 0.0, 0.0); m];
     for &k in &filled {
-        let a = acc[k];
-        let n = a.n as f64;
-        let (mu, mv) = (a.su / n, a.sv / n);
-        let (vu, vv) = if a.n >= 2 {
-            (
-                ((a.suu - n * mu * mu) / (n - 1.0)).max(0.0) / n,
-                ((a.svv - n * mv * mv) / (n - 1.0)).max(0.0) / n,
-            )
+        let ((mu, mv), (eu, ev)) = acc[k].mean();
+        let (vu, vv) = if acc[k].n >= 2 {
+            (eu * eu, ev * ev)
         } else {
             (mu * mu + mv * mv, mu * mu + mv * mv)
         };

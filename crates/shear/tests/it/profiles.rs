@@ -81,6 +81,45 @@ fn inversion_and_shear_recover_the_true_profile() {
     }
 }
 
+// Bins whose noise grows as their correlation falls (1.9 times the first
+// bin's at the last): weighting by correlation (the default) must give
+// smaller errors than uniform weights, for the inversion and the shear
+// method, summed over seeds (a single seed could go either way by chance;
+// for optimal weights the expected squared error is smaller).
+#[test]
+fn correlation_weights_reduce_the_error_of_decorrelating_bins() {
+    let (mut ew, mut eu, mut sw, mut su) = (0.0, 0.0, 0.0, 0.0);
+    for seed in 1..=6 {
+        let spec = Spec {
+            seed,
+            noise_m_s: 0.06,
+            decorrelating: true,
+            ..Spec::default()
+        };
+        let cast = synth::cast(&spec);
+        let d = Deltas::uniform(&cast, 0.0);
+        for (weighted, e, s) in [(true, &mut ew, &mut sw), (false, &mut eu, &mut su)] {
+            let cfg = InversionConfig {
+                weight_by_correlation: weighted,
+                ..InversionConfig::default()
+            };
+            let p = process_profiles(&cast, &EditConfig::default(), &cfg, &d).unwrap();
+            let c = &p.inversion.combined;
+            *e += rms_error(&c.depth_m, &c.u_m_s, &c.v_m_s, CELL_M).powi(2);
+            *s += rms_error(&p.shear.depth_m, &p.shear.u_m_s, &p.shear.v_m_s, CELL_M).powi(2);
+        }
+    }
+    eprintln!(
+        "inversion {:.4} vs {:.4}, shear {:.4} vs {:.4} m/s (RMS over seeds)",
+        (ew / 6.0).sqrt(),
+        (eu / 6.0).sqrt(),
+        (sw / 6.0).sqrt(),
+        (su / 6.0).sqrt()
+    );
+    assert!(ew < eu, "inversion: weighted {ew} vs uniform {eu}");
+    assert!(sw < su, "shear: weighted {sw} vs uniform {su}");
+}
+
 // Rotating every velocity by a known angle (a compass 15 degrees off) and
 // correcting with the opposite recovers the profile; leaving it uncorrected
 // visibly does not (15 degrees of a 0.3 m/s flow is 8 cm/s).

@@ -18,8 +18,14 @@ pub struct Spec {
     pub uplooker: bool,
     pub navigation: bool,
     pub bottom_track: bool,
-    /// Standard deviation of the bin noise, m/s.
+    /// Standard deviation of the bin noise, m/s (of every bin, or of the
+    /// nearest with `decorrelating`).
     pub noise_m_s: f64,
+    /// Correlation falling along the range, from 128 at the first bin by
+    /// 4 counts per bin (68 at the last), and the noise growing as
+    /// `128 / correlation` (a Doppler estimate's scatter grows as the echo
+    /// decorrelates); otherwise correlation 110 and uniform noise.
+    pub decorrelating: bool,
     /// True heading minus measured heading, degrees, as a function of the
     /// measured heading: the data are rotated by its opposite.
     pub compass_error: fn(f64) -> f64,
@@ -37,6 +43,7 @@ impl Default for Spec {
             navigation: true,
             bottom_track: true,
             noise_m_s: 0.03,
+            decorrelating: false,
             compass_error: |_| 0.0,
             reference_depths_m: Vec::new(),
         }
@@ -106,10 +113,17 @@ pub fn cast(spec: &Spec) -> Cast {
                     let z = if down { depth + range } else { depth - range };
                     let (ou, ov) = ocean(z);
                     let inside = z > 0.0 && z < spec.bottom_m;
-                    let (tu, tv) = (
-                        ou - pu + spec.noise_m_s * normal(rng),
-                        ov - pv + spec.noise_m_s * normal(rng),
-                    );
+                    let correlation = if spec.decorrelating {
+                        128 - 4 * j as u8
+                    } else {
+                        110
+                    };
+                    let noise = if spec.decorrelating {
+                        spec.noise_m_s * 128.0 / f64::from(correlation)
+                    } else {
+                        spec.noise_m_s
+                    };
+                    let (tu, tv) = (ou - pu + noise * normal(rng), ov - pv + noise * normal(rng));
                     let (mu, mv) = rotate(tu, tv, c, s);
                     Bin {
                         range_m: range,
@@ -118,7 +132,7 @@ pub fn cast(spec: &Spec) -> Cast {
                         v_m_s: if inside { mv } else { f64::NAN },
                         w_m_s: 0.0,
                         err_m_s: 0.02 * normal(rng),
-                        correlation: 110,
+                        correlation,
                         percent_good: 100,
                     }
                 })
