@@ -90,6 +90,14 @@ pub struct InversionConfig {
     /// Smallest accepted reciprocal 1-norm condition number of the reduced
     /// system. Default 1e-12.
     pub min_rcond: f64,
+    /// The shear method's smallest number of shear estimates for a cell's
+    /// mean shear, as a fraction of the median number over the cells with
+    /// any; a cell with fewer is treated as empty. Default 0.25: a layer
+    /// that every ensemble loses (previous-ping interference) leaves a few
+    /// shears at its edges, whose noise, integrated, offsets the whole
+    /// profile below (`big` cruise: 0.57 m/s from one shear on each side of
+    /// a 100 m gap).
+    pub shear_min_fraction: f64,
 }
 
 impl Default for InversionConfig {
@@ -102,6 +110,7 @@ impl Default for InversionConfig {
             barotropic_sigma_m: 20.0,
             smoothness_sigma_m_s: 0.1,
             min_rcond: 1e-12,
+            shear_min_fraction: 0.25,
         }
     }
 }
@@ -343,6 +352,7 @@ pub(crate) struct System {
     pub min_pivot: f64,
     pub w_s2: f64,
     pub w_rel2: f64,
+    pub shear_min_fraction: f64,
 }
 
 fn positive(key: &'static str, value: f64) -> Result<(), InversionError> {
@@ -619,6 +629,7 @@ impl System {
             min_pivot,
             w_s2,
             w_rel2,
+            shear_min_fraction: cfg.shear_min_fraction,
         })
     }
 

@@ -3,9 +3,12 @@
 //! For every ensemble and head, the vertical shear between neighbouring kept
 //! bins, `(u_j+1 - u_j) / (z_j+1 - z_j)`, is assigned to the cell of its
 //! mid-depth, weighted by the inverse of the sum of the two bins' variances
-//! (the inversion's row weights); the cell means (cells without any: linear interpolation between
-//! the nearest cells with shear) are integrated down from the top cell, which
-//! is exact for a shear constant within each cell. The relative profile
+//! (the inversion's row weights); the cell means are integrated down from
+//! the top cell, which is exact for a shear constant within each cell. A
+//! cell with fewer shears than `shear_min_fraction` of the median count is
+//! a gap: zero shear, the velocity carried across (the inversion, which
+//! ties the bins of each ensemble to one package velocity, bridges gaps
+//! better). The relative profile
 //! `U_rel` is then referenced by one constant per component:
 //!
 //! - with navigation, the barotropic constraint: the package velocity of
@@ -53,7 +56,12 @@ pub(crate) fn shear_profile(
         // The difference of two bins has the sum of their variances.
         acc[k].add(1.0 / (1.0 / r1.w2 + 1.0 / r2.w2), su, sv);
     }
-    let filled: Vec<usize> = (0..m).filter(|&k| acc[k].n > 0).collect();
+    let mut counts: Vec<usize> = acc.iter().map(|a| a.n).filter(|&n| n > 0).collect();
+    counts.sort_unstable();
+    let median = counts.get(counts.len() / 2).copied().unwrap_or(0) as f64;
+    let min_n = ((sys.shear_min_fraction * median).ceil() as usize).max(1);
+    let enough = |k: usize| acc[k].n >= min_n;
+    let filled: Vec<usize> = (0..m).filter(|&k| enough(k)).collect();
     if filled.is_empty() {
         return Err(InversionError::NoData);
     }
@@ -69,27 +77,22 @@ pub(crate) fn shear_profile(
         s[k] = (mu, mv, vu, vv);
     }
     for k in 0..m {
-        if acc[k].n > 0 {
+        if enough(k) {
             continue;
         }
         let hi = filled.partition_point(|&f| f < k);
-        let below = hi.checked_sub(1).and_then(|b| filled.get(b)).copied();
+        // No shear across a gap: the velocity is carried over unchanged, with
+        // the larger variance of the cells on either side. Interpolating
+        // the neighbours' mean shears instead spreads their noise and the
+        // ocean's fine structure over the whole gap (`big` cruise, a
+        // 0.003 1/s cell mean next to a 128 m gap: a 0.4 m/s step; worst
+        // cast 0.16 m/s interpolating, 0.095 with the mean of three cells
+        // each side, 0.044 carrying the velocity).
+        let below = filled[..hi].last().copied();
         let above = filled.get(hi).copied();
-        s[k] = match (below, above) {
-            (Some(b), Some(a)) => {
-                let f = (k - b) as f64 / (a - b) as f64;
-                let (sb, sa) = (s[b], s[a]);
-                (
-                    sb.0 + f * (sa.0 - sb.0),
-                    sb.1 + f * (sa.1 - sb.1),
-                    sb.2.max(sa.2),
-                    sb.3.max(sa.3),
-                )
-            }
-            (Some(b), None) => s[b],
-            (None, Some(a)) => s[a],
-            (None, None) => (0.0, 0.0, 0.0, 0.0),
-        };
+        let var_of = |c: Option<usize>| c.map_or((0.0, 0.0), |c| (s[c].2, s[c].3));
+        let (vb, va) = (var_of(below), var_of(above));
+        s[k] = (0.0, 0.0, vb.0.max(va.0), vb.1.max(va.1));
     }
     // Integrate: U at the centre of cell k.
     let dz = sys.dz_m;
@@ -172,7 +175,7 @@ pub(crate) fn shear_profile(
     let (cvu, cvv) = (mean_var(|x| x.0), mean_var(|x| x.1));
     let mut p = Profile::default();
     for k in 0..m {
-        if acc[k].n == 0 && (k == 0 || k + 1 == m) {
+        if !enough(k) && (k == 0 || k + 1 == m) {
             continue;
         }
         p.depth_m.push(sys.cell_depth_m(k));

@@ -81,6 +81,32 @@ fn inversion_and_shear_recover_the_true_profile() {
     }
 }
 
+// A 60 m layer without any bin (previous-ping interference edited out),
+// centred where the ocean's shear is weakest (500 m, a crest of its 400 m
+// wave: the true velocity changes by about 1 cm/s across the layer), in a
+// cast with noisy bins. The cells at the layer's edges hold only a few
+// noisy shears; they must not step the whole profile below (as they did
+// on the `big` cruise, by 0.57 m/s): the shear method stays within its
+// 3 cm/s bar and the inversion within 2 cm/s.
+#[test]
+fn a_gap_in_the_bins_does_not_step_the_shear_profile() {
+    for seed in 1..=3 {
+        let spec = Spec {
+            seed,
+            noise_m_s: 0.06,
+            gap_m: Some((470.0, 530.0)),
+            ..Spec::default()
+        };
+        let (p, _) = run(&spec, |c| Deltas::uniform(c, 0.0));
+        let s = rms_error(&p.shear.depth_m, &p.shear.u_m_s, &p.shear.v_m_s, CELL_M);
+        let c = &p.inversion.combined;
+        let e = rms_error(&c.depth_m, &c.u_m_s, &c.v_m_s, CELL_M);
+        eprintln!("seed {seed}: shear rms {s:.4}, inversion rms {e:.4} m/s");
+        assert!(s < 0.03, "seed {seed}: shear rms {s}");
+        assert!(e < 0.02, "seed {seed}: inversion rms {e}");
+    }
+}
+
 // Bins whose noise grows as their correlation falls (1.9 times the first
 // bin's at the last): weighting by correlation (the default) must give
 // smaller errors than uniform weights, for the inversion and the shear

@@ -26,6 +26,9 @@ pub struct Spec {
     /// `128 / correlation` (a Doppler estimate's scatter grows as the echo
     /// decorrelates); otherwise correlation 110 and uniform noise.
     pub decorrelating: bool,
+    /// A depth band (metres) where no bin has a velocity, as a layer of
+    /// previous-ping interference removed by editing.
+    pub gap_m: Option<(f64, f64)>,
     /// True heading minus measured heading, degrees, as a function of the
     /// measured heading: the data are rotated by its opposite.
     pub compass_error: fn(f64) -> f64,
@@ -44,6 +47,7 @@ impl Default for Spec {
             bottom_track: true,
             noise_m_s: 0.03,
             decorrelating: false,
+            gap_m: None,
             compass_error: |_| 0.0,
             reference_depths_m: Vec::new(),
         }
@@ -112,7 +116,9 @@ pub fn cast(spec: &Spec) -> Cast {
                     let range = CELL_M * (j as f64 + 1.5);
                     let z = if down { depth + range } else { depth - range };
                     let (ou, ov) = ocean(z);
-                    let inside = z > 0.0 && z < spec.bottom_m;
+                    let inside = z > 0.0
+                        && z < spec.bottom_m
+                        && spec.gap_m.is_none_or(|(top, bottom)| z < top || z > bottom);
                     let correlation = if spec.decorrelating {
                         128 - 4 * j as u8
                     } else {
