@@ -15,8 +15,10 @@ pub const MAX_R: f64 = 0.95;
 /// Polar scan of the per-cast exact fit (r steps, alpha steps): coarse, as
 /// the start from the cast's sinusoid result is usually close.
 const EXACT_SCAN: (usize, usize) = (8, 12);
-/// Polar scan of the group field fit: 0.04 in r (as `S / H_min`), 10 degrees.
-const FIELD_SCAN: (usize, usize) = (24, 36);
+/// Polar scan of the group field fit: about 0.08 in r (as `S / H_min`),
+/// 15 degrees (finer scans found the same minimum on north-atlantic group
+/// B and cost the `big` cruise's field fit 13 s instead of 5).
+const FIELD_SCAN: (usize, usize) = (12, 24);
 
 /// The heading-correction series of the exact 2-D model, `None` when `r` is
 /// out of range or the series does not converge within the response's harmonics.
