@@ -5,7 +5,7 @@ use ladcp_sadcp::{CastSadcp, Metrics};
 use ladcp_shear::CastResult;
 
 use crate::config::Cruise;
-use crate::pipeline::{Applied, CastOutcome, HeadingFit, compare};
+use crate::pipeline::{Applied, CastOutcome, Comparisons, HeadingFit, group_of};
 use crate::products::{
     Attitude, CastProduct, Comparison, CruiseProduct, DiffStats, ErrorField, HeadingResult,
     Profile, Profiles, SadcpWindow, Table2Row, Track,
@@ -129,7 +129,7 @@ pub fn cast_product(cruise: &Cruise, r: &CastResult, sadcp: Option<&CastSadcp>) 
         track: track(r),
         attitude: attitude(r),
         error_field: None,
-        before: sadcp.and_then(|w| compare(r, w, cruise)).map(comparison),
+        before: None,
         after: None,
     }
 }
@@ -146,35 +146,30 @@ fn stats(st: ladcp_sadcp::CruiseStats) -> DiffStats {
 }
 
 /// The cruise product: casts processed without correction (`before`) and,
-/// when a heading fit ran, reprocessed with it (`after`).
+/// when a heading fit ran, reprocessed with it (`after`, with the fit and
+/// its [`Comparisons`]).
 pub fn cruise_product(
     cruise: &Cruise,
     before: &[CastOutcome],
-    after: Option<(&[CastOutcome], &HeadingFit)>,
+    after: Option<(&[CastOutcome], &HeadingFit, &Comparisons)>,
 ) -> CruiseProduct {
     let mut casts = Vec::new();
     let mut heading = Vec::new();
-    let mut pooled: Vec<(String, Metrics, Metrics)> = Vec::new();
     for (k, o) in before.iter().enumerate() {
         let Ok(r0) = &o.result else { continue };
-        let sadcp = after.and_then(|(_, f)| f.windows[k].as_ref().ok());
+        let sadcp = after.and_then(|(_, f, _)| f.windows[k].as_ref().ok());
         let final_result = after
-            .and_then(|(a, _)| a[k].result.as_ref().ok())
+            .and_then(|(a, _, _)| a[k].result.as_ref().ok())
             .unwrap_or(r0);
         let mut p = cast_product(cruise, final_result, sadcp);
         p.id = o.config.id.clone();
-        p.before = sadcp.and_then(|w| compare(r0, w, cruise)).map(comparison);
-        if let Some((a, fit)) = after {
+        if let Some((_, fit, cmp)) = after {
+            let (mb, ma) = cmp.casts[k];
+            p.before = mb.map(comparison);
+            p.after = ma.map(comparison);
             let j = fit.cast_index.iter().position(|&c| c == k);
             let res = j.map(|j| &fit.search[j]);
             let applied: Option<Applied> = fit.applied[k];
-            let ma = a[k]
-                .result
-                .as_ref()
-                .ok()
-                .zip(sadcp)
-                .and_then(|(r, w)| compare(r, w, cruise));
-            p.after = ma.map(comparison);
             if let (Some(res), Some((raw, sm))) = (
                 res,
                 res.and_then(|r| r.raw.as_ref().zip(r.smoothed.as_ref())),
@@ -196,11 +191,7 @@ pub fn cruise_product(
                     a_deg: app.a_deg,
                     b_deg: app.b_deg,
                 };
-                let group = o.config.group.clone().unwrap_or_else(|| "default".into());
-                let mb = sadcp.and_then(|w| compare(r0, w, cruise));
-                if let (Some(mb), Some(ma)) = (mb, ma) {
-                    pooled.push((group.clone(), mb, ma));
-                }
+                let group = group_of(o);
                 let dip = dip_pole_distance_km(
                     GeoPoint {
                         lat_deg: r0.summary.lat_deg,
@@ -227,33 +218,18 @@ pub fn cruise_product(
         }
         casts.push(p);
     }
-    let mut groups: Vec<String> = Vec::new();
-    for (g, _, _) in &pooled {
-        if !groups.contains(g) {
-            groups.push(g.clone());
-        }
-    }
-    if groups.len() > 1 {
-        groups.push("all".into());
-    }
-    let table2 = groups
-        .into_iter()
-        .map(|g| {
-            let pick = |after: bool| {
-                stats(ladcp_sadcp::CruiseStats::pool(
-                    pooled
-                        .iter()
-                        .filter(|(pg, _, _)| g == "all" || *pg == g)
-                        .map(|(_, b, a)| if after { a } else { b }),
-                ))
-            };
-            Table2Row {
-                before: pick(false),
-                after: pick(true),
-                group: g,
-            }
+    let table2 = after
+        .map(|(_, _, cmp)| {
+            cmp.table2
+                .iter()
+                .map(|(g, b, a)| Table2Row {
+                    group: g.clone(),
+                    before: stats(*b),
+                    after: stats(*a),
+                })
+                .collect()
         })
-        .collect();
+        .unwrap_or_default();
     CruiseProduct {
         name: cruise.name.clone(),
         casts,

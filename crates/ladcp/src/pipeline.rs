@@ -757,42 +757,94 @@ pub fn compare(r: &CastResult, w: &CastSadcp, cruise: &Cruise) -> Option<Metrics
     .ok()
 }
 
-/// `heading.csv` rows, `fields/`, and the Table 2 statistics, written under `out`.
-pub fn write_heading(
-    out: &Path,
+/// The compass group of a cast (`default` when the configuration has none).
+pub fn group_of(o: &CastOutcome) -> String {
+    o.config.group.clone().unwrap_or_else(|| "default".into())
+}
+
+/// The SADCP comparisons of a heading fit, computed once for `heading.csv`,
+/// Table 2 and the products.
+pub struct Comparisons {
+    /// Per cast (indexed as the cruise's casts): LADCP - SADCP before and
+    /// after the correction; `None` without windows or a result.
+    pub casts: Vec<(Option<Metrics>, Option<Metrics>)>,
+    /// Table 2, `(group, before, after)`: SADCP - LADCP pooled over the
+    /// casts given a correction and compared both before and after, per
+    /// group in cruise order, then `all` when there are several groups.
+    pub table2: Vec<(String, CruiseStats, CruiseStats)>,
+}
+
+/// Compare every cast with its SADCP windows before (`before`) and after
+/// (`after`) the correction of `fit`, and pool Table 2.
+pub fn comparisons(
     cruise: &Cruise,
     before: &[CastOutcome],
     after: &[CastOutcome],
     fit: &HeadingFit,
+) -> Comparisons {
+    let metrics = |o: &CastOutcome, k: usize| {
+        let w = fit.windows.get(k)?.as_ref().ok()?;
+        compare(o.result.as_ref().ok()?, w, cruise)
+    };
+    let casts: Vec<(Option<Metrics>, Option<Metrics>)> = before
+        .iter()
+        .zip(after)
+        .enumerate()
+        .map(|(k, (b, a))| (metrics(b, k), metrics(a, k)))
+        .collect();
+    let mut groups: Vec<String> = Vec::new();
+    let mut pooled: Vec<(String, Metrics, Metrics)> = Vec::new();
+    for (k, o) in before.iter().enumerate() {
+        if let (Some(Some(_)), (Some(b), Some(a))) = (fit.applied.get(k), casts[k]) {
+            let g = group_of(o);
+            if !groups.contains(&g) {
+                groups.push(g.clone());
+            }
+            pooled.push((g, b, a));
+        }
+    }
+    if groups.len() > 1 {
+        groups.push("all".into());
+    }
+    let table2 = groups
+        .into_iter()
+        .map(|g| {
+            let pool = |after: bool| {
+                CruiseStats::pool(
+                    pooled
+                        .iter()
+                        .filter(|(pg, _, _)| g == "all" || *pg == g)
+                        .map(|(_, b, a)| if after { a } else { b }),
+                )
+            };
+            let (b, a) = (pool(false), pool(true));
+            (g, b, a)
+        })
+        .collect();
+    Comparisons { casts, table2 }
+}
+
+/// `heading.csv` rows, `fields/`, and the Table 2 statistics, written under `out`.
+pub fn write_heading(
+    out: &Path,
+    before: &[CastOutcome],
+    fit: &HeadingFit,
+    cmp: &Comparisons,
 ) -> Result<String> {
     std::fs::create_dir_all(out.join("fields"))?;
     let mut csv = String::from(
         "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags\n",
     );
-    let mut groups: Vec<String> = Vec::new();
-    let mut pooled: Vec<(String, Metrics, Metrics)> = Vec::new();
     for (k, o) in before.iter().enumerate() {
         let Some(app) = fit.applied[k] else { continue };
         let s = Sinusoid {
             a_deg: app.a_deg,
             b_deg: app.b_deg,
         };
-        let w = fit.windows[k].as_ref().ok();
-        let mb = o
-            .result
-            .as_ref()
-            .ok()
-            .zip(w)
-            .and_then(|(r, w)| compare(r, w, cruise));
-        let ma = after[k]
-            .result
-            .as_ref()
-            .ok()
-            .zip(w)
-            .and_then(|(r, w)| compare(r, w, cruise));
+        let (mb, ma) = cmp.casts[k];
         let j = fit.cast_index.iter().position(|&c| c == k);
         let res = j.map(|j| &fit.search[j]);
-        let group = o.config.group.clone().unwrap_or_else(|| "default".into());
+        let group = group_of(o);
         let flags: Vec<String> = res
             .map(|r| r.flags.iter().map(|f| format!("{f:?}")).collect())
             .unwrap_or_default();
@@ -816,12 +868,6 @@ pub fn write_heading(
             opt(sb),
             flags.join(";"),
         );
-        if let (Some(mb), Some(ma)) = (mb, ma) {
-            if !groups.contains(&group) {
-                groups.push(group.clone());
-            }
-            pooled.push((group, mb, ma));
-        }
         if let Some(r) = res {
             for (name, f) in [("raw", &r.raw), ("smoothed", &r.smoothed)] {
                 if let Some(f) = f {
@@ -853,20 +899,8 @@ pub fn write_heading(
     let mut text = String::from(
         "group      when    casts  cells  mean u   mean v   mean |d|  rms u    rms v   (m/s, SADCP - LADCP)\n",
     );
-    let mut names = groups.clone();
-    if groups.len() > 1 {
-        names.push("all".into());
-    }
-    for g in &names {
-        let sel = |after: bool| {
-            CruiseStats::pool(
-                pooled
-                    .iter()
-                    .filter(|(pg, _, _)| g == "all" || pg == g)
-                    .map(|(_, b, a)| if after { a } else { b }),
-            )
-        };
-        for (when, st) in [("before", sel(false)), ("after", sel(true))] {
+    for (g, b, a) in &cmp.table2 {
+        for (when, st) in [("before", b), ("after", a)] {
             let _ = writeln!(
                 table,
                 "{},{when},{},{},{},{},{},{},{}",

@@ -9,9 +9,9 @@ use crate::atomic::{prepare_output_dir, write_bytes_atomic};
 use crate::config::{Cruise, HeadingModel};
 use crate::convert::cruise_product;
 use crate::pipeline::{
-    CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, corrections, fit_headings,
-    process_all, process_uncorrected, read_all, read_cruise_inputs, write_cast_tables,
-    write_heading, write_inputs_log,
+    CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, corrections,
+    fit_headings, process_all, process_uncorrected, read_all, read_cruise_inputs,
+    write_cast_tables, write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, netcdf, plot, report};
@@ -189,8 +189,9 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let (fit, after) = run.fit_and_correct(verbosity)?;
     write_inputs_log(out, &run.cruise, &run.inputs)?;
     write_cast_tables(out, &run.cruise, &after)?;
-    let table = write_heading(out, &run.cruise, &run.before, &after, &fit)?;
-    let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit)));
+    let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
+    let table = write_heading(out, &run.before, &fit, &cmp)?;
+    let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
     write_products(out, &run.cruise, &product)?;
     report::write_report(&out.join("report"), &product)?;
     let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
@@ -224,7 +225,8 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let run = Run::start(cruise, verbosity, for_fit)?;
     let product = if run.inputs.sadcp.is_some() {
         let (fit, after) = run.fit_and_correct(verbosity)?;
-        cruise_product(&run.cruise, &run.before, Some((&after, &fit)))
+        let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
+        cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)))
     } else {
         cruise_product(&run.cruise, &run.before, None)
     };

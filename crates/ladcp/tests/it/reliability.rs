@@ -497,6 +497,11 @@ fn assert_complete(dir: &Path, temporaries_allowed: bool) -> usize {
                         }
                     }
                 }
+                Some("log") if p.ends_with("logs/inputs.log") => assert!(
+                    bytes.starts_with(b"cruise ") && bytes.ends_with(b" input defects\n"),
+                    "{}",
+                    p.display()
+                ),
                 Some("log") => assert!(bytes.starts_with(b"cast "), "{}", p.display()),
                 Some("nc") => {
                     let mut r = netcdf3::FileReader::open(&p).unwrap();
