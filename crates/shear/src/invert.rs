@@ -84,8 +84,15 @@ pub struct InversionConfig {
     /// start and end). Default 20.
     pub barotropic_sigma_m: f64,
     /// Standard error of the second difference of the profile between
-    /// neighbouring cells, m/s. Default 0.1: negligible where there are
-    /// data, it bridges cells without any.
+    /// neighbouring cells, m/s. Default 0.02. Where a layer has no bins
+    /// (previous-ping interference), these rows alone fill it, with the
+    /// minimum-curvature curve through its edges. With 0.1 a sparsely
+    /// sampled edge cell set a slope that the fill carried on (`big`
+    /// cruise: 17 cm/s off in a 96 m gap, worst cast 2.87 cm/s RMS; 2.11
+    /// with 0.02). 0.02 holds such cells to their neighbours. Against the
+    /// hundreds of bins of a sampled cell it is still negligible:
+    /// north-atlantic noise-free goes from 0.73 to 0.75 cm/s worst. With
+    /// noise it goes from 1.93 to 1.34; 0.01 over-smooths (`big` 2.22).
     pub smoothness_sigma_m_s: f64,
     /// Smallest accepted reciprocal 1-norm condition number of the reduced
     /// system. Default 1e-12.
@@ -108,7 +115,7 @@ impl Default for InversionConfig {
             weight_by_correlation: true,
             bottom_track_sigma_m_s: 0.02,
             barotropic_sigma_m: 20.0,
-            smoothness_sigma_m_s: 0.1,
+            smoothness_sigma_m_s: 0.02,
             min_rcond: 1e-12,
             shear_min_fraction: 0.25,
         }
