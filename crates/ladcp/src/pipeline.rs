@@ -57,8 +57,9 @@ pub struct CruiseInputs {
     /// Shipboard ADCP, when configured.
     pub sadcp: Option<SadcpData>,
     /// Lines describing recoverable defects of the navigation and SADCP
-    /// files (records skipped, with file and line), and the navigation
-    /// fixes left out as outside the casts' time spans.
+    /// files (records skipped, with file and line). The fixes left out as
+    /// outside the casts' time spans are counted in the navigation
+    /// ([`NavSeries::outside_window`]).
     pub defects: Vec<String>,
 }
 
@@ -156,8 +157,8 @@ fn nav_spans(cruise: &Cruise) -> Option<Vec<(UtcTime, UtcTime)>> {
 
 /// Read the cruise-level files, streaming: navigation only within the
 /// casts' time spans (see `nav_spans`; all of it when none is known). Their
-/// recoverable defects go to [`CruiseInputs::defects`] and, counted, to
-/// standard error.
+/// recoverable defects go to [`CruiseInputs::defects`] (the commands write
+/// them to `logs/inputs.log` and count them on standard error).
 pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
     let mut defects = Vec::new();
     let nav = cruise
@@ -174,18 +175,6 @@ pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
             for d in &nav.diagnostics {
                 defects.push(format!("{name}: {d}"));
             }
-            if let Some(first) = nav.diagnostics.first() {
-                eprintln!(
-                    "warning: {name}: {} records not used (first: {first})",
-                    nav.diagnostics.len()
-                );
-            }
-            if nav.outside_window > 0 {
-                defects.push(format!(
-                    "{name}: {} fixes outside the casts' time spans not kept",
-                    nav.outside_window
-                ));
-            }
             Ok(nav)
         })
         .transpose()?;
@@ -197,13 +186,6 @@ pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
             let rows = &data.diagnostics.damaged_rows;
             for d in rows {
                 defects.push(format!("{}: {d}", p.display()));
-            }
-            if let Some(first) = rows.first() {
-                eprintln!(
-                    "warning: {}: {} damaged rows skipped (first: {first})",
-                    p.display(),
-                    rows.len()
-                );
             }
             Ok(data)
         })
@@ -498,6 +480,14 @@ pub fn write_inputs_log(out: &Path, cruise: &Cruise, inputs: &CruiseInputs) -> R
             .map_or("none".into(), |p| p.display().to_string())
     };
     let _ = writeln!(log, "navigation {}", path(&cruise.nav));
+    if let Some(nav) = &inputs.nav {
+        let _ = writeln!(
+            log,
+            "navigation: {} fixes kept, {} outside the casts' time spans not kept",
+            nav.time.len(),
+            nav.outside_window
+        );
+    }
     let _ = writeln!(log, "sadcp {}", path(&cruise.sadcp));
     for d in &inputs.defects {
         let _ = writeln!(log, "input defect: {d}");

@@ -133,6 +133,12 @@ impl Run {
     /// Read and process without heading correction ([`process_uncorrected`]).
     fn start(cruise: Cruise, verbosity: Verbosity, for_fit: bool) -> Result<Self> {
         let inputs = read_cruise_inputs(&cruise)?;
+        if let (false, Some(first)) = (verbosity == Verbosity::Quiet, inputs.defects.first()) {
+            eprintln!(
+                "warning: {} input defects, all in logs/inputs.log (first: {first})",
+                inputs.defects.len()
+            );
+        }
         let files = read_all(&cruise);
         let before = process_uncorrected(&cruise, &inputs, &files, for_fit, verbosity);
         Ok(Run {

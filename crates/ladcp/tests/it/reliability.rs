@@ -391,6 +391,7 @@ fn a_damaged_sadcp_csv_row_is_skipped_and_named() {
             .any(|l| l.starts_with("input defect: ") && l.contains("line 100")),
         "{log}"
     );
+    assert!(log.ends_with("1 input defects\n"), "{log}");
 }
 
 // ---- cruise.toml ----
