@@ -99,30 +99,24 @@ fn fit_planar(
         let a = a.to_radians();
         [r * a.cos(), r * a.sin()]
     };
-    let mut points: Vec<(f64, [f64; 2])> = Vec::new();
-    let mut try_point = |x: [f64; 2], f: &mut dyn FnMut(f64, f64) -> f64| {
+    let mut g = |x: [f64; 2]| {
         let (r, a) = polar(x);
-        points.push((f(r, a), x));
+        f(r, a)
     };
-    for &start in starts {
-        try_point(cartesian(start), &mut f);
-    }
-    for i in 0..scan_r {
+    let scan = (0..scan_r).flat_map(|i| {
         let r = MAX_R * (i as f64 + 0.5) / scan_r as f64;
-        for k in 0..scan_alpha {
-            try_point(cartesian((r, 360.0 * k as f64 / scan_alpha as f64)), &mut f);
-        }
+        (0..scan_alpha).map(move |k| (r, 360.0 * k as f64 / scan_alpha as f64))
+    });
+    let mut points: Vec<(f64, [f64; 2])> = Vec::new();
+    for p in starts.iter().copied().chain(scan) {
+        let x = cartesian(p);
+        points.push((g(x), x));
     }
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
-    points.dedup_by(|a, b| a.1 == b.1);
     let mut best = (f64::INFINITY, [0.0, 0.0]);
     for &(_, x0) in points.iter().take(3) {
-        let x = nelder_mead(x0, 0.02, 1e-9, 400, |x| {
-            let (r, a) = polar(x);
-            f(r, a)
-        });
-        let (r, a) = polar(x);
-        let v = f(r, a);
+        let x = nelder_mead(x0, 0.02, 1e-9, 400, &mut g);
+        let v = g(x);
         if v < best.0 {
             best = (v, x);
         }

@@ -200,17 +200,19 @@ pub struct Field {
 
 impl Field {
     fn argmin(&self) -> (usize, usize, f64) {
-        let n = self.axis_deg.len();
-        let (k, v) =
-            self.values
-                .iter()
-                .enumerate()
-                .fold(
-                    (0, f64::INFINITY),
-                    |(bk, bv), (k, &v)| if v < bv { (k, v) } else { (bk, bv) },
-                );
-        (k / n, k % n, v)
+        grid_argmin(&self.values, self.axis_deg.len())
     }
+}
+
+/// Row, column and value of the smallest (non-NaN) value of a row-major
+/// `n`-column grid.
+fn grid_argmin(values: &[f64], n: usize) -> (usize, usize, f64) {
+    let (k, v) =
+        values.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |(bk, bv), (k, &v)| if v < bv { (k, v) } else { (bk, bv) },
+        );
+    (k / n, k % n, v)
 }
 
 /// The search result for one cast.
@@ -464,7 +466,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             let jack = jackknife(
                 win,
                 &raw,
-                &axis,
+                &sm,
                 |skip, a, b, buf| {
                     win.iter()
                         .filter(|&&k| k != skip)
@@ -498,8 +500,8 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
 }
 
 /// Leave-one-cast-out (jackknife) standard errors of the smoothed minimum
-/// of window `win`: for each cast left out, the grid
-/// minimum of the mean of the other casts' raw fields, refined with
+/// of window `win`, whose running mean is `smoothed`: for each cast left
+/// out, the grid minimum of the mean of the other casts' raw fields, refined with
 /// Nelder-Mead on `cost(skip, a, b)`; then `sqrt((m - 1) / m sum (x_i - mean)^2)`
 /// per component. `None` for windows of fewer than 3 casts.
 ///
@@ -514,7 +516,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
 fn jackknife(
     win: &[usize],
     raw: &[Option<Field>],
-    axis: &[f64],
+    smoothed: &Field,
     mut cost: impl FnMut(usize, f64, f64, &mut Scratch) -> f64,
     cfg: &SearchConfig,
     buf: &mut Scratch,
@@ -524,19 +526,16 @@ fn jackknife(
         return None;
     }
     let (lo, hi) = (cfg.min_deg, cfg.max_deg);
+    let axis = &smoothed.axis_deg;
     let mut minima = Vec::with_capacity(m);
+    let mut values = vec![0.0; smoothed.values.len()];
     for &skip in win {
-        let mut values = vec![0.0; axis.len() * axis.len()];
-        for &k in win.iter().filter(|&&k| k != skip) {
-            for (v, x) in values.iter_mut().zip(&raw[k].as_ref()?.values) {
-                *v += x;
-            }
+        // The others' sum: the window's sum less the cast left out.
+        let left_out = &raw[skip].as_ref()?.values;
+        for ((v, s), x) in values.iter_mut().zip(&smoothed.values).zip(left_out) {
+            *v = m as f64 * s - x;
         }
-        let field = Field {
-            axis_deg: axis.to_vec(),
-            values,
-        };
-        let (ia, ib, _) = field.argmin();
+        let (ia, ib, _) = grid_argmin(&values, axis.len());
         let start = [axis[ia], axis[ib]];
         let x = if cfg.refine {
             nelder_mead(start, cfg.step_deg, 1e-6, 200, |x| {
