@@ -661,6 +661,24 @@ impl std::io::Read for Repeat<'_> {
     }
 }
 
+/// Run the test `name` again alone in a child process (with
+/// `LADCP_STREAM_CHILD` set, and `env`), so that the peak memory it reports
+/// is its own, and return the numbers on the line it prints after `tag`.
+fn child_figures(name: &str, tag: &str, env: &[(&str, String)]) -> Vec<f64> {
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args([name, "--exact", "--nocapture"])
+        .env("LADCP_STREAM_CHILD", "1")
+        .envs(env.iter().map(|(k, v)| (k, v)))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix(tag))
+        .unwrap_or_else(|| panic!("child said: {text}"));
+    line.split(' ').map(|x| x.parse().unwrap()).collect()
+}
+
 /// The streaming decoder on 200 MB of repeated real ensembles: its peak
 /// resident memory after 200 MB exceeds that after 20 MB by less than
 /// 4 MB (allocator slack; keeping the 180 MB of ensembles, or any buffer
@@ -692,22 +710,12 @@ fn streaming_decoder_memory_does_not_grow_with_length() {
         println!("STREAM {at_20} {} {bytes} {defects}", vm_hwm_kb());
         return;
     }
-    let out = Command::new(std::env::current_exe().unwrap())
-        .args([
-            "reliability::streaming_decoder_memory_does_not_grow_with_length",
-            "--exact",
-            "--nocapture",
-        ])
-        .env("LADCP_STREAM_CHILD", "1")
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .find_map(|l| l.strip_prefix("STREAM "))
-        .unwrap_or_else(|| panic!("child said: {text}"));
-    let v: Vec<u64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
-    let (at_20, at_200, bytes, defects) = (v[0], v[1], v[2], v[3]);
+    let v = child_figures(
+        "reliability::streaming_decoder_memory_does_not_grow_with_length",
+        "STREAM ",
+        &[],
+    );
+    let (at_20, at_200, bytes, defects) = (v[0] as u64, v[1] as u64, v[2] as u64, v[3] as u64);
     eprintln!("stream: VmHWM {at_20} kB at 20 MB, {at_200} kB at {bytes} B, {defects} defects");
     assert!(bytes > 190_000_000, "{bytes}");
     // The stream ends inside a record: at most that one truncation.
@@ -816,22 +824,11 @@ fn streaming_navigation_memory_does_not_grow_with_length() {
         );
         return;
     }
-    let out = Command::new(std::env::current_exe().unwrap())
-        .args([
-            "reliability::streaming_navigation_memory_does_not_grow_with_length",
-            "--exact",
-            "--nocapture",
-        ])
-        .env("LADCP_STREAM_CHILD", "1")
-        .env("LADCP_NAV_STREAM_BYTES", bytes.to_string())
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
-        .lines()
-        .find_map(|l| l.strip_prefix("NAVSTREAM "))
-        .unwrap_or_else(|| panic!("child said: {text}"));
-    let v: Vec<f64> = line.split(' ').map(|x| x.parse().unwrap()).collect();
+    let v = child_figures(
+        "reliability::streaming_navigation_memory_does_not_grow_with_length",
+        "NAVSTREAM ",
+        &[("LADCP_NAV_STREAM_BYTES", bytes.to_string())],
+    );
     let (at_20, at_end, out_bytes, sentences, kept, outside) = (
         v[0] as u64,
         v[1] as u64,
