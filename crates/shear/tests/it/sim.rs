@@ -56,6 +56,18 @@ fn rms_vs_truth(p: &Profile, t: &Truth) -> f64 {
     (ss / (2 * n) as f64).sqrt()
 }
 
+/// Every file of a simulated cruise, by its path, in memory.
+fn files_of(cruise: &ladcp_sim::Cruise) -> BTreeMap<String, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    cruise
+        .write_files(&mut |name, bytes| {
+            files.insert(name.to_string(), bytes.to_vec());
+            Ok(())
+        })
+        .expect("files");
+    files
+}
+
 // The bars on synthetic casts with true headings: inverse profile
 // within 2 cm/s RMS of the true profile, shear method within 3 cm/s, clock
 // offset within one ensemble (1.3 s); the same casts with the compass error
@@ -64,13 +76,7 @@ fn rms_vs_truth(p: &Profile, t: &Truth) -> f64 {
 fn simulated_casts_recover_the_truth() {
     let mut cruise = ladcp_sim::Cruise::build(ladcp_sim::Scenario::Example, 1).expect("cruise");
     cruise.casts.truncate(2);
-    let mut files = BTreeMap::new();
-    cruise
-        .write_files(&mut |name, bytes| {
-            files.insert(name.to_string(), bytes.to_vec());
-            Ok(())
-        })
-        .expect("files");
+    let files = files_of(&cruise);
     let truth: toml::Table =
         toml::from_str(&String::from_utf8_lossy(&files["truth/truth.toml"])).expect("truth");
     let casts = truth["cast"].as_array().expect("casts");
@@ -166,13 +172,7 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     let spec = &cruise.casts[0];
     assert_eq!(spec.id, "018");
     assert!((spec.clock_offset_up_s - spec.clock_offset_s).abs() > 1.0);
-    let mut files = BTreeMap::new();
-    cruise
-        .write_files(&mut |name, bytes| {
-            files.insert(name.to_string(), bytes.to_vec());
-            Ok(())
-        })
-        .expect("files");
+    let files = files_of(&cruise);
     let sim = cruise.simulate_cast(0).expect("simulate");
     let down = ladcp_rdi::decode(&files["raw/018_dn.000"]).ensembles;
     let up = ladcp_rdi::decode(&files["raw/018_up.000"]).ensembles;
