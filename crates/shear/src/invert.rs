@@ -15,6 +15,17 @@
 //! | barotropic (navigation) | `sum_i p_i dt_i = X_ship` | `barotropic_sigma_m` |
 //! | reference velocity at depth `z` | `x_k(z) = u_ref` | the reference's own |
 //! | smoothness, interior cells | `x_{k-1} - 2 x_k + x_{k+1} = 0` | `smoothness_sigma_m_s` |
+//! | smoothness, in and at the edges of a gap | `x_{k+1} - x_k = 0` | `smoothness_sigma_m_s` |
+//!
+//! A gap is an interior run of cells with fewer bins than
+//! `gap_min_fraction` of the median count (a layer of previous-ping
+//! interference that every ensemble loses). Its cells carry no curvature
+//! rows but slope rows from the cell above it to the cell below, so the
+//! gap is filled by the straight line between its edges, which the bins of
+//! the ensembles that straddle the gap tie to each other through their
+//! package velocities. The minimum-curvature curve there followed the
+//! edges' slopes, set by the ocean's fine structure, and overshot by up to
+//! 13 cm/s in a 96 m gap (`big` cruise).
 //!
 //! `dt_i` is the time each used ensemble stands for (midpoints between used
 //! ensembles, the first and last reaching to the cast's first and last
@@ -84,27 +95,28 @@ pub struct InversionConfig {
     /// start and end). Default 20.
     pub barotropic_sigma_m: f64,
     /// Standard error of the second difference of the profile between
-    /// neighbouring cells, m/s. Default 0.02. Where a layer has no bins
-    /// (previous-ping interference), these rows alone fill it, with the
-    /// minimum-curvature curve through its edges. With 0.1 a sparsely
-    /// sampled edge cell set a slope that the fill carried on (`big`
+    /// neighbouring cells (and, in a gap, of the first difference), m/s.
+    /// Default 0.02. With 0.1 a sparsely sampled cell at the edge of a gap
+    /// set a slope that the minimum-curvature fill carried on (`big`
     /// cruise: 17 cm/s off in a 96 m gap, worst cast 2.87 cm/s RMS; 2.11
-    /// with 0.02). 0.02 holds such cells to their neighbours. Against the
-    /// hundreds of bins of a sampled cell it is still negligible:
-    /// north-atlantic noise-free goes from 0.73 to 0.75 cm/s worst. With
-    /// noise it goes from 1.93 to 1.34; 0.01 over-smooths (`big` 2.22).
+    /// with 0.02). Against the hundreds of bins of a sampled cell it is
+    /// negligible: north-atlantic noise-free goes from 0.73 to 0.75 cm/s
+    /// worst. With noise it goes from 1.93 to 1.34; 0.01 over-smooths
+    /// (`big` 2.22).
     pub smoothness_sigma_m_s: f64,
     /// Smallest accepted reciprocal 1-norm condition number of the reduced
     /// system. Default 1e-12.
     pub min_rcond: f64,
-    /// The shear method's smallest number of shear estimates for a cell's
-    /// mean shear, as a fraction of the median number over the cells with
-    /// any; a cell with fewer is treated as empty. Default 0.25: a layer
-    /// that every ensemble loses (previous-ping interference) leaves a few
-    /// shears at its edges, whose noise, integrated, offsets the whole
-    /// profile below (`big` cruise: 0.57 m/s from one shear on each side of
-    /// a 100 m gap).
-    pub shear_min_fraction: f64,
+    /// A cell with fewer bins (inversion) or shear estimates (shear method)
+    /// than this fraction of the median count over the cells with any is
+    /// part of a gap. Default 0.25: a layer that every ensemble loses
+    /// (previous-ping interference) leaves a few values at its edges, whose
+    /// noise, integrated by the shear method, offset the whole profile
+    /// below (`big` cruise: 0.57 m/s from one shear on each side of a 100 m
+    /// gap). The inversion fills a gap by the straight line between its
+    /// edges; the shear method bridges it with the velocity differences of
+    /// the bin pairs that straddle it.
+    pub gap_min_fraction: f64,
 }
 
 impl Default for InversionConfig {
@@ -117,7 +129,7 @@ impl Default for InversionConfig {
             barotropic_sigma_m: 20.0,
             smoothness_sigma_m_s: 0.02,
             min_rcond: 1e-12,
-            shear_min_fraction: 0.25,
+            gap_min_fraction: 0.25,
         }
     }
 }
@@ -358,8 +370,54 @@ pub(crate) struct System {
     pub rcond: f64,
     pub min_pivot: f64,
     pub w_s2: f64,
+    /// Smoothness rows: (first cell, coefficients on it and the next cells).
+    pub smooth: Vec<(usize, &'static [f64])>,
     pub w_rel2: f64,
-    pub shear_min_fraction: f64,
+    pub gap_min_fraction: f64,
+}
+
+/// The gaps of a profile: the interior runs (with counted cells above and
+/// below) of cells whose count is below `fraction` of the median count
+/// over the cells with any, as index ranges.
+pub(crate) fn gap_runs(counts: &[usize], fraction: f64) -> Vec<std::ops::Range<usize>> {
+    let mut nonzero: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
+    nonzero.sort_unstable();
+    let median = nonzero.get(nonzero.len() / 2).copied().unwrap_or(0) as f64;
+    let min_n = ((fraction * median).ceil() as usize).max(1);
+    let enough: Vec<bool> = counts.iter().map(|&n| n >= min_n).collect();
+    let mut runs = Vec::new();
+    let mut k = 0;
+    while k < counts.len() {
+        if enough[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k < counts.len() && !enough[k] {
+            k += 1;
+        }
+        if start > 0 && k < counts.len() {
+            runs.push(start..k);
+        }
+    }
+    runs
+}
+
+/// The smoothness rows of `m` cells with `gaps`: second differences
+/// centred on every interior cell outside the gaps and their edges, first
+/// differences from the cell above each gap to the cell below it.
+fn smoothness_rows(m: usize, gaps: &[std::ops::Range<usize>]) -> Vec<(usize, &'static [f64])> {
+    const CURVATURE: &[f64] = &[1.0, -2.0, 1.0];
+    const SLOPE: &[f64] = &[-1.0, 1.0];
+    let in_gap = |k: usize| gaps.iter().any(|g| g.contains(&k));
+    let mut rows: Vec<(usize, &'static [f64])> = (1..m.saturating_sub(1))
+        .filter(|&k| !(in_gap(k - 1) || in_gap(k) || in_gap(k + 1)))
+        .map(|k| (k - 1, CURVATURE))
+        .collect();
+    for g in gaps {
+        rows.extend((g.start - 1..g.end).map(|k| (k, SLOPE)));
+    }
+    rows
 }
 
 fn positive(key: &'static str, value: f64) -> Result<(), InversionError> {
@@ -558,12 +616,15 @@ impl System {
             }
         }
         let w_s2 = cfg.smoothness_sigma_m_s.powi(-2);
-        for k in 1..m.saturating_sub(1) {
-            let idx = [k - 1, k, k + 1];
-            let coef = [1.0, -2.0, 1.0];
-            for (a, ca) in idx.iter().zip(coef) {
-                for (b, cb) in idx.iter().zip(coef) {
-                    s[(*a, *b)] += w_s2 * ca * cb;
+        let mut bins_per_cell = vec![0usize; m];
+        for r in &rows {
+            bins_per_cell[r.cell] += 1;
+        }
+        let smooth = smoothness_rows(m, &gap_runs(&bins_per_cell, cfg.gap_min_fraction));
+        for &(k, coef) in &smooth {
+            for (a, ca) in coef.iter().enumerate() {
+                for (b, cb) in coef.iter().enumerate() {
+                    s[(k + a, k + b)] += w_s2 * ca * cb;
                 }
             }
         }
@@ -635,8 +696,9 @@ impl System {
             rcond,
             min_pivot,
             w_s2,
+            smooth,
             w_rel2,
-            shear_min_fraction: cfg.shear_min_fraction,
+            gap_min_fraction: cfg.gap_min_fraction,
         })
     }
 
@@ -876,9 +938,9 @@ pub(crate) fn solve(
         ref_ss += ru * ru + rv * rv;
         chi2 += w2 * (ru * ru + rv * rv);
     }
-    for k in 1..sys.m.saturating_sub(1) {
+    for &(k, coef) in &sys.smooth {
         for x in [&cu.x, &cv.x] {
-            let s = x[k - 1] - 2.0 * x[k] + x[k + 1];
+            let s: f64 = coef.iter().zip(&x[k..]).map(|(c, x)| c * x).sum();
             chi2 += sys.w_s2 * s * s;
         }
     }
@@ -888,7 +950,7 @@ pub(crate) fn solve(
             chi2 += sys.w_rel2 * mean * mean;
         }
     }
-    let n_rows = 2 * (sys.rows.len() + n_bt + sys.refs.len() + sys.m.saturating_sub(2))
+    let n_rows = 2 * (sys.rows.len() + n_bt + sys.refs.len() + sys.smooth.len())
         + if baro.is_some() { 2 } else { 0 };
     let n_unknowns = 2 * (sys.m + sys.used.len());
     let dof = n_rows.saturating_sub(n_unknowns).max(1);

@@ -5,10 +5,14 @@
 //! mid-depth, weighted by the inverse of the sum of the two bins' variances
 //! (the inversion's row weights); the cell means are integrated down from
 //! the top cell, which is exact for a shear constant within each cell. A
-//! cell with fewer shears than `shear_min_fraction` of the median count is
-//! a gap: zero shear, the velocity carried across (the inversion, which
-//! ties the bins of each ensemble to one package velocity, bridges gaps
-//! better). The relative profile
+//! cell with fewer shears than `gap_min_fraction` of the median count is
+//! empty. An interior run of empty cells (a gap: previous-ping
+//! interference) is bridged by the bin pairs of single ensembles that
+//! straddle it: their velocity difference, less the integrated shear
+//! between each bin and the gap, is the velocity step across the gap,
+//! spread evenly over it. Zero shear instead (`big` cruise, noise-free:
+//! a 10 cm/s step lost in a 96 m gap) offset the whole profile below. The
+//! relative profile
 //! `U_rel` is then referenced by one constant per component:
 //!
 //! - with navigation, the barotropic constraint: the package velocity of
@@ -23,7 +27,7 @@
 //! cell-mean shears (a random walk), plus that of the referencing constant.
 
 use crate::cast::{Cast, Deltas};
-use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System};
+use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs};
 
 /// The shear-method profile on the inversion's cells.
 pub(crate) fn shear_profile(
@@ -56,18 +60,21 @@ pub(crate) fn shear_profile(
         // The difference of two bins has the sum of their variances.
         acc[k].add(1.0 / (1.0 / r1.w2 + 1.0 / r2.w2), su, sv);
     }
-    let mut counts: Vec<usize> = acc.iter().map(|a| a.n).filter(|&n| n > 0).collect();
-    counts.sort_unstable();
-    let median = counts.get(counts.len() / 2).copied().unwrap_or(0) as f64;
-    let min_n = ((sys.shear_min_fraction * median).ceil() as usize).max(1);
-    let enough = |k: usize| acc[k].n >= min_n;
-    let filled: Vec<usize> = (0..m).filter(|&k| enough(k)).collect();
-    if filled.is_empty() {
+    let counts: Vec<usize> = acc.iter().map(|a| a.n).collect();
+    let gaps = gap_runs(&counts, sys.gap_min_fraction);
+    let in_gap = |k: usize| gaps.iter().any(|g| g.contains(&k));
+    // Cells with too few shears at the ends of the profile are empty too.
+    let mut nonzero: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
+    nonzero.sort_unstable();
+    let median = nonzero.get(nonzero.len() / 2).copied().unwrap_or(0) as f64;
+    let min_n = ((sys.gap_min_fraction * median).ceil() as usize).max(1);
+    let enough = |k: usize| acc[k].n >= min_n && !in_gap(k);
+    if !(0..m).any(enough) {
         return Err(InversionError::NoData);
     }
-    // Cell means and their variances; interpolate the empty cells.
+    // Cell means and their variances; zero shear in the empty cells.
     let mut s = vec![(0.0, 0.0, 0.0, 0.0); m];
-    for &k in &filled {
+    for k in (0..m).filter(|&k| enough(k)) {
         let ((mu, mv), (eu, ev)) = acc[k].mean();
         let (vu, vv) = if acc[k].n >= 2 {
             (eu * eu, ev * ev)
@@ -76,26 +83,91 @@ pub(crate) fn shear_profile(
         };
         s[k] = (mu, mv, vu, vv);
     }
+    // Bridge each gap with one shear (the inversion's straight line): the
+    // velocity difference of two consecutive kept bins of an ensemble whose
+    // span overlaps the gap, less the integrated shear of the cells of the
+    // span outside it, is that shear times the overlap. Without such pairs
+    // the velocity is carried across unchanged.
+    let dz = sys.dz_m;
+    let top_of = |k: usize| (sys.k0 + k as i64) as f64 * dz;
+    let cell_at = |z: f64| ((z / dz).floor() as i64 - sys.k0).clamp(0, m as i64 - 1) as usize;
+    // The cell shears integrated from depth z1 to z2 (z1 < z2).
+    let integral = |z1: f64, z2: f64| -> (f64, f64) {
+        (cell_at(z1)..=cell_at(z2)).fold((0.0, 0.0), |(iu, iv), k| {
+            let len = (z2.min(top_of(k) + dz) - z1.max(top_of(k))).max(0.0);
+            (iu + len * s[k].0, iv + len * s[k].1)
+        })
+    };
+    let steps: Vec<_> = gaps
+        .iter()
+        .map(|g| {
+            let (gtop, gbot) = (top_of(g.start), top_of(g.end));
+            let mut step = Acc::default();
+            for (a, w) in sys.rows.windows(2).enumerate() {
+                let (r1, r2) = (w[0], w[1]);
+                if r1.ens != r2.ens || r1.looking != r2.looking {
+                    continue;
+                }
+                let i = sys.used[r1.ens];
+                let Some(h) = cast.ensembles[i].head(r1.looking) else {
+                    continue;
+                };
+                // Shallow and deep bin of the pair.
+                let (mut p1, mut p2) =
+                    ((h.bins[r1.bin].depth_m, a), (h.bins[r2.bin].depth_m, a + 1));
+                if p1.0 > p2.0 {
+                    std::mem::swap(&mut p1, &mut p2);
+                }
+                // The part of the pair's span inside the gap, and the shear
+                // integrated over the rest of it.
+                let overlap = p2.0.min(gbot) - p1.0.max(gtop);
+                let (k1, k2) = (cell_at(p1.0), cell_at(p2.0));
+                if overlap <= 0.0 || (k1..=k2).any(|k| !g.contains(&k) && !enough(k)) {
+                    continue;
+                }
+                let (au, av) = if p1.0 < gtop {
+                    integral(p1.0, gtop)
+                } else {
+                    (0.0, 0.0)
+                };
+                let (bu, bv) = if p2.0 > gbot {
+                    integral(gbot, p2.0)
+                } else {
+                    (0.0, 0.0)
+                };
+                let du = data.u[p2.1] - data.u[p1.1] - au - bu;
+                let dv = data.v[p2.1] - data.v[p1.1] - av - bv;
+                // Least squares for the gap's shear: each pair weighted by its
+                // overlap squared over the variance of its difference.
+                let w = overlap * overlap / (1.0 / r1.w2 + 1.0 / r2.w2);
+                step.add(w, du / overlap, dv / overlap);
+            }
+            if step.n >= 2 {
+                let ((mu, mv), (eu, ev)) = step.mean();
+                (mu, mv, eu * eu, ev * ev)
+            } else {
+                (0.0, 0.0, 0.0, 0.0)
+            }
+        })
+        .collect();
+    for (g, step) in gaps.iter().zip(steps) {
+        for k in g.clone() {
+            s[k] = step;
+        }
+    }
+    // Other empty cells (the ends of the profile): the larger variance of
+    // the cells on either side.
     for k in 0..m {
-        if enough(k) {
+        if enough(k) || in_gap(k) {
             continue;
         }
-        let hi = filled.partition_point(|&f| f < k);
-        // No shear across a gap: the velocity is carried over unchanged, with
-        // the larger variance of the cells on either side. Interpolating
-        // the neighbours' mean shears instead spreads their noise and the
-        // ocean's fine structure over the whole gap (`big` cruise, a
-        // 0.003 1/s cell mean next to a 128 m gap: a 0.4 m/s step; worst
-        // cast 0.16 m/s interpolating, 0.095 with the mean of three cells
-        // each side, 0.044 carrying the velocity).
-        let below = filled[..hi].last().copied();
-        let above = filled.get(hi).copied();
-        let var_of = |c: Option<usize>| c.map_or((0.0, 0.0), |c| (s[c].2, s[c].3));
-        let (vb, va) = (var_of(below), var_of(above));
+        let var_at = |c: Option<usize>| c.map_or((0.0, 0.0), |c: usize| (s[c].2, s[c].3));
+        let below = (0..k).rev().find(|&c| enough(c));
+        let above = (k + 1..m).find(|&c| enough(c));
+        let (vb, va) = (var_at(below), var_at(above));
         s[k] = (0.0, 0.0, vb.0.max(va.0), vb.1.max(va.1));
     }
     // Integrate: U at the centre of cell k.
-    let dz = sys.dz_m;
     let mut urel = vec![(0.0, 0.0); m];
     let mut var = vec![(0.0, 0.0); m];
     let (mut tu, mut tv, mut wu, mut wv) = (0.0, 0.0, 0.0, 0.0);

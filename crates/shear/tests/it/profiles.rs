@@ -107,6 +107,73 @@ fn a_gap_in_the_bins_does_not_step_the_shear_profile() {
     }
 }
 
+// A 100 m layer without any bin across the steepest shear of the 400 m
+// wave (550-650 m: between the cells at its edges the true velocity
+// changes by (-0.145, +0.164) m/s). The shear method must carry that step
+// across the gap from the bin pairs of the ensembles that straddle it
+// (zero shear across the gap, as before, loses it and offsets the whole
+// profile below by 22 cm/s): the step between the cells at the gap's edges
+// is within 2 cm/s of the truth's (the bins' noise, 3 cm/s, averaged over
+// hundreds of straddling pairs, is well below that). The
+// inversion fills the gap with the straight line between its edges: every
+// gap cell within the truth's largest departure from that line (2.4 cm/s
+// for a sine of amplitude 8 cm/s over a quarter of its wavelength, less the
+// part of v) plus 1 cm/s of noise.
+#[test]
+fn a_gap_at_a_steep_shear_is_bridged() {
+    let (top, bottom) = (550.0, 650.0);
+    for seed in 1..=3 {
+        let spec = Spec {
+            seed,
+            gap_m: Some((top, bottom)),
+            ..Spec::default()
+        };
+        let (p, _) = run(&spec, |c| Deltas::uniform(c, 0.0));
+        let s = &p.shear;
+        let at = |z: f64| {
+            s.depth_m
+                .iter()
+                .position(|&d| (d - z).abs() < 0.5 * CELL_M)
+                .expect("cell in the profile")
+        };
+        let (ka, kb) = (at(top - CELL_M), at(bottom + CELL_M));
+        let (ta, tb) = (
+            synth::cell_mean(s.depth_m[ka], CELL_M),
+            synth::cell_mean(s.depth_m[kb], CELL_M),
+        );
+        let du = (s.u_m_s[kb] - s.u_m_s[ka]) - (tb.0 - ta.0);
+        let dv = (s.v_m_s[kb] - s.v_m_s[ka]) - (tb.1 - ta.1);
+        let rms = rms_error(&s.depth_m, &s.u_m_s, &s.v_m_s, CELL_M);
+        eprintln!(
+            "seed {seed}: true step {:+.3} {:+.3}, error of the step {du:+.4} {dv:+.4}, shear rms {rms:.4}",
+            tb.0 - ta.0,
+            tb.1 - ta.1
+        );
+        assert!(du.hypot(dv) < 0.02, "seed {seed}: step error {du} {dv}");
+        assert!(rms < 0.03, "seed {seed}: shear rms {rms}");
+        let c = &p.inversion.combined;
+        for (k, &z) in c.depth_m.iter().enumerate() {
+            if z > top && z < bottom {
+                let (line_u, line_v) = {
+                    let (a, b) = (
+                        synth::cell_mean(top - 0.5 * CELL_M, CELL_M),
+                        synth::cell_mean(bottom + 0.5 * CELL_M, CELL_M),
+                    );
+                    let f = (z - top + 0.5 * CELL_M) / (bottom - top + CELL_M);
+                    (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1))
+                };
+                let (tu, tv) = synth::cell_mean(z, CELL_M);
+                let off = (tu - line_u).hypot(tv - line_v);
+                let e = (c.u_m_s[k] - tu).hypot(c.v_m_s[k] - tv);
+                assert!(
+                    e < off + 0.01,
+                    "seed {seed}: gap cell {z} m off by {e} (truth off its chord by {off})"
+                );
+            }
+        }
+    }
+}
+
 // Bins whose noise grows as their correlation falls (1.9 times the first
 // bin's at the last): weighting by correlation (the default) must give
 // smaller errors than uniform weights, for the inversion and the shear
