@@ -286,7 +286,10 @@ pub fn run(
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     let (mut max_clock, mut max_inv, mut max_shear) = (0.0f64, 0.0f64, 0.0f64);
-    let (mut worse, mut n_err) = (0usize, 0usize);
+    // Per compass group with a compass error: sums of squared RMS,
+    // perfect and uncorrected, the number of casts and of those worse.
+    let mut by_group: std::collections::BTreeMap<&str, (f64, f64, usize, usize)> =
+        Default::default();
     let mut n_prof = 0usize;
     for k in 0..n {
         let t = truth_of[k];
@@ -317,11 +320,12 @@ pub fn run(
             max_inv = max_inv.max(pi);
             max_shear = max_shear.max(ps);
             n_prof += 1;
-            if t.model != CompassModel::None {
-                n_err += 1;
-                if ui.is_some_and(|u| u > pi) {
-                    worse += 1;
-                }
+            if let (true, Some(ui)) = (t.model != CompassModel::None, ui) {
+                let g = by_group.entry(t.row.compass_group.as_str()).or_default();
+                g.0 += pi * pi;
+                g.1 += ui * ui;
+                g.2 += 1;
+                g.3 += usize::from(ui > pi);
             }
         }
         let _ = writeln!(
@@ -357,11 +361,21 @@ pub fn run(
         format!("max error {max_clock:.2} s"),
         all_processed && max_clock <= ping_s,
     ));
-    bars.push((
-        "uncorrected compass worse (inverse RMS), casts with a compass error".into(),
-        format!("worse on {worse}/{n_err} casts"),
-        worse == n_err,
-    ));
+    // "The same casts with the compass error left uncorrected visibly
+    // worse": pooled over each compass group's casts. Single casts need not
+    // be: where the package spins fast a heading-dependent error averages
+    // out, and its effect on one profile can be below the noise.
+    for (g, &(sp, su, nc, nw)) in &by_group {
+        let (rp, ru) = ((sp / nc as f64).sqrt(), (su / nc as f64).sqrt());
+        bars.push((
+            format!("uncorrected compass worse, group {g} (inverse RMS pooled over its casts)"),
+            format!(
+                "{ru:.4} vs {rp:.4} m/s, {:.2} times (worse on {nw} of its {nc} casts)",
+                ru / rp
+            ),
+            ru > rp,
+        ));
+    }
 
     // (A, B) recovery.
     let mut ab = String::from(

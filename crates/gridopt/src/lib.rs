@@ -40,6 +40,7 @@ pub use response::{
     bessel_j_into, bessel_j_upto,
 };
 pub use search::{
-    CastProblem, CastResult, Comparison, Field, Flag, Objective, Scratch, SearchConfig,
-    effective_cells, heading_coverage, nelder_mead, raw_fields, search, uncertainty, windows,
+    CastProblem, CastResult, Comparison, Field, Flag, Meat, Objective, Scratch, SearchConfig,
+    effective_cells, heading_coverage, meat, nelder_mead, raw_fields, sandwich, search,
+    uncertainty, windows,
 };

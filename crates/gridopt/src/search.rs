@@ -129,10 +129,10 @@ pub struct SearchConfig {
     /// Flag when the flow past the package is below this, m/s.
     pub min_flow_m_s: f64,
     /// Flag when the 1-sigma uncertainty of A or B exceeds this, degrees (a
-    /// flat field). Default 2: a heading error of 2 degrees makes about
-    /// 1 cm/s of velocity error at 0.3 m/s of flow past the package, the
-    /// accuracy of a 5-minute shipboard ADCP average; a correction known
-    /// less well than that is not one to trust.
+    /// flat field). Default 1: two sigma within 2 degrees. A heading error
+    /// of 2 degrees makes about 1 cm/s of velocity error at 0.3 m/s of flow
+    /// past the package, the accuracy of a 5-minute shipboard ADCP average;
+    /// a correction not known that well at 95 % is not one to trust.
     pub max_sigma_deg: f64,
     /// Flag when the ratio of the principal curvatures exceeds this (a valley).
     pub max_curvature_ratio: f64,
@@ -150,7 +150,7 @@ impl Default for SearchConfig {
             refine: true,
             min_heading_coverage: 0.5,
             min_flow_m_s: 0.05,
-            max_sigma_deg: 2.0,
+            max_sigma_deg: 1.0,
             max_curvature_ratio: 25.0,
             series_tol: 1e-12,
         }
@@ -235,9 +235,18 @@ pub struct CastResult {
     /// See `a_deg`.
     pub b_deg: f64,
     /// 1-sigma uncertainty of A and B, degrees: the larger of the
-    /// curvature estimate ([`uncertainty`]) and the leave-one-cast-out one
-    /// (`sigma_jackknife_deg`), per component.
+    /// sandwich estimate (`sigma_sandwich_deg`) and the leave-one-cast-out
+    /// one (`sigma_jackknife_deg`), per component; the curvature estimate
+    /// ([`uncertainty`]) when the sandwich cannot be formed.
     pub sigma_deg: Option<(f64, f64)>,
+    /// Sandwich (M-estimator) standard errors of A and B, degrees, with the
+    /// differences of one cast's cells correlated as the group's casts show
+    /// ([`sandwich`], `within_cast_correlation`).
+    pub sigma_sandwich_deg: Option<(f64, f64)>,
+    /// Mean dot product of the unit difference vectors of two different
+    /// cells of one cast, pooled over the group's casts at their minima:
+    /// 0 for independent cells, 1 when one error vector dominates them all.
+    pub within_cast_correlation: f64,
     /// Leave-one-cast-out (jackknife) standard errors of A and B, degrees,
     /// over the casts of the running mean (at least 3).
     pub sigma_jackknife_deg: Option<(f64, f64)>,
@@ -356,7 +365,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
     let wins = windows(casts, cfg.window);
     let axis = cfg.axis();
     let n = axis.len();
-    (0..casts.len())
+    let first: Vec<(CastResult, Option<Pending>)> = (0..casts.len())
         .into_par_iter()
         .map(|j| {
             let cast = &casts[j];
@@ -395,6 +404,8 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 a_deg: 0.0,
                 b_deg: 0.0,
                 sigma_deg: None,
+                sigma_sandwich_deg: None,
+                within_cast_correlation: 0.0,
                 sigma_jackknife_deg: None,
                 effective_cells: 0.0,
                 before: cast.compare(0.0, 0.0, cfg.series_tol),
@@ -402,13 +413,13 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 flags,
             };
             let Some(sm) = smoothed else {
-                return result;
+                return (result, None);
             };
             let (ia, ib, fmin) = sm.argmin();
             if !fmin.is_finite() {
                 // No finite criterion anywhere: nothing to fit.
                 result.flags.push(Flag::NoComparison);
-                return result;
+                return (result, None);
             }
             let (ga, gb) = (axis[ia], axis[ib]);
             result.grid_min_deg = Some((ga, gb));
@@ -478,9 +489,56 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 &mut buf,
             );
             result.sigma_jackknife_deg = jack;
-            match uncertainty(faa, fbb, fab, f0, n_eff) {
-                Some((sa, sb, ratio)) => {
-                    let (ja, jb) = jack.unwrap_or((0.0, 0.0));
+            let meats: Vec<Meat> = win
+                .iter()
+                .filter_map(|&k| meat(&casts[k], a, b, h, cfg.series_tol))
+                .collect();
+            let own = meat(cast, a, b, h, cfg.series_tol);
+            result.smoothed = Some(sm);
+            result.after = cast.compare(a, b, cfg.series_tol);
+            let pending = Pending {
+                hessian: [faa, fab, fbb],
+                f0,
+                n_eff,
+                n_window: win.len(),
+                meats,
+                own,
+            };
+            (result, Some(pending))
+        })
+        .collect();
+    // The within-cast correlation, pooled over each group's casts.
+    let mut pooled: std::collections::HashMap<&str, (f64, f64)> = Default::default();
+    for (r, p) in &first {
+        if let Some(m) = p.as_ref().and_then(|p| p.own) {
+            let e = pooled.entry(r.group.as_str()).or_default();
+            e.0 += m.sum_u2 - m.n;
+            e.1 += m.n * (m.n - 1.0);
+        }
+    }
+    let rho: Vec<f64> = first
+        .iter()
+        .map(|(r, _)| {
+            pooled
+                .get(r.group.as_str())
+                .filter(|e| e.1 > 0.0)
+                .map_or(0.0, |e| (e.0 / e.1).clamp(0.0, 1.0))
+        })
+        .collect();
+    first
+        .into_iter()
+        .zip(rho)
+        .map(|((mut result, pending), rho)| {
+            let Some(p) = pending else {
+                return result;
+            };
+            result.within_cast_correlation = rho;
+            let [faa, fab, fbb] = p.hessian;
+            result.sigma_sandwich_deg = sandwich(p.hessian, &p.meats, p.n_window, rho);
+            let (ja, jb) = result.sigma_jackknife_deg.unwrap_or((0.0, 0.0));
+            match uncertainty(faa, fbb, fab, p.f0, p.n_eff) {
+                Some((ca, cb, ratio)) => {
+                    let (sa, sb) = result.sigma_sandwich_deg.unwrap_or((ca, cb));
                     let (sa, sb) = (sa.max(ja), sb.max(jb));
                     result.sigma_deg = Some((sa, sb));
                     if sa.max(sb) > cfg.max_sigma_deg {
@@ -492,11 +550,139 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 }
                 None => result.flags.push(Flag::FlatField),
             }
-            result.smoothed = Some(sm);
-            result.after = cast.compare(a, b, cfg.series_tol);
             result
         })
         .collect()
+}
+
+/// What the second pass of [`search`] needs of one cast's window.
+struct Pending {
+    /// Hessian of the smoothed criterion at the minimum: aa, ab, bb.
+    hessian: [f64; 3],
+    f0: f64,
+    n_eff: f64,
+    n_window: usize,
+    /// Every compared cast of the window, at the window's minimum.
+    meats: Vec<Meat>,
+    /// The cast itself, at its window's minimum (for the pooled correlation).
+    own: Option<Meat>,
+}
+
+/// One cast's share of the sandwich covariance at a correction `x`: with
+/// `d_k` the SADCP - LADCP difference of compared cell `k`,
+/// `u_k = d_k / |d_k|` and `D_k = dd_k / dx` (2 x 2, by central
+/// differences), the gradient of the cast's criterion `mean_k |d_k|` is
+/// `mean_k g_k`, `g_k = D_k^T u_k`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Meat {
+    /// Compared cells.
+    pub n: f64,
+    /// `sum_k g_k g_k^T`: aa, ab, bb.
+    pub gg: [f64; 3],
+    /// `sum_k D_k^T D_k`: aa, ab, bb.
+    pub dd: [f64; 3],
+    /// `sum_k D_k`: the A column and the B column, each (u, v).
+    pub sum_d: [[f64; 2]; 2],
+    /// `|sum_k u_k|^2`.
+    pub sum_u2: f64,
+}
+
+/// The [`Meat`] of `cast` at (A, B) = (`a`, `b`), degrees, with derivative
+/// step `h` degrees; `None` without a comparison or compared cells.
+pub fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat> {
+    let (_, obj) = cast.compared.as_ref()?;
+    let res = |a: f64, b: f64| -> Option<Vec<(f64, f64)>> {
+        Some(obj.residuals(&cast.corrected_cells(a, b, tol)?).concat())
+    };
+    let r0 = res(a, b)?;
+    let [ap, am, bp, bm] = [
+        res(a + h, b)?,
+        res(a - h, b)?,
+        res(a, b + h)?,
+        res(a, b - h)?,
+    ];
+    if r0.is_empty() || [&ap, &am, &bp, &bm].iter().any(|r| r.len() != r0.len()) {
+        return None;
+    }
+    let mut m = Meat::default();
+    let mut su = (0.0, 0.0);
+    for (k, d) in r0.iter().enumerate() {
+        let len = d.0.hypot(d.1);
+        if !(len > 0.0 && len.is_finite()) {
+            continue;
+        }
+        let u = (d.0 / len, d.1 / len);
+        let diff = |p: &[(f64, f64)], q: &[(f64, f64)]| {
+            ((p[k].0 - q[k].0) / (2.0 * h), (p[k].1 - q[k].1) / (2.0 * h))
+        };
+        let (da, db) = (diff(&ap, &am), diff(&bp, &bm));
+        let g = (u.0 * da.0 + u.1 * da.1, u.0 * db.0 + u.1 * db.1);
+        m.n += 1.0;
+        m.gg[0] += g.0 * g.0;
+        m.gg[1] += g.0 * g.1;
+        m.gg[2] += g.1 * g.1;
+        m.dd[0] += da.0 * da.0 + da.1 * da.1;
+        m.dd[1] += da.0 * db.0 + da.1 * db.1;
+        m.dd[2] += db.0 * db.0 + db.1 * db.1;
+        m.sum_d[0][0] += da.0;
+        m.sum_d[0][1] += da.1;
+        m.sum_d[1][0] += db.0;
+        m.sum_d[1][1] += db.1;
+        su = (su.0 + u.0, su.1 + u.1);
+    }
+    (m.n > 0.0).then(|| {
+        m.sum_u2 = su.0 * su.0 + su.1 * su.1;
+        m
+    })
+}
+
+/// Sandwich standard errors, degrees, of the minimiser of a window's
+/// criterion `f(x) = (1 / n_window) sum_c mean_k |d_ck(x)|`:
+/// `cov = H^-1 V H^-1`, with `H` its Hessian (aa, ab, bb; per degree^2)
+/// and `V` the variance of its gradient,
+/// `n_window^-2 sum_c n_c^-2 [sum_k g_k g_k^T + rho / 2 ((sum_k D_k)^T (sum_k D_k) - sum_k D_k^T D_k)]`
+/// (see [`Meat`]). Casts are independent; within a cast the unit
+/// differences of two cells have the mean dot product `rho`, isotropically
+/// (`E[u_k u_l^T] = rho / 2 I`). With `rho = 0` this is the usual
+/// heteroscedasticity-robust sandwich.
+///
+/// The LADCP profile's error over the compared depths is largely one
+/// vector shared by the cells of both windows (the down-cast and the
+/// up-cast profile share the package velocities of one inversion). Where a
+/// correction moves the compared cells together, that vector moves the
+/// minimum as one sample, not as `n_c`; counting cells as independent
+/// misses it (`big` cruise: minima 4-5 degrees off with sigmas near 1).
+/// `None` when `H` is not positive definite.
+pub fn sandwich(
+    hessian: [f64; 3],
+    meats: &[Meat],
+    n_window: usize,
+    rho: f64,
+) -> Option<(f64, f64)> {
+    let [haa, hab, hbb] = hessian;
+    let det = haa * hbb - hab * hab;
+    if !(haa > 0.0 && hbb > 0.0 && det > 0.0) || meats.is_empty() {
+        return None;
+    }
+    let mut v = [0.0; 3];
+    for m in meats {
+        let [ta, tb] = m.sum_d;
+        let tt = [
+            ta[0] * ta[0] + ta[1] * ta[1],
+            ta[0] * tb[0] + ta[1] * tb[1],
+            tb[0] * tb[0] + tb[1] * tb[1],
+        ];
+        for i in 0..3 {
+            v[i] += (m.gg[i] + 0.5 * rho * (tt[i] - m.dd[i])) / (m.n * m.n);
+        }
+    }
+    let w2 = (n_window as f64).powi(2);
+    let [vaa, vab, vbb] = v.map(|x| x / w2);
+    // H^-1 = [[hbb, -hab], [-hab, haa]] / det, and cov = H^-1 V H^-1.
+    let (iaa, iab, ibb) = (hbb / det, -hab / det, haa / det);
+    let cov_aa = iaa * (vaa * iaa + vab * iab) + iab * (vab * iaa + vbb * iab);
+    let cov_bb = iab * (vaa * iab + vab * ibb) + ibb * (vab * iab + vbb * ibb);
+    (cov_aa >= 0.0 && cov_bb >= 0.0).then(|| (cov_aa.sqrt(), cov_bb.sqrt()))
 }
 
 /// Leave-one-cast-out (jackknife) standard errors of the smoothed minimum

@@ -689,16 +689,17 @@ pub fn fit_headings(
                     })
                 })
                 .collect();
-            // Start from the median sinusoid amplitude scaled by the weakest field.
-            let mut amps: Vec<f64> = results
-                .iter()
-                .filter(|r| r.well_defined())
+            // Start from the median sinusoid amplitude of the searched casts
+            // and the phase of the best-determined one (the fit scans
+            // around it).
+            let searched = || results.iter().filter(|r| r.sigma_deg.is_some());
+            let mut amps: Vec<f64> = searched()
                 .map(|r| r.a_deg.hypot(r.b_deg).to_radians())
                 .collect();
             amps.sort_by(f64::total_cmp);
-            let phase = results
-                .iter()
-                .find(|r| r.well_defined())
+            let size = |r: &&SearchResult| r.sigma_deg.map_or(f64::INFINITY, |s| s.0.max(s.1));
+            let phase = searched()
+                .min_by(|x, y| size(x).total_cmp(&size(y)))
                 .map_or(0.0, |r| r.b_deg.atan2(r.a_deg).to_degrees());
             let start = (
                 amps.get(amps.len() / 2).copied().unwrap_or(0.2).min(0.9),

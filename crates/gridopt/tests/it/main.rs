@@ -51,6 +51,12 @@ impl Objective for Sadcp {
         c.rms_dv_m_s = c.rms_dv_m_s.sqrt();
         c
     }
+    fn residuals(&self, y: &[f64]) -> Vec<Vec<(f64, f64)>> {
+        let d = (0..self.u.len())
+            .map(|k| (self.u[k] - y[2 * k], self.v[k] - y[2 * k + 1]))
+            .collect();
+        vec![d]
+    }
 }
 
 struct Toy {
@@ -207,13 +213,19 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
     // direction at every cell (as a smooth LADCP profile error over the
     // compared depths is), and has no cell-to-cell noise at all; the
     // package's heading wanders slowly, so a heading correction can mimic
-    // part of such an error and the minima scatter from cast to cast. The
-    // curvature estimate counts cells as independent and misses that
-    // scatter; the leave-one-cast-out estimate must catch it. The errors
-    // over the casts with a full window, scaled by their sigmas, must have
-    // an RMS near 1 (within a factor 2: a leave-one-out estimate from 5
-    // casts has a relative spread of about 1 / sqrt(2 (5 - 1)) = 35 %, and
-    // neighbouring windows share 4 of their 5 casts).
+    // part of such an error and the minima scatter from cast to cast. An
+    // estimate that counts cells as independent misses that scatter. The
+    // sandwich must see that the unit differences of one cast's cells are
+    // (nearly) one vector: a within-cast correlation above 0.9 (exactly 1
+    // for the offsets alone; the correction at the minimum adds a little
+    // that varies along the cast). The errors over the casts with a full
+    // window, scaled by their sigmas, must have an RMS near 1, for the
+    // sandwich alone and for the reported sigma (the larger of it and the
+    // leave-one-out estimate): within a factor 2, as a leave-one-out
+    // estimate from 5 casts has a relative spread of about
+    // 1 / sqrt(2 (5 - 1)) = 35 %, the sandwich's quadratic model is rough
+    // where a degree of correction moves a cell by 7 mm/s against a 1 cm/s
+    // offset, and neighbouring windows share 4 of their 5 casts.
     let (a_true, b_true) = (15.0, -8.0);
     let mut state = 99u64;
     let n = 40;
@@ -238,24 +250,33 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
         })
         .collect();
     let results = search(&casts, &SearchConfig::default());
-    let (mut z2, mut jack_larger) = (Vec::new(), 0);
+    let (mut z2, mut z2_sandwich) = (Vec::new(), Vec::new());
     for r in results.iter().filter(|r| r.n_smoothed == 5) {
+        assert!(
+            r.within_cast_correlation > 0.9,
+            "{}",
+            r.within_cast_correlation
+        );
         let (sa, sb) = r.sigma_deg.unwrap();
         let (ja, jb) = r.sigma_jackknife_deg.unwrap();
-        assert!(sa >= ja && sb >= jb);
-        jack_larger += usize::from(sa == ja) + usize::from(sb == jb);
-        z2.push(((r.a_deg - a_true) / sa).powi(2));
-        z2.push(((r.b_deg - b_true) / sb).powi(2));
+        let (wa, wb) = r.sigma_sandwich_deg.unwrap();
+        assert!(sa == ja.max(wa) && sb == jb.max(wb));
+        for ((e, s), w) in [(r.a_deg - a_true, sa), (r.b_deg - b_true, sb)]
+            .into_iter()
+            .zip([wa, wb])
+        {
+            z2.push((e / s).powi(2));
+            z2_sandwich.push((e / w).powi(2));
+        }
     }
-    let rms = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
     assert!(z2.len() >= 70, "{}", z2.len());
-    // The case this test is about: the leave-one-out term decides.
+    let rms = |z: &[f64]| (z.iter().sum::<f64>() / z.len() as f64).sqrt();
+    let (r, rw) = (rms(&z2), rms(&z2_sandwich));
     assert!(
-        jack_larger * 10 >= z2.len() * 8,
-        "{jack_larger} of {}",
-        z2.len()
+        (0.5..2.0).contains(&rw),
+        "RMS error / sandwich sigma = {rw}"
     );
-    assert!((0.5..2.0).contains(&rms), "RMS error / sigma = {rms}");
+    assert!((0.5..2.0).contains(&r), "RMS error / sigma = {r}");
 }
 
 #[test]
