@@ -379,46 +379,72 @@ pub fn run(
 
     // (A, B) recovery.
     let mut ab = String::from(
-        "| cast | group | flags | truth A | truth B | sinusoid A | sinusoid B | exact A | exact B | field A | field B |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| cast | group | search flags | truth A | truth B | sinusoid A | sinusoid B | exact A | exact B | field A | field B | field sigma A, B | field flags |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
-    // Per model: max |error| over well-defined and over flagged casts, and counts.
+    // Per model: max |error| over well-defined and over flagged casts, and
+    // counts; the errors over their sigmas (max over A and B).
     let mut worst = [[(0.0f64, 0usize); 2]; 3];
+    let mut z: [Vec<f64>; 3] = Default::default();
     for (k, t) in truth_of.iter().enumerate() {
         let t = &t.row;
         let flags = runs[0].flags(k);
         let mut cells = String::new();
         for (m, run) in runs.iter().enumerate() {
-            match run.fit.applied[k] {
+            match &run.fit.applied[k] {
                 Some(a) => {
-                    let e = (a.a_deg - t.a_deg).abs().max((a.b_deg - t.b_deg).abs());
-                    let w = usize::from(flags.as_deref() != Some(""));
-                    worst[m][w].0 = worst[m][w].0.max(e);
+                    let (ea, eb) = ((a.a_deg - t.a_deg).abs(), (a.b_deg - t.b_deg).abs());
+                    let w = usize::from(!a.flags.is_empty());
+                    worst[m][w].0 = worst[m][w].0.max(ea.max(eb));
                     worst[m][w].1 += 1;
+                    if let Some((sa, sb)) = a.sigma_deg.filter(|s| s.0 > 0.0 && s.1 > 0.0) {
+                        z[m].push((ea / sa).max(eb / sb));
+                    }
                     let _ = write!(cells, " {:.2} | {:.2} |", a.a_deg, a.b_deg);
                 }
                 None => cells.push_str(" - | - |"),
             }
         }
+        let field = runs[2].fit.applied[k].as_ref();
         let _ = writeln!(
             ab,
-            "| {} | {} | {} | {:.2} | {:.2} |{cells}",
+            "| {} | {} | {} | {:.2} | {:.2} |{cells} {} | {} |",
             cruise.casts[k].id,
             t.compass_group,
             flags.as_deref().unwrap_or("not searched"),
             t.a_deg,
             t.b_deg,
+            field
+                .and_then(|a| a.sigma_deg)
+                .map_or("-".into(), |s| format!("{:.2}, {:.2}", s.0, s.1)),
+            field.map_or(String::new(), |a| a
+                .flags
+                .iter()
+                .map(|f| format!("{f:?}"))
+                .collect::<Vec<_>>()
+                .join(";")),
         );
     }
     let mut ab_summary = String::from(
-        "| model | well-defined casts | max error (deg), well-defined | flagged casts | max error (deg), flagged |\n\
-         | --- | --- | --- | --- | --- |\n",
+        "| model | well-defined casts | max error (deg), well-defined | flagged casts | max error (deg), flagged | error / sigma: median, 90th percentile, max (casts) |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
     );
     for (m, run) in runs.iter().enumerate() {
         let [(wd, nwd), (fl, nfl)] = worst[m];
+        let zs = &mut z[m];
+        zs.sort_by(f64::total_cmp);
+        let calibration = match zs.len() {
+            0 => "-".to_string(),
+            len => format!(
+                "{:.2}, {:.2}, {:.2} ({len})",
+                zs[len / 2],
+                zs[(9 * len / 10).min(len - 1)],
+                zs[len - 1]
+            ),
+        };
         let _ = writeln!(
             ab_summary,
-            "| {} | {nwd} | {} | {nfl} | {} |",
+            "| {} | {nwd} | {} | {nfl} | {} | {calibration} |",
             name(run.model),
             if nwd > 0 {
                 format!("{wd:.2}")
@@ -436,7 +462,11 @@ pub fn run(
                 "{}: (A, B) within {BAR_AB_DEG} deg of the first-harmonic truth on well-defined casts",
                 name(run.model)
             ),
-            format!("max error {wd:.2} deg over {nwd} casts (flagged: {fl:.2} over {nfl})"),
+            if nwd > 0 {
+                format!("max error {wd:.2} deg over {nwd} casts (flagged: {fl:.2} over {nfl})")
+            } else {
+                format!("no cast well-defined (flagged: {fl:.2} over {nfl})")
+            },
             nwd > 0 && wd <= BAR_AB_DEG,
         ));
     }
@@ -525,10 +555,17 @@ pub fn run(
 
     let mut field = String::new();
     for r in &runs {
-        for (g, s, a) in &r.fit.field {
+        for g in &r.fit.field {
             let _ = writeln!(
                 field,
-                "- field model, group {g}: spurious horizontal field {s:.0} nT at {a:.1} deg"
+                "- field model, group {}: spurious horizontal field {:.0} nT at {:.1} deg, 1-sigma {} (within-cast correlation {:.2})",
+                g.group,
+                g.strength_nt,
+                g.alpha_deg,
+                g.sigma.map_or("not determined".into(), |(s, a)| format!(
+                    "{s:.0} nT, {a:.1} deg"
+                )),
+                g.within_cast_correlation
             );
         }
     }
@@ -584,7 +621,7 @@ pub fn run(
         section,
         "### Recovered (A, B), degrees\n\n\
          Truth: the first harmonic of the true correction (truth.toml `a_deg`, `b_deg`). \
-         Flags are the sinusoid search's; the exact and field models report the first harmonic of their fitted correction.\n\n{ab_summary}\n{truth_field}{field}"
+         Each model's casts are well-defined when it flags nothing: the sinusoid and the exact model carry the search's flags (`search flags`), the field model its own (`field flags`: `FlatField` when the group's field leaves A or B less certain than `max_sigma_deg`, `NoComparison` when the cast inherits its group's field). The exact and field models report the first harmonic of their fitted correction. `error / sigma` is the larger of `|A error| / sigma_A` and `|B error| / sigma_B` per cast: for calibrated sigmas about 1.0 at the median and 2.0 at the 90th percentile.\n\n{ab_summary}\n{truth_field}{field}"
     );
     if per_cast {
         let _ = writeln!(section, "{ab}");

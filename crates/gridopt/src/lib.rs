@@ -41,6 +41,6 @@ pub use response::{
 };
 pub use search::{
     CastProblem, CastResult, Comparison, Field, Flag, Meat, Objective, Scratch, SearchConfig,
-    effective_cells, heading_coverage, meat, nelder_mead, raw_fields, sandwich, search,
-    uncertainty, windows,
+    effective_cells, heading_coverage, meat, meat_of, nelder_mead, raw_fields, sandwich,
+    sandwich_covariance, search, uncertainty, windows, within_cast_correlation,
 };

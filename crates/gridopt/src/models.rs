@@ -6,7 +6,10 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::response::RotationSeries;
-use crate::search::{CastProblem, Comparison, SearchConfig, nelder_mead};
+use crate::search::{
+    CastProblem, Comparison, SearchConfig, meat_of, nelder_mead, sandwich_covariance,
+    within_cast_correlation,
+};
 
 /// Largest relative strength the fits may reach: at `r -> 1` the compass
 /// stops seeing every heading and the correction's series stops converging.
@@ -48,6 +51,14 @@ impl CastProblem {
         Some(obj.compare(&y))
     }
 
+    /// The compared cells' differences under a heading-only correction series.
+    pub fn residuals_series(&self, series: &RotationSeries) -> Option<Vec<(f64, f64)>> {
+        let (resp, obj) = self.compared.as_ref()?;
+        let mut y = vec![0.0; resp.n_out()];
+        resp.evaluate(&series.rotated(self.declination_deg), &mut y);
+        Some(obj.residuals(&y).concat())
+    }
+
     fn max_harmonic(&self) -> usize {
         self.compared.as_ref().map_or(0, |(r, _)| r.max_harmonic())
     }
@@ -68,6 +79,10 @@ pub struct PlanarFit {
     pub b_deg: f64,
     /// The cast's comparison with this correction.
     pub after: Option<Comparison>,
+    /// 1-sigma uncertainty of `a_deg` and `b_deg`, degrees, where the fit
+    /// gives one (the field model: the group's field uncertainty carried to
+    /// this cast).
+    pub sigma_deg: Option<(f64, f64)>,
 }
 
 fn first_harmonic_of(p: &Planar) -> (f64, f64) {
@@ -124,6 +139,59 @@ fn fit_planar(
     polar(best.1)
 }
 
+/// Delete-a-block jackknife covariance (xx, x alpha, alpha alpha) of the
+/// field fit at `(x, alpha_deg)` over the `compared` casts: the casts in
+/// station order are cut into `min(n, 10)` contiguous blocks, the fit is
+/// redone without each block by Nelder-Mead from the full fit, and
+/// `(G - 1) / G sum (theta_g - mean)(theta_g - mean)^T`. `None` for fewer
+/// than 3 blocks. It sees errors that neighbouring casts share and the
+/// sandwich, which takes casts as independent, does not (north-atlantic
+/// group B: field 1.8 sandwich sigmas from the truth).
+fn field_jackknife(
+    compared: &[usize],
+    (x, alpha_deg): (f64, f64),
+    cost: &(impl Fn(&[usize], f64, f64, &mut (Vec<f64>, Vec<f64>)) -> f64 + Sync),
+) -> Option<[f64; 3]> {
+    let g = compared.len().min(10);
+    if g < 3 {
+        return None;
+    }
+    let a0 = alpha_deg.to_radians();
+    let start = [x * a0.cos(), x * a0.sin()];
+    let fits: Vec<(f64, f64)> = (0..g)
+        .into_par_iter()
+        .map(|b| {
+            let (lo, hi) = (b * compared.len() / g, (b + 1) * compared.len() / g);
+            let subset: Vec<usize> = compared[..lo]
+                .iter()
+                .chain(&compared[hi..])
+                .copied()
+                .collect();
+            let mut buf = (Vec::new(), Vec::new());
+            let c = nelder_mead(start, 0.01, 1e-10, 300, |c| {
+                let (r, a) = (c[0].hypot(c[1]).min(MAX_R), c[1].atan2(c[0]).to_degrees());
+                cost(&subset, r, a, &mut buf)
+            });
+            let xb = c[0].hypot(c[1]).min(MAX_R);
+            // The angle as a difference from the full fit's, in (-180, 180].
+            let da = (c[1].atan2(c[0]).to_degrees() - alpha_deg + 540.0).rem_euclid(360.0) - 180.0;
+            (xb, alpha_deg + da)
+        })
+        .collect();
+    let n = g as f64;
+    let (mx, ma) = fits
+        .iter()
+        .fold((0.0, 0.0), |(p, q), f| (p + f.0 / n, q + f.1 / n));
+    let scale = (n - 1.0) / n;
+    let mut c = [0.0; 3];
+    for f in &fits {
+        c[0] += scale * (f.0 - mx).powi(2);
+        c[1] += scale * (f.0 - mx) * (f.1 - ma);
+        c[2] += scale * (f.1 - ma).powi(2);
+    }
+    Some(c)
+}
+
 /// Per cast, the exact 2-D model fitted to its smoothed criterion (the mean
 /// over its running-mean window), started from the first-order mapping of
 /// the sinusoid result `(a_deg, b_deg)` of the same cast.
@@ -168,6 +236,7 @@ pub fn fit_exact(
                 a_deg,
                 b_deg,
                 after,
+                sigma_deg: None,
             })
         })
         .collect()
@@ -186,6 +255,13 @@ pub struct FieldFit {
     pub alpha_deg: f64,
     /// Casts with a comparison that went into the fit.
     pub n_casts: usize,
+    /// 1-sigma uncertainty of `strength_nt` and `alpha_deg` (sandwich, the
+    /// group's casts independent, the cells of one cast correlated as they
+    /// show: [`crate::sandwich`]); `None` where the criterion has no
+    /// positive-definite curvature (a field not determined by the data).
+    pub sigma: Option<(f64, f64)>,
+    /// The within-cast correlation the uncertainty used.
+    pub within_cast_correlation: f64,
     /// Per cast of the group (every cast, compared or not): id, r, (A, B) first harmonic, comparison after.
     pub casts: Vec<PlanarFit>,
 }
@@ -219,27 +295,89 @@ pub fn fit_field(
                 .iter()
                 .map(|&k| horizontal_nt[k])
                 .fold(f64::INFINITY, f64::min);
-            let mut buf = (Vec::new(), Vec::new());
             // Optimise over (S / H_min) so that the r of the weakest-field cast
-            // stays below MAX_R; r_j = x * H_min / H_j.
-            let mut f = |x: f64, alpha: f64| -> f64 {
+            // stays below MAX_R; r_j = x * H_min / H_j. The mean criterion of
+            // the casts `subset`:
+            let cost = |subset: &[usize], x: f64, alpha: f64, buf: &mut (Vec<f64>, Vec<f64>)| {
                 let mut total = 0.0;
-                for &k in &compared {
+                for &k in subset {
                     let r = x * h_min / horizontal_nt[k];
                     let n_harm = casts[k].max_harmonic();
                     let Some(series) = planar_series(r, alpha, n_harm, cfg.series_tol) else {
                         return f64::INFINITY;
                     };
-                    total += casts[k].cost_series(&series, &mut buf).unwrap_or(0.0);
+                    total += casts[k].cost_series(&series, buf).unwrap_or(0.0);
                 }
-                total / compared.len().max(1) as f64
+                total / subset.len().max(1) as f64
             };
+            let mut buf = (Vec::new(), Vec::new());
+            let mut f = |x: f64, alpha: f64| cost(&compared, x, alpha, &mut buf);
             let (x, alpha_deg) = if compared.is_empty() {
                 (0.0, 0.0)
             } else {
                 fit_planar(&[start], FIELD_SCAN, &mut f)
             };
             let strength_nt = x * h_min;
+            // Uncertainty of (x, alpha) by the sandwich over the compared
+            // casts; steps 0.005 in x (about 1 % of a typical r) and one
+            // degree in alpha.
+            let (hx, ha) = (0.005, 1.0);
+            let f0 = f(x, alpha_deg);
+            let hessian = [
+                (f(x + hx, alpha_deg) - 2.0 * f0 + f(x - hx, alpha_deg)) / (hx * hx),
+                (f(x + hx, alpha_deg + ha) - f(x + hx, alpha_deg - ha) - f(x - hx, alpha_deg + ha)
+                    + f(x - hx, alpha_deg - ha))
+                    / (4.0 * hx * ha),
+                (f(x, alpha_deg + ha) - 2.0 * f0 + f(x, alpha_deg - ha)) / (ha * ha),
+            ];
+            let meats: Vec<_> = compared
+                .iter()
+                .filter_map(|&k| {
+                    let res = |x: f64, alpha: f64| {
+                        let r = x * h_min / horizontal_nt[k];
+                        let series =
+                            planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)?;
+                        casts[k].residuals_series(&series)
+                    };
+                    meat_of(res, (x, alpha_deg), (hx, ha))
+                })
+                .collect();
+            let rho = within_cast_correlation(&meats);
+            let sandwich = sandwich_covariance(hessian, &meats, compared.len(), rho)
+                .filter(|c| c.iter().all(|v| v.is_finite()));
+            let jack = field_jackknife(&compared, (x, alpha_deg), &cost);
+            // The larger of the two, per parameter, keeping the sandwich's
+            // correlation between them.
+            let cov = match (sandwich, jack) {
+                (Some([sxx, sxa, saa]), Some([jxx, _, jaa])) => {
+                    let (vx, va) = (sxx.max(jxx), saa.max(jaa));
+                    let c = Some(sxa / (sxx * saa).sqrt())
+                        .filter(|c| c.is_finite())
+                        .unwrap_or(0.0);
+                    Some([vx, c * (vx * va).sqrt(), va])
+                }
+                (s, _) => s,
+            };
+            // (A, B) of a cast as a function of (x, alpha), and its sigma.
+            let ab = |k: usize, x: f64, alpha: f64| {
+                Planar::new((x * h_min / horizontal_nt[k]).min(MAX_R), alpha)
+                    .map(|p| first_harmonic_of(&p))
+                    .ok()
+            };
+            let sigma_of = |k: usize| -> Option<(f64, f64)> {
+                let [cxx, cxa, caa] = cov?;
+                let d = |p: Option<(f64, f64)>, q: Option<(f64, f64)>, h: f64| {
+                    let (p, q) = (p?, q?);
+                    Some(((p.0 - q.0) / (2.0 * h), (p.1 - q.1) / (2.0 * h)))
+                };
+                let jx = d(ab(k, x + hx, alpha_deg), ab(k, x - hx, alpha_deg), hx)?;
+                let ja = d(ab(k, x, alpha_deg + ha), ab(k, x, alpha_deg - ha), ha)?;
+                let var = |gx: f64, ga: f64| gx * gx * cxx + 2.0 * gx * ga * cxa + ga * ga * caa;
+                Some((
+                    var(jx.0, ja.0).max(0.0).sqrt(),
+                    var(jx.1, ja.1).max(0.0).sqrt(),
+                ))
+            };
             let per_cast = members
                 .iter()
                 .map(|&k| {
@@ -259,6 +397,7 @@ pub fn fit_field(
                         a_deg,
                         b_deg,
                         after,
+                        sigma_deg: sigma_of(k),
                     }
                 })
                 .collect();
@@ -267,6 +406,8 @@ pub fn fit_field(
                 strength_nt,
                 alpha_deg,
                 n_casts: compared.len(),
+                sigma: cov.map(|[cxx, _, caa]| (h_min * cxx.sqrt(), caa.sqrt())),
+                within_cast_correlation: rho,
                 casts: per_cast,
             }
         })

@@ -508,21 +508,15 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
         })
         .collect();
     // The within-cast correlation, pooled over each group's casts.
-    let mut pooled: std::collections::HashMap<&str, (f64, f64)> = Default::default();
-    for (r, p) in &first {
-        if let Some(m) = p.as_ref().and_then(|p| p.own) {
-            let e = pooled.entry(r.group.as_str()).or_default();
-            e.0 += m.sum_u2 - m.n;
-            e.1 += m.n * (m.n - 1.0);
-        }
-    }
     let rho: Vec<f64> = first
         .iter()
         .map(|(r, _)| {
-            pooled
-                .get(r.group.as_str())
-                .filter(|e| e.1 > 0.0)
-                .map_or(0.0, |e| (e.0 / e.1).clamp(0.0, 1.0))
+            within_cast_correlation(
+                first
+                    .iter()
+                    .filter(|(o, _)| o.group == r.group)
+                    .filter_map(|(_, p)| p.as_ref()?.own.as_ref()),
+            )
         })
         .collect();
     first
@@ -591,15 +585,27 @@ pub struct Meat {
 /// step `h` degrees; `None` without a comparison or compared cells.
 pub fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat> {
     let (_, obj) = cast.compared.as_ref()?;
-    let res = |a: f64, b: f64| -> Option<Vec<(f64, f64)>> {
-        Some(obj.residuals(&cast.corrected_cells(a, b, tol)?).concat())
-    };
+    meat_of(
+        |a, b| Some(obj.residuals(&cast.corrected_cells(a, b, tol)?).concat()),
+        (a, b),
+        (h, h),
+    )
+}
+
+/// The [`Meat`] at parameters `(a, b)` of a cast whose compared cells'
+/// differences at parameters `(p, q)` are `res(p, q)`, with derivative
+/// steps `(ha, hb)`.
+pub fn meat_of(
+    res: impl Fn(f64, f64) -> Option<Vec<(f64, f64)>>,
+    (a, b): (f64, f64),
+    (ha, hb): (f64, f64),
+) -> Option<Meat> {
     let r0 = res(a, b)?;
     let [ap, am, bp, bm] = [
-        res(a + h, b)?,
-        res(a - h, b)?,
-        res(a, b + h)?,
-        res(a, b - h)?,
+        res(a + ha, b)?,
+        res(a - ha, b)?,
+        res(a, b + hb)?,
+        res(a, b - hb)?,
     ];
     if r0.is_empty() || [&ap, &am, &bp, &bm].iter().any(|r| r.len() != r0.len()) {
         return None;
@@ -612,10 +618,10 @@ pub fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat
             continue;
         }
         let u = (d.0 / len, d.1 / len);
-        let diff = |p: &[(f64, f64)], q: &[(f64, f64)]| {
+        let diff = |p: &[(f64, f64)], q: &[(f64, f64)], h: f64| {
             ((p[k].0 - q[k].0) / (2.0 * h), (p[k].1 - q[k].1) / (2.0 * h))
         };
-        let (da, db) = (diff(&ap, &am), diff(&bp, &bm));
+        let (da, db) = (diff(&ap, &am, ha), diff(&bp, &bm, hb));
         let g = (u.0 * da.0 + u.1 * da.1, u.0 * db.0 + u.1 * db.1);
         m.n += 1.0;
         m.gg[0] += g.0 * g.0;
@@ -659,6 +665,17 @@ pub fn sandwich(
     n_window: usize,
     rho: f64,
 ) -> Option<(f64, f64)> {
+    let [caa, _, cbb] = sandwich_covariance(hessian, meats, n_window, rho)?;
+    Some((caa.sqrt(), cbb.sqrt()))
+}
+
+/// The covariance (aa, ab, bb) of [`sandwich`], in the parameters' units.
+pub fn sandwich_covariance(
+    hessian: [f64; 3],
+    meats: &[Meat],
+    n_window: usize,
+    rho: f64,
+) -> Option<[f64; 3]> {
     let [haa, hab, hbb] = hessian;
     let det = haa * hbb - hab * hab;
     if !(haa > 0.0 && hbb > 0.0 && det > 0.0) || meats.is_empty() {
@@ -681,8 +698,22 @@ pub fn sandwich(
     // H^-1 = [[hbb, -hab], [-hab, haa]] / det, and cov = H^-1 V H^-1.
     let (iaa, iab, ibb) = (hbb / det, -hab / det, haa / det);
     let cov_aa = iaa * (vaa * iaa + vab * iab) + iab * (vab * iaa + vbb * iab);
+    let cov_ab = iaa * (vaa * iab + vab * ibb) + iab * (vab * iab + vbb * ibb);
     let cov_bb = iab * (vaa * iab + vab * ibb) + ibb * (vab * iab + vbb * ibb);
-    (cov_aa >= 0.0 && cov_bb >= 0.0).then(|| (cov_aa.sqrt(), cov_bb.sqrt()))
+    (cov_aa >= 0.0 && cov_bb >= 0.0).then_some([cov_aa, cov_ab, cov_bb])
+}
+
+/// The mean dot product of the unit differences of two different cells of
+/// one cast, pooled over `meats` (clamped to `[0, 1]`; 0 without pairs).
+pub fn within_cast_correlation<'a>(meats: impl IntoIterator<Item = &'a Meat>) -> f64 {
+    let (num, den) = meats.into_iter().fold((0.0, 0.0), |(a, b), m| {
+        (a + m.sum_u2 - m.n, b + m.n * (m.n - 1.0))
+    });
+    if den > 0.0 {
+        (num / den).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
 }
 
 /// Leave-one-cast-out (jackknife) standard errors of the smoothed minimum

@@ -169,12 +169,14 @@ pub fn cruise_product(
             p.after = ma.map(comparison);
             let j = fit.cast_index.iter().position(|&c| c == k);
             let res = j.map(|j| &fit.search[j]);
-            let applied: Option<Applied> = fit.applied[k];
+            let applied: Option<&Applied> = fit.applied[k].as_ref();
             if let (Some(res), Some((raw, sm))) = (
                 res,
                 res.and_then(|r| r.raw.as_ref().zip(r.smoothed.as_ref())),
             ) {
-                let (sa, sb) = res.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
+                let (sa, sb) = applied
+                    .map_or(res.sigma_deg, |a| a.sigma_deg)
+                    .unwrap_or((f64::NAN, f64::NAN));
                 p.error_field = Some(ErrorField {
                     a_deg: raw.axis_deg.clone(),
                     b_deg: raw.axis_deg.clone(),
@@ -210,9 +212,7 @@ pub fn cruise_product(
                     before: mb.map_or(Comparison::NONE, comparison),
                     after: ma.map_or(Comparison::NONE, comparison),
                     dip_pole_distance_km: dip,
-                    flags: res
-                        .map(|r| r.flags.iter().map(|f| format!("{f:?}")).collect())
-                        .unwrap_or_default(),
+                    flags: app.flags.iter().map(|f| format!("{f:?}")).collect(),
                 });
             }
         }

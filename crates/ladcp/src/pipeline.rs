@@ -12,7 +12,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result};
 use ladcp_compass::{HeadingCorrection, NoCorrection, Planar, Sinusoid, geomagnetic_field};
 use ladcp_gridopt::{
-    CastProblem, CastResult as SearchResult, cast_problem, fit_exact, fit_field, search, windows,
+    CastProblem, CastResult as SearchResult, FieldFit, Flag, cast_problem, fit_exact, fit_field,
+    search, windows,
 };
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, CruiseStats, Metrics, SadcpData, WindowOptions,
@@ -531,12 +532,12 @@ pub struct HeadingFit {
     pub windows: Vec<Result<CastSadcp, String>>,
     /// The model used.
     pub model: HeadingModel,
-    /// The fitted field strength per group, nT, and angle (field model only).
-    pub field: Vec<(String, f64, f64)>,
+    /// The fitted field of each group (field model only).
+    pub field: Vec<FieldFit>,
 }
 
 /// A correction applied to one cast.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct Applied {
     /// First-harmonic A, degrees.
     pub a_deg: f64,
@@ -544,6 +545,16 @@ pub struct Applied {
     pub b_deg: f64,
     /// The exact 2-D model, when one was fitted.
     pub planar: Option<Planar>,
+    /// 1-sigma uncertainty of A and B, degrees. The sinusoid and the exact
+    /// model: the search's at the cast's smoothed minimum; the field model:
+    /// its group's field uncertainty carried to the cast.
+    pub sigma_deg: Option<(f64, f64)>,
+    /// Why not to trust it; empty when well defined. The sinusoid and the
+    /// exact model: the search's flags. The field model: `NoComparison`
+    /// when the cast inherits its group's field without a comparison of its
+    /// own, `FlatField` when the field leaves A or B less certain than
+    /// `max_sigma_deg`.
+    pub flags: Vec<Flag>,
 }
 
 impl Applied {
@@ -660,6 +671,8 @@ pub fn fit_headings(
                         a_deg: res.a_deg,
                         b_deg: res.b_deg,
                         planar: None,
+                        sigma_deg: res.sigma_deg,
+                        flags: res.flags.clone(),
                     });
                 }
             }
@@ -668,12 +681,14 @@ pub fn fit_headings(
             let wins = windows(&problems, h.search.window);
             let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
             let fits = fit_exact(&problems, &wins, &start, &h.search);
-            for (fit, &k) in fits.iter().zip(&cast_index) {
+            for ((fit, &k), res) in fits.iter().zip(&cast_index).zip(&results) {
                 if let Some(f) = fit {
                     applied[k] = Some(Applied {
                         a_deg: f.a_deg,
                         b_deg: f.b_deg,
                         planar: Planar::new(f.r, f.alpha_deg).ok(),
+                        sigma_deg: res.sigma_deg,
+                        flags: res.flags.clone(),
                     });
                 }
             }
@@ -706,16 +721,28 @@ pub fn fit_headings(
                 phase,
             );
             for g in fit_field(&problems, &horizontal, start, &h.search) {
-                field.push((g.group.clone(), g.strength_nt, g.alpha_deg));
                 for fit in &g.casts {
                     if let Some(j) = problems.iter().position(|p| p.id == fit.id) {
+                        let mut flags = Vec::new();
+                        if problems[j].compared.is_none() {
+                            flags.push(Flag::NoComparison);
+                        }
+                        if fit
+                            .sigma_deg
+                            .is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg)
+                        {
+                            flags.push(Flag::FlatField);
+                        }
                         applied[cast_index[j]] = Some(Applied {
                             a_deg: fit.a_deg,
                             b_deg: fit.b_deg,
                             planar: Planar::new(fit.r, fit.alpha_deg).ok(),
+                            sigma_deg: fit.sigma_deg,
+                            flags,
                         });
                     }
                 }
+                field.push(g);
             }
         }
     }
@@ -827,7 +854,7 @@ pub fn write_heading(
         "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags\n",
     );
     for (k, o) in before.iter().enumerate() {
-        let Some(app) = fit.applied[k] else { continue };
+        let Some(app) = &fit.applied[k] else { continue };
         let s = Sinusoid {
             a_deg: app.a_deg,
             b_deg: app.b_deg,
@@ -836,11 +863,9 @@ pub fn write_heading(
         let j = fit.cast_index.iter().position(|&c| c == k);
         let res = j.map(|j| &fit.search[j]);
         let group = group_of(o);
-        let flags: Vec<String> = res
-            .map(|r| r.flags.iter().map(|f| format!("{f:?}")).collect())
-            .unwrap_or_default();
-        let (sa, sb) = res
-            .and_then(|r| r.sigma_deg)
+        let flags: Vec<String> = app.flags.iter().map(|f| format!("{f:?}")).collect();
+        let (sa, sb) = app
+            .sigma_deg
             .map_or((None, None), |(a, b)| (Some(a), Some(b)));
         let _ = writeln!(
             csv,
@@ -927,7 +952,7 @@ pub fn write_heading(
 /// or none.
 pub fn corrections(fit: &HeadingFit) -> impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync + '_ {
     move |k| {
-        fit.applied[k].map_or_else(
+        fit.applied[k].as_ref().map_or_else(
             || Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
             |a| a.correction(),
         )

@@ -427,3 +427,67 @@ fn exact_and_field_models_recover_the_physical_field() {
         assert_eq!(f.casts.len(), 6);
     }
 }
+
+#[test]
+fn field_uncertainty_covers_its_error() {
+    // Ten casts of one group with a spurious field of 6000 nT at 70 degrees
+    // (r = 0.2 ... 0.4 along the track), each compared with a SADCP that is
+    // off by one vector of 1 cm/s in a random direction at every cell (the
+    // error a cast's LADCP profile shares over the compared depths), the
+    // package wandering slowly. Over independent realisations the field's
+    // errors over its sigmas (strength and angle) must have an RMS near 1:
+    // within a factor 2, as 16 values estimate an RMS to about 18 % and the
+    // sandwich's quadratic model is rough where a degree of correction moves
+    // a cell by 7 mm/s against the 1 cm/s offset. Every cast gets a
+    // per-cast sigma of its (A, B).
+    let (strength, alpha) = (6000.0, 70.0);
+    let h_nt: Vec<f64> = (0..10).map(|k| 30000.0 - 1500.0 * k as f64).collect();
+    let ids: Vec<String> = (0..10).map(|k| format!("{k}")).collect();
+    let (mut z2, mut state) = (Vec::new(), 5u64);
+    for realisation in 0..8u64 {
+        let toys: Vec<Toy> = h_nt
+            .iter()
+            .zip(&ids)
+            .enumerate()
+            .map(|(k, (&h, id))| {
+                let p = Planar::new(strength / h, alpha).unwrap();
+                Toy {
+                    id: Box::leak(id.clone().into_boxed_str()),
+                    group: "g",
+                    delta_true: Box::new(move |hm| p.correction_deg(hm)),
+                    declination_deg: 0.0,
+                    headings: wandering(
+                        N_CELLS * PER_CELL,
+                        53.0 * k as f64 + 11.0 * realisation as f64,
+                    ),
+                    speed: 0.4,
+                    ocean: (0.2, -0.1),
+                }
+            })
+            .collect();
+        let casts: Vec<CastProblem> = toys
+            .iter()
+            .enumerate()
+            .map(|(k, t)| {
+                let phi = 2.0 * std::f64::consts::PI * lcg(&mut state);
+                problem_biased(
+                    t,
+                    100 * realisation + k as u64,
+                    (0.01 * phi.cos(), 0.01 * phi.sin()),
+                )
+            })
+            .collect();
+        let f = &fit_field(&casts, &h_nt, (0.3, 0.0), &SearchConfig::default())[0];
+        let (ss, sa) = f.sigma.expect("a determined field");
+        z2.push(((f.strength_nt - strength) / ss).powi(2));
+        z2.push(((f.alpha_deg - alpha) / sa).powi(2));
+        assert!(
+            f.casts
+                .iter()
+                .all(|c| c.sigma_deg.is_some_and(|s| s.0 > 0.0 && s.1 > 0.0))
+        );
+    }
+    let rms = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
+    eprintln!("field: RMS error / sigma = {rms:.3}");
+    assert!((0.5..2.0).contains(&rms), "RMS error / sigma = {rms}");
+}

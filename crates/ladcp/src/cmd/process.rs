@@ -211,9 +211,16 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
         String::new(),
         table,
     ];
-    for (g, s, a) in &fit.field {
+    for g in &fit.field {
         lines.push(format!(
-            "group {g}: spurious field {s:.0} nT at {a:.1} degrees"
+            "group {}: spurious field {:.0} nT at {:.1} degrees{}",
+            g.group,
+            g.strength_nt,
+            g.alpha_deg,
+            g.sigma
+                .map_or(" (not determined by the data)".into(), |(s, a)| format!(
+                    " (1-sigma {s:.0} nT, {a:.1} degrees)"
+                ))
         ));
     }
     lines.extend(failures(&after));
