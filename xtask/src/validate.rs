@@ -52,6 +52,7 @@ struct TruthCruise {
 struct TruthRow {
     id: String,
     compass_group: String,
+    horizontal_nt: f64,
     a_deg: f64,
     b_deg: f64,
     clock_offset_s: f64,
@@ -572,7 +573,20 @@ pub fn run(
     let mut truth_field = String::new();
     for g in groups.iter().filter(|g| **g != "all") {
         if let Some(t) = truth.iter().find(|t| t.row.compass_group == *g) {
-            let _ = writeln!(truth_field, "- truth, group {g}: {:?}", t.model);
+            // The simulator's field: r = S / H at every cast of the group.
+            let strength = match &t.model {
+                CompassModel::Exact(p) => format!(
+                    ": spurious horizontal field {:.0} nT at {:.1} deg",
+                    p.r() * t.row.horizontal_nt,
+                    p.alpha_deg()
+                ),
+                _ => String::new(),
+            };
+            let _ = writeln!(
+                truth_field,
+                "- truth, group {g}, first cast: {:?}{strength}",
+                t.model
+            );
         }
     }
 
