@@ -320,15 +320,19 @@ pub fn fit_field(
             let strength_nt = x * h_min;
             // Uncertainty of (x, alpha) by the sandwich over the compared
             // casts; steps 0.005 in x (about 1 % of a typical r) and one
-            // degree in alpha.
+            // degree in alpha. For a field near zero the derivatives are
+            // taken at x = hx, so that no step reaches a negative strength.
             let (hx, ha) = (0.005, 1.0);
-            let f0 = f(x, alpha_deg);
+            let xc = x.max(hx);
+            let f0 = f(xc, alpha_deg);
             let hessian = [
-                (f(x + hx, alpha_deg) - 2.0 * f0 + f(x - hx, alpha_deg)) / (hx * hx),
-                (f(x + hx, alpha_deg + ha) - f(x + hx, alpha_deg - ha) - f(x - hx, alpha_deg + ha)
-                    + f(x - hx, alpha_deg - ha))
+                (f(xc + hx, alpha_deg) - 2.0 * f0 + f(xc - hx, alpha_deg)) / (hx * hx),
+                (f(xc + hx, alpha_deg + ha)
+                    - f(xc + hx, alpha_deg - ha)
+                    - f(xc - hx, alpha_deg + ha)
+                    + f(xc - hx, alpha_deg - ha))
                     / (4.0 * hx * ha),
-                (f(x, alpha_deg + ha) - 2.0 * f0 + f(x, alpha_deg - ha)) / (ha * ha),
+                (f(xc, alpha_deg + ha) - 2.0 * f0 + f(xc, alpha_deg - ha)) / (ha * ha),
             ];
             let meats: Vec<_> = compared
                 .iter()
@@ -339,7 +343,7 @@ pub fn fit_field(
                             planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)?;
                         casts[k].residuals_series(&series)
                     };
-                    meat_of(res, (x, alpha_deg), (hx, ha))
+                    meat_of(res, (xc, alpha_deg), (hx, ha))
                 })
                 .collect();
             let rho = within_cast_correlation(&meats);
@@ -370,8 +374,8 @@ pub fn fit_field(
                     let (p, q) = (p?, q?);
                     Some(((p.0 - q.0) / (2.0 * h), (p.1 - q.1) / (2.0 * h)))
                 };
-                let jx = d(ab(k, x + hx, alpha_deg), ab(k, x - hx, alpha_deg), hx)?;
-                let ja = d(ab(k, x, alpha_deg + ha), ab(k, x, alpha_deg - ha), ha)?;
+                let jx = d(ab(k, xc + hx, alpha_deg), ab(k, xc - hx, alpha_deg), hx)?;
+                let ja = d(ab(k, xc, alpha_deg + ha), ab(k, xc, alpha_deg - ha), ha)?;
                 let var = |gx: f64, ga: f64| gx * gx * cxx + 2.0 * gx * ga * cxa + ga * ga * caa;
                 Some((
                     var(jx.0, ja.0).max(0.0).sqrt(),

@@ -489,11 +489,12 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 &mut buf,
             );
             result.sigma_jackknife_deg = jack;
-            let meats: Vec<Meat> = win
+            let with_index: Vec<(usize, Meat)> = win
                 .iter()
-                .filter_map(|&k| meat(&casts[k], a, b, h, cfg.series_tol))
+                .filter_map(|&k| Some((k, meat(&casts[k], a, b, h, cfg.series_tol)?)))
                 .collect();
-            let own = meat(cast, a, b, h, cfg.series_tol);
+            let own = with_index.iter().find(|(k, _)| *k == j).map(|(_, m)| *m);
+            let meats = with_index.into_iter().map(|(_, m)| m).collect();
             result.smoothed = Some(sm);
             result.after = cast.compare(a, b, cfg.series_tol);
             let pending = Pending {
@@ -508,24 +509,24 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
         })
         .collect();
     // The within-cast correlation, pooled over each group's casts.
-    let rho: Vec<f64> = first
-        .iter()
-        .map(|(r, _)| {
+    let mut rho_of: std::collections::HashMap<String, f64> = Default::default();
+    for (r, _) in &first {
+        rho_of.entry(r.group.clone()).or_insert_with(|| {
             within_cast_correlation(
                 first
                     .iter()
                     .filter(|(o, _)| o.group == r.group)
                     .filter_map(|(_, p)| p.as_ref()?.own.as_ref()),
             )
-        })
-        .collect();
+        });
+    }
     first
         .into_iter()
-        .zip(rho)
-        .map(|((mut result, pending), rho)| {
+        .map(|(mut result, pending)| {
             let Some(p) = pending else {
                 return result;
             };
+            let rho = rho_of.get(&result.group).copied().unwrap_or(0.0);
             result.within_cast_correlation = rho;
             let [faa, fab, fbb] = p.hessian;
             result.sigma_sandwich_deg = sandwich(p.hessian, &p.meats, p.n_window, rho);

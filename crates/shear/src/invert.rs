@@ -380,10 +380,7 @@ pub(crate) struct System {
 /// below) of cells whose count is below `fraction` of the median count
 /// over the cells with any, as index ranges.
 pub(crate) fn gap_runs(counts: &[usize], fraction: f64) -> Vec<std::ops::Range<usize>> {
-    let mut nonzero: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
-    nonzero.sort_unstable();
-    let median = nonzero.get(nonzero.len() / 2).copied().unwrap_or(0) as f64;
-    let min_n = ((fraction * median).ceil() as usize).max(1);
+    let min_n = min_count(counts, fraction);
     let enough: Vec<bool> = counts.iter().map(|&n| n >= min_n).collect();
     let mut runs = Vec::new();
     let mut k = 0;
@@ -401,6 +398,15 @@ pub(crate) fn gap_runs(counts: &[usize], fraction: f64) -> Vec<std::ops::Range<u
         }
     }
     runs
+}
+
+/// The smallest count of a counted cell: `fraction` of the median count over
+/// the cells with any, at least 1.
+pub(crate) fn min_count(counts: &[usize], fraction: f64) -> usize {
+    let mut nonzero: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
+    nonzero.sort_unstable();
+    let median = nonzero.get(nonzero.len() / 2).copied().unwrap_or(0) as f64;
+    ((fraction * median).ceil() as usize).max(1)
 }
 
 /// The smoothness rows of `m` cells with `gaps`: second differences

@@ -27,7 +27,7 @@
 //! cell-mean shears (a random walk), plus that of the referencing constant.
 
 use crate::cast::{Cast, Deltas};
-use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs};
+use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs, min_count};
 
 /// The shear-method profile on the inversion's cells.
 pub(crate) fn shear_profile(
@@ -64,10 +64,7 @@ pub(crate) fn shear_profile(
     let gaps = gap_runs(&counts, sys.gap_min_fraction);
     let in_gap = |k: usize| gaps.iter().any(|g| g.contains(&k));
     // Cells with too few shears at the ends of the profile are empty too.
-    let mut nonzero: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
-    nonzero.sort_unstable();
-    let median = nonzero.get(nonzero.len() / 2).copied().unwrap_or(0) as f64;
-    let min_n = ((sys.gap_min_fraction * median).ceil() as usize).max(1);
+    let min_n = min_count(&counts, sys.gap_min_fraction);
     let enough = |k: usize| acc[k].n >= min_n && !in_gap(k);
     if !(0..m).any(enough) {
         return Err(InversionError::NoData);
@@ -87,7 +84,7 @@ pub(crate) fn shear_profile(
     // velocity difference of two consecutive kept bins of an ensemble whose
     // span overlaps the gap, less the integrated shear of the cells of the
     // span outside it, is that shear times the overlap. Without such pairs
-    // the velocity is carried across unchanged.
+    // the gap is left empty: the velocity is carried across unchanged.
     let dz = sys.dz_m;
     let top_of = |k: usize| (sys.k0 + k as i64) as f64 * dz;
     let cell_at = |z: f64| ((z / dz).floor() as i64 - sys.k0).clamp(0, m as i64 - 1) as usize;
@@ -142,23 +139,26 @@ pub(crate) fn shear_profile(
                 let w = overlap * overlap / (1.0 / r1.w2 + 1.0 / r2.w2);
                 step.add(w, du / overlap, dv / overlap);
             }
-            if step.n >= 2 {
+            (step.n >= 2).then(|| {
                 let ((mu, mv), (eu, ev)) = step.mean();
                 (mu, mv, eu * eu, ev * ev)
-            } else {
-                (0.0, 0.0, 0.0, 0.0)
-            }
+            })
         })
         .collect();
+    let mut bridged = vec![false; m];
     for (g, step) in gaps.iter().zip(steps) {
-        for k in g.clone() {
-            s[k] = step;
+        if let Some(step) = step {
+            for k in g.clone() {
+                s[k] = step;
+                bridged[k] = true;
+            }
         }
     }
-    // Other empty cells (the ends of the profile): the larger variance of
-    // the cells on either side.
+    // Other empty cells (the ends of the profile, gaps without straddling
+    // pairs): zero shear, with the larger variance of the cells on either
+    // side.
     for k in 0..m {
-        if enough(k) || in_gap(k) {
+        if enough(k) || bridged[k] {
             continue;
         }
         let var_at = |c: Option<usize>| c.map_or((0.0, 0.0), |c: usize| (s[c].2, s[c].3));
