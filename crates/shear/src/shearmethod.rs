@@ -12,19 +12,28 @@
 //! between each bin and the gap, is the velocity step across the gap,
 //! spread evenly over it. Zero shear instead (`big` cruise, noise-free:
 //! a 10 cm/s step lost in a 96 m gap) offset the whole profile below. The
-//! relative profile
-//! `U_rel` is then referenced by one constant per component:
+//! relative profile `U_rel` is then referenced per component:
 //!
 //! - with navigation, the barotropic constraint: the package velocity of
 //!   ensemble `i` is `U_rel(z_j) + c - u_j` averaged over its bins (or `-u_bt`
 //!   for an ensemble with bottom track and no bins), and
-//!   `sum_i p_i dt_i = X_ship` gives `c`;
+//!   `sum_i p_i dt_i = X_ship` gives the constant `c`;
+//! - with navigation and bottom track, also the bottom track: its constant
+//!   (below) sees the integration error near the bottom, where the
+//!   navigation's sees its time-weighted mean. The error accumulates down
+//!   from the top like a random walk (the cells' variances below), so their
+//!   difference says how far the walk has gone, and each cell gets the
+//!   walk's conditional mean given it ([`brownian_bridge`]; the navigation
+//!   constant's own error, `barotropic_sigma_m` over the cast's duration,
+//!   and the bottom track's scatter are weighed in). `big` cruise: worst
+//!   cast 3.8 to 2.3 cm/s RMS;
 //! - without navigation, bottom track: `c` is the mean over bottom-tracking
 //!   ensembles of `-u_bt - mean_j(U_rel(z_j) - u_j)`;
 //! - with neither, `c` makes the depth mean zero (a relative profile).
 //!
 //! The error of a cell is the accumulated standard error of the integrated
-//! cell-mean shears (a random walk), plus that of the referencing constant.
+//! cell-mean shears (a random walk), plus that of the referencing constant
+//! (not reduced for the bottom track's second reference: an upper bound).
 
 use crate::cast::{Cast, Deltas};
 use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs, min_count};
@@ -198,8 +207,31 @@ pub(crate) fn shear_profile(
         }
         *slot = Some((mu / nb, mv / nb));
     }
+    // Bottom track: per bottom-tracking ensemble with bins, the constant
+    // `-u_bt - mean_j(U_rel(z_j) - u_j)`; their mean and its variance.
+    let bt_refs: Vec<(usize, f64, f64)> = mean
+        .iter()
+        .enumerate()
+        .filter_map(|(a, mean_a)| {
+            let (mu, mv) = (*mean_a)?;
+            sys.bt[a].then(|| (a, -data.bt_u[a] - mu, -data.bt_v[a] - mv))
+        })
+        .collect();
+    let bt_c = (!bt_refs.is_empty()).then(|| {
+        let nb = bt_refs.len() as f64;
+        let (su, sv) = bt_refs
+            .iter()
+            .fold((0.0, 0.0), |(p, q), r| (p + r.1 / nb, q + r.2 / nb));
+        let spread = |f: fn(&(usize, f64, f64)) -> f64, m: f64| {
+            bt_refs.iter().map(|r| (f(r) - m).powi(2)).sum::<f64>() / (nb - 1.0).max(1.0) / nb
+        };
+        ((su, sv), (spread(|r| r.1, su), spread(|r| r.2, sv)))
+    });
     let mut reference = Referencing::Relative;
     let mut c = None;
+    // The velocity added to each cell on top of the constant: the
+    // bottom-track bridge (see below).
+    let mut bridge = vec![(0.0, 0.0); m];
     if let Some(sd) = cast.ship_displacement {
         let (mut xu, mut xv, mut t) = (sd.east_m, sd.north_m, 0.0);
         for (a, mean_a) in mean.iter().enumerate() {
@@ -216,25 +248,64 @@ pub(crate) fn shear_profile(
             }
         }
         if t > 0.0 {
-            c = Some((xu / t, xv / t));
+            let nav = (xu / t, xv / t);
+            c = Some(nav);
+            let mut used_bt = false;
+            if let (Some((bt, bt_var)), true) = (bt_c, bt_refs.len() >= 2) {
+                // Each cell's share of the time-weighted bins (navigation) and
+                // of the bottom-tracking ensembles' bins.
+                let (mut w_nav, mut w_bt) = (vec![0.0; m], vec![0.0; m]);
+                for (a, mean_a) in mean.iter().enumerate() {
+                    if mean_a.is_none() {
+                        continue;
+                    }
+                    let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
+                    let share = 1.0 / rows.len() as f64;
+                    for r in rows {
+                        w_nav[r.cell] += sys.dt[a] / t * share;
+                    }
+                }
+                for &(a, _, _) in &bt_refs {
+                    let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
+                    let share = 1.0 / (rows.len() * bt_refs.len()) as f64;
+                    for r in rows {
+                        w_bt[r.cell] += share;
+                    }
+                }
+                // The navigation constant's own error: the displacement's
+                // sigma over the cast's duration.
+                let nav_var = if sys.w_g2 > 0.0 {
+                    1.0 / (sys.w_g2 * t * t)
+                } else {
+                    0.0
+                };
+                let corr_u = brownian_bridge(
+                    &var.iter().map(|v| v.0).collect::<Vec<_>>(),
+                    (&w_nav, nav_var),
+                    (&w_bt, bt_var.0),
+                    bt.0 - nav.0,
+                );
+                let corr_v = brownian_bridge(
+                    &var.iter().map(|v| v.1).collect::<Vec<_>>(),
+                    (&w_nav, nav_var),
+                    (&w_bt, bt_var.1),
+                    bt.1 - nav.1,
+                );
+                if let (Some(cu), Some(cv)) = (corr_u, corr_v) {
+                    bridge = cu.into_iter().zip(cv).collect();
+                    used_bt = true;
+                }
+            }
             reference = Referencing::Navigation {
-                bottom_track: false,
+                bottom_track: used_bt,
             };
         }
     }
-    if c.is_none() {
-        let (mut su, mut sv, mut nb) = (0.0, 0.0, 0usize);
-        for (a, mean_a) in mean.iter().enumerate() {
-            if let (true, Some((mu, mv))) = (sys.bt[a], *mean_a) {
-                su += -data.bt_u[a] - mu;
-                sv += -data.bt_v[a] - mv;
-                nb += 1;
-            }
-        }
-        if nb > 0 {
-            c = Some((su / nb as f64, sv / nb as f64));
-            reference = Referencing::BottomTrack;
-        }
+    if c.is_none()
+        && let Some((bt, _)) = bt_c
+    {
+        c = Some(bt);
+        reference = Referencing::BottomTrack;
     }
     let (cu, cv) = c.unwrap_or_else(|| {
         let mu = urel.iter().map(|x| x.0).sum::<f64>() / m as f64;
@@ -251,8 +322,8 @@ pub(crate) fn shear_profile(
             continue;
         }
         p.depth_m.push(sys.cell_depth_m(k));
-        p.u_m_s.push(urel[k].0 + cu);
-        p.v_m_s.push(urel[k].1 + cv);
+        p.u_m_s.push(urel[k].0 + cu + bridge[k].0);
+        p.v_m_s.push(urel[k].1 + cv + bridge[k].1);
         p.u_err_m_s.push((var[k].0 + cvu).sqrt());
         p.v_err_m_s.push((var[k].1 + cvv).sqrt());
         p.n_samples.push(acc[k].n);
@@ -263,4 +334,109 @@ pub(crate) fn shear_profile(
         });
     }
     Ok((p, reference))
+}
+
+/// The best linear correction of a navigation-referenced shear-method
+/// profile by bottom track, per cell, for one component.
+///
+/// The integrated cell shears carry an error `e` that accumulates down from
+/// the top cell like a random walk: `Cov(e_k, e_l) = V[min(k, l)]`, `V` the
+/// accumulated variance of each cell. The navigation constant removes the
+/// time-weighted mean error of the bins, `<e>_nav` (cell weights `w_nav`),
+/// and has an error of its own of variance `nav_var` (the ship
+/// displacement's sigma over the cast's duration: the package is not quite
+/// beneath the ship at the start and the end). The bottom-track constant
+/// sees `<e>_bt` (weights `w_bt`, the bins of the bottom-tracking
+/// ensembles) with variance `bt_var`. Their difference `d` (bottom track
+/// less navigation) measures `D = <e>_bt - <e>_nav` plus both constants'
+/// errors, and the correction of cell `k` is
+/// `d (Cov(e_k - <e>_nav, D) + nav_var) / (Var(D) + nav_var + bt_var)`:
+/// the conditional mean of the profile's error. For a walk of equal steps
+/// and an exact bottom track it is the Brownian bridge; where the walk is
+/// small against the navigation's error (a shallow cast) it moves the whole
+/// profile to the bottom track's constant. `None` when the denominator is
+/// not positive.
+fn brownian_bridge(
+    v: &[f64],
+    (w_nav, nav_var): (&[f64], f64),
+    (w_bt, bt_var): (&[f64], f64),
+    d: f64,
+) -> Option<Vec<f64>> {
+    // C[k] = sum_l w[l] V[min(k, l)], by prefix sums.
+    let cov_with = |w: &[f64]| -> Vec<f64> {
+        let m = v.len();
+        let mut below = vec![0.0; m + 1]; // sum_{l < k} w[l] V[l]
+        for k in 0..m {
+            below[k + 1] = below[k] + w[k] * v[k];
+        }
+        let mut above = vec![0.0; m + 1]; // sum_{l >= k} w[l]
+        for k in (0..m).rev() {
+            above[k] = above[k + 1] + w[k];
+        }
+        (0..m).map(|k| below[k] + v[k] * above[k]).collect()
+    };
+    let (c_nav, c_bt) = (cov_with(w_nav), cov_with(w_bt));
+    let dot = |w: &[f64], c: &[f64]| w.iter().zip(c).map(|(a, b)| a * b).sum::<f64>();
+    let (s_nn, s_bb, s_nb) = (dot(w_nav, &c_nav), dot(w_bt, &c_bt), dot(w_nav, &c_bt));
+    let var_d = s_bb - 2.0 * s_nb + s_nn + nav_var + bt_var;
+    if !(var_d > 0.0 && var_d.is_finite() && d.is_finite()) {
+        return None;
+    }
+    Some(
+        (0..v.len())
+            .map(|k| d * (c_bt[k] - c_nav[k] - s_nb + s_nn + nav_var) / var_d)
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::brownian_bridge;
+
+    // A walk of equal steps over `m` cells (V[k] = k + 1), navigation
+    // weighting every cell equally, bottom track seeing only the deepest
+    // cell, both exact: the conditional mean of a Brownian motion on [0, L]
+    // given its mean and its end value, relative to the mean, is
+    // d (3 z^2 / (2 L^2) - 1/2) (from Cov(W(z), W(L)) = z,
+    // Cov(W(z), mean W) = z - z^2 / (2 L), Var(mean W) = L / 3). The
+    // discrete walk of 2000 cells matches it within 1e-3 of d.
+    #[test]
+    fn the_bridge_of_an_equal_step_walk_is_the_brownian_bridge() {
+        let m = 2000;
+        let v: Vec<f64> = (0..m).map(|k| (k + 1) as f64).collect();
+        let w_nav = vec![1.0 / m as f64; m];
+        let mut w_bt = vec![0.0; m];
+        w_bt[m - 1] = 1.0;
+        let d = 0.1;
+        let c = brownian_bridge(&v, (&w_nav, 0.0), (&w_bt, 0.0), d).unwrap();
+        for k in [0, m / 4, m / 2, 3 * m / 4, m - 1] {
+            let z = (k + 1) as f64 / m as f64;
+            let expected = d * (1.5 * z * z - 0.5);
+            assert!(
+                (c[k] - expected).abs() < 1e-3 * d,
+                "{k}: {} vs {expected}",
+                c[k]
+            );
+        }
+        // At the bottom the profile takes the bottom track's constant.
+        assert!((c[m - 1] - d).abs() < 1e-3 * d);
+    }
+
+    // Where the navigation constant's own error dwarfs the walk (a shallow
+    // cast), the correction moves the whole profile to the bottom track's
+    // constant; with the bottom track's error dwarfing both, it does nothing.
+    // The walk's variance (at most 5e-9) is 5e-5 of the larger error's, so
+    // both hold to 1e-4 of d.
+    #[test]
+    fn the_bridge_weighs_the_two_references_by_their_errors() {
+        let m = 50;
+        let v: Vec<f64> = (0..m).map(|k| 1e-10 * (k + 1) as f64).collect();
+        let w_nav = vec![1.0 / m as f64; m];
+        let w_bt: Vec<f64> = (0..m).map(|k| if k >= 40 { 0.1 } else { 0.0 }).collect();
+        let d = 0.02;
+        let shift = brownian_bridge(&v, (&w_nav, 1e-4), (&w_bt, 0.0), d).unwrap();
+        assert!(shift.iter().all(|c| (c - d).abs() < 1e-4 * d), "{shift:?}");
+        let none = brownian_bridge(&v, (&w_nav, 0.0), (&w_bt, 1e-4), d).unwrap();
+        assert!(none.iter().all(|c| c.abs() < 1e-4 * d), "{none:?}");
+    }
 }

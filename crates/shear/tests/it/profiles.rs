@@ -174,6 +174,42 @@ fn a_gap_at_a_steep_shear_is_bridged() {
     }
 }
 
+// A downlooker-only cast of 2000 m with noisy bins (8 cm/s): the shear
+// method's integration error is a random walk from the top. Navigation
+// alone fixes only its mean; bottom track, near the bottom, also sees its
+// end, and the shear method uses both (the walk's conditional mean given
+// the two). Over six seeds its squared error must be smaller with bottom
+// track than without, by at least a tenth. A walk pinned at both ends has
+// half the variance of one with only its mean removed, but the walk is
+// only part of this error (the cells' own noise and the ocean's fine
+// structure are the rest): 18 % here, 20 % over the `big` cruise's casts,
+// whose worst cast goes from 3.8 to 2.3 cm/s. Navigation alone, as before,
+// gives the same error with and without bottom track.
+#[test]
+fn bottom_track_references_the_shear_method_walk_at_the_bottom() {
+    let (mut with_bt, mut without) = (0.0, 0.0);
+    for seed in 1..=6 {
+        for (bt, total) in [(true, &mut with_bt), (false, &mut without)] {
+            let spec = Spec {
+                seed,
+                max_depth_m: 2000.0,
+                bottom_m: 2080.0,
+                uplooker: false,
+                noise_m_s: 0.08,
+                bottom_track: bt,
+                ..Spec::default()
+            };
+            let (p, _) = run(&spec, |c| Deltas::uniform(c, 0.0));
+            let expected = Referencing::Navigation { bottom_track: bt };
+            assert_eq!(p.shear_referencing, expected);
+            *total += rms_error(&p.shear.depth_m, &p.shear.u_m_s, &p.shear.v_m_s, CELL_M).powi(2);
+        }
+    }
+    let (w, wo) = ((with_bt / 6.0).sqrt(), (without / 6.0).sqrt());
+    eprintln!("shear RMS over seeds: {w:.4} with bottom track, {wo:.4} without");
+    assert!(with_bt < 0.9 * without, "{w} vs {wo}");
+}
+
 // Bins whose noise grows as their correlation falls (1.9 times the first
 // bin's at the last): weighting by correlation (the default) must give
 // smaller errors than uniform weights, for the inversion and the shear
