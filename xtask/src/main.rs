@@ -64,6 +64,11 @@ enum Command {
         /// Simulate without measurement noise (the method's own error).
         #[arg(long)]
         noise_free: bool,
+        /// Another realisation of the scenario (default: the simulator's
+        /// default seed, whose results docs/validation.md holds; other
+        /// seeds write target/validate/SCENARIO-seedN.md).
+        #[arg(long, default_value_t = ladcp_sim::Scenario::DEFAULT_SEED)]
+        seed: u64,
     },
 }
 
@@ -92,10 +97,11 @@ fn main() -> Result<()> {
             scenario,
             out,
             noise_free,
+            seed,
         } => {
             let root = project_root();
             let doc = root.join("docs/validation.md");
-            validate::run(&root, &scenario, out, noise_free, &doc)
+            validate::run(&root, &scenario, out, noise_free, seed, &doc)
         }
         Command::Layering => {
             let v = layering::violations(&layering::workspace_metadata()?)?;

@@ -177,24 +177,32 @@ fn ok(met: bool) -> &'static str {
 /// print, and write its section of `doc`.
 /// With `noise_free`, the simulator adds no measurement noise (instrument,
 /// GPS, SADCP): what remains of a misfit is the method's, not the noise's;
-/// its section is `<scenario>-noise-free`.
+/// its section is `<scenario>-noise-free`. With a `seed` other than the
+/// simulator's default the cruise is another realisation of the scenario;
+/// its section (`<label>-seed<N>`) goes to `target/validate/<label>.md`,
+/// not to `doc`, as a check on the committed one.
 pub fn run(
     root: &Path,
     scenario: &str,
     out: Option<PathBuf>,
     noise_free: bool,
+    seed: u64,
     doc: &Path,
 ) -> Result<()> {
-    let dir = match (scenario, out, noise_free) {
-        ("example", None, false) => root.join("fixtures/example"),
-        (_, out, _) => {
-            let label = if noise_free {
-                format!("{scenario}-noise-free")
-            } else {
-                scenario.to_string()
-            };
-            let dir = out.unwrap_or_else(|| root.join("target/validate").join(label));
-            generate(scenario, noise_free, &dir)?;
+    let mut label = if noise_free {
+        format!("{scenario}-noise-free")
+    } else {
+        scenario.to_string()
+    };
+    let default_seed = seed == ladcp_sim::Scenario::DEFAULT_SEED;
+    if !default_seed {
+        label = format!("{label}-seed{seed}");
+    }
+    let dir = match (scenario, out, noise_free, default_seed) {
+        ("example", None, false, true) => root.join("fixtures/example"),
+        (_, out, _, _) => {
+            let dir = out.unwrap_or_else(|| root.join("target/validate").join(&label));
+            generate(scenario, noise_free, seed, &dir)?;
             dir
         }
     };
@@ -646,21 +654,30 @@ pub fn run(
         );
     }
     let _ = writeln!(section, "### Wall time\n\n{timing}");
-    let label = if noise_free {
-        format!("{scenario}-noise-free")
-    } else {
-        scenario.to_string()
-    };
     println!("{section}");
-    write_section(doc, &label, &section)?;
+    let doc = if default_seed {
+        doc.to_path_buf()
+    } else {
+        root.join("target/validate").join(format!("{label}.md"))
+    };
+    let command = format!(
+        "cargo xtask validate --scenario {scenario}{}{}",
+        if noise_free { " --noise-free" } else { "" },
+        if default_seed {
+            String::new()
+        } else {
+            format!(" --seed {seed}")
+        }
+    );
+    write_section(&doc, &label, &command, &section)?;
     println!("wrote the {label} section of {}", doc.display());
     Ok(())
 }
 
-/// Write the cruise of `scenario` (default seed) into `dir`.
-fn generate(scenario: &str, noise_free: bool, dir: &Path) -> Result<()> {
+/// Write the cruise of `scenario` with `seed` into `dir`.
+fn generate(scenario: &str, noise_free: bool, seed: u64, dir: &Path) -> Result<()> {
     let sc = ladcp_sim::Scenario::from_name(scenario)?;
-    let mut cruise = ladcp_sim::Cruise::build(sc, ladcp_sim::Scenario::DEFAULT_SEED)?;
+    let mut cruise = ladcp_sim::Cruise::build(sc, seed)?;
     cruise.noise = !noise_free;
     cruise
         .write_files(&mut |name: &str, data: &[u8]| {
@@ -674,13 +691,9 @@ fn generate(scenario: &str, noise_free: bool, dir: &Path) -> Result<()> {
 }
 
 /// Replace (or append) the section of `scenario` in `doc`, between markers.
-fn write_section(doc: &Path, scenario: &str, body: &str) -> Result<()> {
+fn write_section(doc: &Path, scenario: &str, command: &str, body: &str) -> Result<()> {
     let begin = format!("<!-- validate {scenario} begin -->");
     let end = format!("<!-- validate {scenario} end -->");
-    let command = match scenario.strip_suffix("-noise-free") {
-        Some(s) => format!("cargo xtask validate --scenario {s} --noise-free"),
-        None => format!("cargo xtask validate --scenario {scenario}"),
-    };
     let block =
         format!("{begin}\n## Scenario `{scenario}`\n\nRegenerate with `{command}`.\n\n{body}{end}");
     let old = std::fs::read_to_string(doc).unwrap_or_else(|_| "# Validation\n".into());
