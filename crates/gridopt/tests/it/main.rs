@@ -137,6 +137,23 @@ fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
     }
 }
 
+/// Toy casts whose SADCP is off by one vector of 1 cm/s in a random
+/// direction at every cell (as a cast's smooth LADCP profile error over the
+/// compared depths is); cast `k`'s noise from `seed(k)`.
+fn offset_by_one_vector(
+    toys: &[Toy],
+    state: &mut u64,
+    seed: impl Fn(usize) -> u64,
+) -> Vec<CastProblem> {
+    toys.iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let phi = 2.0 * std::f64::consts::PI * lcg(state);
+            problem_biased(t, seed(k), (0.01 * phi.cos(), 0.01 * phi.sin()))
+        })
+        .collect()
+}
+
 fn spinning(n: usize, period: f64) -> Vec<f64> {
     (0..n)
         .map(|k| (k as f64 * 360.0 / period + 17.0) % 360.0)
@@ -241,14 +258,7 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
             ocean: (0.2, -0.1),
         })
         .collect();
-    let casts: Vec<CastProblem> = toys
-        .iter()
-        .enumerate()
-        .map(|(k, t)| {
-            let phi = 2.0 * std::f64::consts::PI * lcg(&mut state);
-            problem_biased(t, k as u64 + 7, (0.01 * phi.cos(), 0.01 * phi.sin()))
-        })
-        .collect();
+    let casts = offset_by_one_vector(&toys, &mut state, |k| k as u64 + 7);
     let results = search(&casts, &SearchConfig::default());
     let (mut z2, mut z2_sandwich) = (Vec::new(), Vec::new());
     for r in results.iter().filter(|r| r.n_smoothed == 5) {
@@ -465,18 +475,7 @@ fn field_uncertainty_covers_its_error() {
                 }
             })
             .collect();
-        let casts: Vec<CastProblem> = toys
-            .iter()
-            .enumerate()
-            .map(|(k, t)| {
-                let phi = 2.0 * std::f64::consts::PI * lcg(&mut state);
-                problem_biased(
-                    t,
-                    100 * realisation + k as u64,
-                    (0.01 * phi.cos(), 0.01 * phi.sin()),
-                )
-            })
-            .collect();
+        let casts = offset_by_one_vector(&toys, &mut state, |k| 100 * realisation + k as u64);
         let f = &fit_field(&casts, &h_nt, (0.3, 0.0), &SearchConfig::default())[0];
         let (ss, sa) = f.sigma.expect("a determined field");
         z2.push(((f.strength_nt - strength) / ss).powi(2));
