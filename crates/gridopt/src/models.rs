@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use crate::response::RotationSeries;
 use crate::search::{
-    CastProblem, Comparison, SearchConfig, meat_of, nelder_mead, sandwich_covariance,
+    CastProblem, Comparison, SearchConfig, hessian, meat_of, nelder_mead, sandwich_covariance,
     within_cast_correlation,
 };
 
@@ -324,16 +324,7 @@ pub fn fit_field(
             // taken at x = hx, so that no step reaches a negative strength.
             let (hx, ha) = (0.005, 1.0);
             let xc = x.max(hx);
-            let f0 = f(xc, alpha_deg);
-            let hessian = [
-                (f(xc + hx, alpha_deg) - 2.0 * f0 + f(xc - hx, alpha_deg)) / (hx * hx),
-                (f(xc + hx, alpha_deg + ha)
-                    - f(xc + hx, alpha_deg - ha)
-                    - f(xc - hx, alpha_deg + ha)
-                    + f(xc - hx, alpha_deg - ha))
-                    / (4.0 * hx * ha),
-                (f(xc, alpha_deg + ha) - 2.0 * f0 + f(xc, alpha_deg - ha)) / (ha * ha),
-            ];
+            let (_, hessian) = hessian(&mut f, (xc, alpha_deg), (hx, ha));
             let meats: Vec<_> = compared
                 .iter()
                 .filter_map(|&k| {

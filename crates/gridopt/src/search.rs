@@ -448,16 +448,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             result.b_deg = b;
             // Curvature by central differences, h = one grid step.
             let h = cfg.step_deg;
-            let f0 = objective(a, b, &mut buf);
-            let faa = (objective(a + h, b, &mut buf) - 2.0 * f0 + objective(a - h, b, &mut buf))
-                / (h * h);
-            let fbb = (objective(a, b + h, &mut buf) - 2.0 * f0 + objective(a, b - h, &mut buf))
-                / (h * h);
-            let fab = (objective(a + h, b + h, &mut buf)
-                - objective(a + h, b - h, &mut buf)
-                - objective(a - h, b + h, &mut buf)
-                + objective(a - h, b - h, &mut buf))
-                / (4.0 * h * h);
+            let (f0, [faa, fab, fbb]) = hessian(|a, b| objective(a, b, &mut buf), (a, b), (h, h));
             let (mut n_cells, mut seqs) = (0, Vec::new());
             for &k in win {
                 if let (Some(y), Some((_, obj))) = (
@@ -548,6 +539,21 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             result
         })
         .collect()
+}
+
+/// The value of `f` at `(a, b)` and its Hessian there (aa, ab, bb), by
+/// central differences with steps `(ha, hb)`.
+pub(crate) fn hessian(
+    mut f: impl FnMut(f64, f64) -> f64,
+    (a, b): (f64, f64),
+    (ha, hb): (f64, f64),
+) -> (f64, [f64; 3]) {
+    let f0 = f(a, b);
+    let faa = (f(a + ha, b) - 2.0 * f0 + f(a - ha, b)) / (ha * ha);
+    let fbb = (f(a, b + hb) - 2.0 * f0 + f(a, b - hb)) / (hb * hb);
+    let fab = (f(a + ha, b + hb) - f(a + ha, b - hb) - f(a - ha, b + hb) + f(a - ha, b - hb))
+        / (4.0 * ha * hb);
+    (f0, [faa, fab, fbb])
 }
 
 /// What the second pass of [`search`] needs of one cast's window.

@@ -377,10 +377,9 @@ pub(crate) struct System {
 }
 
 /// The gaps of a profile: the interior runs (with counted cells above and
-/// below) of cells whose count is below `fraction` of the median count
-/// over the cells with any, as index ranges.
-pub(crate) fn gap_runs(counts: &[usize], fraction: f64) -> Vec<std::ops::Range<usize>> {
-    let min_n = min_count(counts, fraction);
+/// below) of cells whose count is below `min_n` ([`min_count`]), as index
+/// ranges.
+pub(crate) fn gap_runs(counts: &[usize], min_n: usize) -> Vec<std::ops::Range<usize>> {
     let enough: Vec<bool> = counts.iter().map(|&n| n >= min_n).collect();
     let mut runs = Vec::new();
     let mut k = 0;
@@ -626,7 +625,8 @@ impl System {
         for r in &rows {
             bins_per_cell[r.cell] += 1;
         }
-        let smooth = smoothness_rows(m, &gap_runs(&bins_per_cell, cfg.gap_min_fraction));
+        let min_bins = min_count(&bins_per_cell, cfg.gap_min_fraction);
+        let smooth = smoothness_rows(m, &gap_runs(&bins_per_cell, min_bins));
         for &(k, coef) in &smooth {
             for (a, ca) in coef.iter().enumerate() {
                 for (b, cb) in coef.iter().enumerate() {

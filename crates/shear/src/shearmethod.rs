@@ -70,10 +70,10 @@ pub(crate) fn shear_profile(
         acc[k].add(1.0 / (1.0 / r1.w2 + 1.0 / r2.w2), su, sv);
     }
     let counts: Vec<usize> = acc.iter().map(|a| a.n).collect();
-    let gaps = gap_runs(&counts, sys.gap_min_fraction);
+    let min_n = min_count(&counts, sys.gap_min_fraction);
+    let gaps = gap_runs(&counts, min_n);
     let in_gap = |k: usize| gaps.iter().any(|g| g.contains(&k));
     // Cells with too few shears at the ends of the profile are empty too.
-    let min_n = min_count(&counts, sys.gap_min_fraction);
     let enough = |k: usize| acc[k].n >= min_n && !in_gap(k);
     if !(0..m).any(enough) {
         return Err(InversionError::NoData);
