@@ -388,8 +388,8 @@ pub fn run(
 
     // (A, B) recovery.
     let mut ab = String::from(
-        "| cast | group | search flags | truth A | truth B | sinusoid A | sinusoid B | exact A | exact B | field A | field B | field sigma A, B | field flags |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| cast | group | truth A | truth B | sinusoid A | sinusoid B | sinusoid sigma A, B | search flags | exact A | exact B | exact sigma A, B | exact flags | field A | field B | field sigma A, B | field flags |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     // Per model: max |error| over well-defined and over flagged casts, and
     // counts; the errors over their sigmas (max over A and B).
@@ -397,7 +397,6 @@ pub fn run(
     let mut z: [Vec<f64>; 3] = Default::default();
     for (k, t) in truth_of.iter().enumerate() {
         let t = &t.row;
-        let flags = runs[0].flags(k);
         let mut cells = String::new();
         for (m, run) in runs.iter().enumerate() {
             match &run.fit.applied[k] {
@@ -409,29 +408,31 @@ pub fn run(
                     if let Some((sa, sb)) = a.sigma_deg.filter(|s| s.0 > 0.0 && s.1 > 0.0) {
                         z[m].push((ea / sa).max(eb / sb));
                     }
-                    let _ = write!(cells, " {:.2} | {:.2} |", a.a_deg, a.b_deg);
+                    let flags: Vec<String> = a.flags.iter().map(|f| format!("{f:?}")).collect();
+                    let _ = write!(
+                        cells,
+                        " {:.2} | {:.2} | {} | {} |",
+                        a.a_deg,
+                        a.b_deg,
+                        a.sigma_deg
+                            .map_or("-".into(), |s| format!("{:.2}, {:.2}", s.0, s.1)),
+                        flags.join(";"),
+                    );
                 }
-                None => cells.push_str(" - | - |"),
+                None => {
+                    let why = if m == 0 { runs[0].flags(k) } else { None };
+                    let _ = write!(
+                        cells,
+                        " - | - | - | {} |",
+                        why.as_deref().unwrap_or("not fitted")
+                    );
+                }
             }
         }
-        let field = runs[2].fit.applied[k].as_ref();
         let _ = writeln!(
             ab,
-            "| {} | {} | {} | {:.2} | {:.2} |{cells} {} | {} |",
-            cruise.casts[k].id,
-            t.compass_group,
-            flags.as_deref().unwrap_or("not searched"),
-            t.a_deg,
-            t.b_deg,
-            field
-                .and_then(|a| a.sigma_deg)
-                .map_or("-".into(), |s| format!("{:.2}, {:.2}", s.0, s.1)),
-            field.map_or(String::new(), |a| a
-                .flags
-                .iter()
-                .map(|f| format!("{f:?}"))
-                .collect::<Vec<_>>()
-                .join(";")),
+            "| {} | {} | {:.2} | {:.2} |{cells}",
+            cruise.casts[k].id, t.compass_group, t.a_deg, t.b_deg,
         );
     }
     let mut ab_summary = String::from(
@@ -643,7 +644,7 @@ pub fn run(
         section,
         "### Recovered (A, B), degrees\n\n\
          Truth: the first harmonic of the true correction (truth.toml `a_deg`, `b_deg`). \
-         Each model's casts are well-defined when it flags nothing: the sinusoid and the exact model carry the search's flags (`search flags`), the field model its own (`field flags`: `FlatField` when the group's field leaves A or B less certain than `max_sigma_deg`, `NoComparison` when the cast inherits its group's field). The exact and field models report the first harmonic of their fitted correction. `error / sigma` is the larger of `|A error| / sigma_A` and `|B error| / sigma_B` per cast: for calibrated sigmas about 1.0 at the median and 2.0 at the 90th percentile.\n\n{ab_summary}\n{truth_field}{field}"
+         Each model's casts are well-defined when it flags nothing. The sinusoid carries the search's flags (`search flags`). The exact model carries the search's flags on the data (coverage, flow, contrast, comparison) and its own `FlatField` when its window's field leaves A or B less certain than `max_sigma_deg`. The field model has its own (`FlatField` when the group's field leaves A or B less certain than `max_sigma_deg`, `NoComparison` when the cast inherits its group's field). Sigmas are 1-sigma, degrees: the search's for the sinusoid, the window's field for the exact model, the group's field for the field model. The exact and field models report the first harmonic of their fitted correction. `error / sigma` is the larger of `|A error| / sigma_A` and `|B error| / sigma_B` per cast: for calibrated sigmas about 1.0 at the median and 2.0 at the 90th percentile.\n\n{ab_summary}\n{truth_field}{field}"
     );
     if per_cast {
         let _ = writeln!(section, "{ab}");

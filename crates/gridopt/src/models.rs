@@ -25,9 +25,29 @@ const FIELD_SCAN: (usize, usize) = (12, 24);
 
 /// The heading-correction series of the exact 2-D model, `None` when `r` is
 /// out of range or the series does not converge within the response's harmonics.
+///
+/// The correction is `delta = asin(r sin psi)`, `psi = H + alpha`, so
+/// `sin delta = r sin psi` is one harmonic and `cos delta = sqrt(1 - r^2
+/// sin^2 psi)` is analytic in the strip `|Im psi| < acosh(1 / r)`: its
+/// harmonics fall off as `q^n`, `q = (1 - sqrt(1 - r^2)) / r`. The series
+/// is sampled for the harmonics that reach `tol` (8 to spare; 20 at
+/// r = 0.3, 55 at r = 0.85) rather than for all the response has, which
+/// makes it several times cheaper; its own tail check still decides, and
+/// the full number is tried where that check fails.
 fn planar_series(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<RotationSeries> {
     let p = Planar::new(r, alpha_deg).ok()?;
-    RotationSeries::from_fn(|h| p.correction_deg(h), max_harmonic, 0, tol)
+    let q = (1.0 - (1.0 - r * r).max(0.0).sqrt()) / r;
+    let needed = if q > 0.0 && q < 1.0 {
+        (tol.ln() / q.ln()).ceil().max(1.0) as usize + 8
+    } else {
+        1
+    };
+    let n = needed.min(max_harmonic);
+    RotationSeries::from_fn(|h| p.correction_deg(h), n, 0, tol).or_else(|| {
+        (n < max_harmonic)
+            .then(|| RotationSeries::from_fn(|h| p.correction_deg(h), max_harmonic, 0, tol))
+            .flatten()
+    })
 }
 
 impl CastProblem {
@@ -192,52 +212,210 @@ fn field_jackknife(
     Some(c)
 }
 
-/// Per cast, the exact 2-D model fitted to its smoothed criterion (the mean
-/// over its running-mean window), started from the first-order mapping of
-/// the sinusoid result `(a_deg, b_deg)` of the same cast.
+/// One spurious field fitted to some casts of a group: cast `k` has
+/// `r_k = x h_ref / H_k`, `H_k` its earth's horizontal intensity, so that
+/// `x h_ref` is the field's strength in nT (or, with every `H_k` equal, `x`
+/// is the common `r`).
+struct FieldEstimate {
+    /// Strength over `h_ref`.
+    x: f64,
+    alpha_deg: f64,
+    /// The smallest `H_k` of the fitted casts, nT: `x <= MAX_R` keeps every
+    /// fitted cast's `r` within bounds.
+    h_ref: f64,
+    /// Covariance of `(x, alpha)` (xx, x alpha, alpha alpha), `None` where
+    /// the criterion has no positive-definite curvature.
+    cov: Option<[f64; 3]>,
+    /// The within-cast correlation the covariance used.
+    rho: f64,
+}
+
+/// Derivative steps of the field's uncertainty: 0.005 in `x` (about 1 % of
+/// a typical r) and one degree in alpha.
+const FIELD_STEP: (f64, f64) = (0.005, 1.0);
+
+/// Fit one field to the casts `subset` (each with a comparison) by the mean
+/// of their criteria, from `starts` (in `(x, alpha)`) and a polar `scan`,
+/// with its uncertainty: a sandwich over the casts (the cells of one cast
+/// correlated by `rho`, or by the casts' own pooled correlation when
+/// `None`) and a delete-a-block jackknife, the larger of the two per
+/// parameter. `None` for an empty subset.
+fn estimate_field(
+    casts: &[CastProblem],
+    subset: &[usize],
+    horizontal_nt: &[f64],
+    starts: &[(f64, f64)],
+    scan: (usize, usize),
+    rho: Option<f64>,
+    cfg: &SearchConfig,
+) -> Option<FieldEstimate> {
+    if subset.is_empty() {
+        return None;
+    }
+    let h_ref = subset
+        .iter()
+        .map(|&k| horizontal_nt[k])
+        .fold(f64::INFINITY, f64::min);
+    let series = |k: usize, x: f64, alpha: f64| {
+        let r = x * h_ref / horizontal_nt[k];
+        planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)
+    };
+    // The mean criterion of the casts `some`.
+    let cost = |some: &[usize], x: f64, alpha: f64, buf: &mut (Vec<f64>, Vec<f64>)| {
+        let mut total = 0.0;
+        for &k in some {
+            let Some(s) = series(k, x, alpha) else {
+                return f64::INFINITY;
+            };
+            total += casts[k].cost_series(&s, buf).unwrap_or(0.0);
+        }
+        total / some.len().max(1) as f64
+    };
+    let mut buf = (Vec::new(), Vec::new());
+    let mut f = |x: f64, alpha: f64| cost(subset, x, alpha, &mut buf);
+    let (x, alpha_deg) = fit_planar(starts, scan, &mut f);
+    // For a field near zero the derivatives are taken at x = hx, so that no
+    // step reaches a negative strength.
+    let (hx, ha) = FIELD_STEP;
+    let xc = x.max(hx);
+    let (_, hessian) = hessian(&mut f, (xc, alpha_deg), (hx, ha));
+    let meats: Vec<_> = subset
+        .iter()
+        .filter_map(|&k| {
+            let res = |x: f64, alpha: f64| casts[k].residuals_series(&series(k, x, alpha)?);
+            meat_of(res, (xc, alpha_deg), (hx, ha))
+        })
+        .collect();
+    let rho = rho.unwrap_or_else(|| within_cast_correlation(&meats));
+    let sandwich = sandwich_covariance(hessian, &meats, subset.len(), rho)
+        .filter(|c| c.iter().all(|v| v.is_finite()));
+    let jack = field_jackknife(subset, (x, alpha_deg), &cost);
+    // The larger of the two, per parameter, keeping the sandwich's
+    // correlation between them.
+    let cov = match (sandwich, jack) {
+        (Some([sxx, sxa, saa]), Some([jxx, _, jaa])) => {
+            let (vx, va) = (sxx.max(jxx), saa.max(jaa));
+            let c = Some(sxa / (sxx * saa).sqrt())
+                .filter(|c| c.is_finite())
+                .unwrap_or(0.0);
+            Some([vx, c * (vx * va).sqrt(), va])
+        }
+        (s, _) => s,
+    };
+    Some(FieldEstimate {
+        x,
+        alpha_deg,
+        h_ref,
+        cov,
+        rho,
+    })
+}
+
+impl FieldEstimate {
+    /// The field's strength, nT (with every `H_k` equal to 1: the common r).
+    fn strength_nt(&self) -> f64 {
+        self.x * self.h_ref
+    }
+
+    /// The estimate as cast `k` sees it (any cast of the group, fitted or
+    /// not), with `(A, B)`, their sigma and the comparison after. An invalid
+    /// horizontal intensity (not finite, not positive) makes r NaN: the cast
+    /// is listed with NaN coefficients, not dropped.
+    fn for_cast(
+        &self,
+        casts: &[CastProblem],
+        k: usize,
+        horizontal_nt: &[f64],
+        cfg: &SearchConfig,
+    ) -> PlanarFit {
+        // Not `f64::min`, which would turn a NaN into MAX_R.
+        let r_at = |x: f64| {
+            let r = x * self.h_ref / horizontal_nt[k];
+            if r > MAX_R { MAX_R } else { r }
+        };
+        let ab = |x: f64, alpha: f64| {
+            Planar::new(r_at(x), alpha)
+                .map(|p| first_harmonic_of(&p))
+                .ok()
+        };
+        let (hx, ha) = FIELD_STEP;
+        let (xc, alpha) = (self.x.max(hx), self.alpha_deg);
+        let sigma_deg = (|| {
+            let [cxx, cxa, caa] = self.cov?;
+            let d = |p: Option<(f64, f64)>, q: Option<(f64, f64)>, h: f64| {
+                let (p, q) = (p?, q?);
+                Some(((p.0 - q.0) / (2.0 * h), (p.1 - q.1) / (2.0 * h)))
+            };
+            let jx = d(ab(xc + hx, alpha), ab(xc - hx, alpha), hx)?;
+            let ja = d(ab(xc, alpha + ha), ab(xc, alpha - ha), ha)?;
+            let var = |gx: f64, ga: f64| gx * gx * cxx + 2.0 * gx * ga * cxa + ga * ga * caa;
+            Some((
+                var(jx.0, ja.0).max(0.0).sqrt(),
+                var(jx.1, ja.1).max(0.0).sqrt(),
+            ))
+        })();
+        let r = r_at(self.x);
+        let (a_deg, b_deg) = ab(self.x, alpha).unwrap_or((f64::NAN, f64::NAN));
+        let after = planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)
+            .and_then(|s| casts[k].compare_series(&s));
+        PlanarFit {
+            id: casts[k].id.clone(),
+            r,
+            alpha_deg: alpha,
+            a_deg,
+            b_deg,
+            after,
+            sigma_deg,
+        }
+    }
+}
+
+/// Per cast, the exact 2-D model fitted to the smoothed criterion of its
+/// running-mean window (`windows[j]`, the compared casts of it), in the
+/// physical form the field model uses: one spurious field for the window,
+/// so that each of its casts has `r_k = S / H_k` (`horizontal_nt[k]`, the
+/// earth's horizontal intensity at cast `k`). The seed's running mean of
+/// one `(A, B)` for five casts is wrong by as much as `r` changes over them
+/// (north-atlantic group B: 1-2 degrees a cast); one field is not. Where a
+/// window's intensities are not all known (not finite, not positive), its
+/// casts share one `r`.
+///
+/// Started from the first-order mapping of the cast's sinusoid result
+/// `sinusoid[j] = (a_deg, b_deg)`; the uncertainty is the field model's
+/// over the window (sandwich with the cells of a cast correlated by
+/// `rho[j]`, the search's pooled value, and leave-one-cast-out), carried
+/// to the cast's `(A, B)`. `None` when the window has no compared cast.
 pub fn fit_exact(
     casts: &[CastProblem],
     windows: &[Vec<usize>],
+    horizontal_nt: &[f64],
     sinusoid: &[(f64, f64)],
+    rho: &[f64],
     cfg: &SearchConfig,
 ) -> Vec<Option<PlanarFit>> {
     (0..casts.len())
         .into_par_iter()
         .map(|j| {
-            let win = &windows[j];
-            if win.is_empty() {
-                return None;
-            }
-            let n_harm = win.iter().map(|&k| casts[k].max_harmonic()).min()?;
-            let mut buf = (Vec::new(), Vec::new());
-            let mut f = |r: f64, alpha: f64| -> f64 {
-                let Some(series) = planar_series(r, alpha, n_harm, cfg.series_tol) else {
-                    return f64::INFINITY;
-                };
-                win.iter()
-                    .filter_map(|&k| casts[k].cost_series(&series, &mut buf))
-                    .sum::<f64>()
-                    / win.len() as f64
+            let subset: Vec<usize> = windows[j]
+                .iter()
+                .copied()
+                .filter(|&k| casts[k].compared.is_some())
+                .collect();
+            let known = subset
+                .iter()
+                .chain([&j])
+                .all(|&k| horizontal_nt[k].is_finite() && horizontal_nt[k] > 0.0);
+            let h: Vec<f64> = if known {
+                horizontal_nt.to_vec()
+            } else {
+                vec![1.0; casts.len()]
             };
             let (a, b) = sinusoid[j];
-            let start = (
-                a.to_radians().hypot(b.to_radians()).min(0.9),
-                b.atan2(a).to_degrees(),
-            );
-            let (r, alpha_deg) = fit_planar(&[start], EXACT_SCAN, &mut f);
-            let p = Planar::new(r, alpha_deg).ok()?;
-            let (a_deg, b_deg) = first_harmonic_of(&p);
-            let after = planar_series(r, alpha_deg, n_harm, cfg.series_tol)
-                .and_then(|s| casts[j].compare_series(&s));
-            Some(PlanarFit {
-                id: casts[j].id.clone(),
-                r,
-                alpha_deg,
-                a_deg,
-                b_deg,
-                after,
-                sigma_deg: None,
-            })
+            let r = a.to_radians().hypot(b.to_radians()).min(0.9);
+            let h_ref = subset.iter().map(|&k| h[k]).fold(f64::INFINITY, f64::min);
+            let start = ((r * h[j] / h_ref).min(0.9), b.atan2(a).to_degrees());
+            let est = estimate_field(casts, &subset, &h, &[start], EXACT_SCAN, Some(rho[j]), cfg)?;
+            Some(est.for_cast(casts, j, &h, cfg))
         })
         .collect()
 }
@@ -257,8 +435,9 @@ pub struct FieldFit {
     pub n_casts: usize,
     /// 1-sigma uncertainty of `strength_nt` and `alpha_deg` (sandwich, the
     /// group's casts independent, the cells of one cast correlated as they
-    /// show: [`crate::sandwich`]); `None` where the criterion has no
-    /// positive-definite curvature (a field not determined by the data).
+    /// show: [`crate::sandwich`]; or the delete-a-block jackknife where
+    /// larger); `None` where the criterion has no positive-definite
+    /// curvature (a field not determined by the data).
     pub sigma: Option<(f64, f64)>,
     /// The within-cast correlation the uncertainty used.
     pub within_cast_correlation: f64,
@@ -266,10 +445,11 @@ pub struct FieldFit {
     pub casts: Vec<PlanarFit>,
 }
 
-/// Fit one spurious field per group to the sum of the raw criteria of the
-/// group's compared casts. `horizontal_nt[j]` is the earth's horizontal
-/// intensity at cast `j`. Casts without comparison (or flagged) inherit the
-/// physically consistent `r_j = S / H_j` of their group.
+/// Fit one spurious field per group to the mean of the raw criteria of the
+/// group's compared casts, from `start` (r at the group's weakest-field
+/// cast, alpha) and a polar scan. `horizontal_nt[j]` is the earth's
+/// horizontal intensity at cast `j`. Casts without comparison (or flagged)
+/// inherit the physically consistent `r_j = S / H_j` of their group.
 pub fn fit_field(
     casts: &[CastProblem],
     horizontal_nt: &[f64],
@@ -291,119 +471,39 @@ pub fn fit_field(
                 .copied()
                 .filter(|&k| casts[k].compared.is_some())
                 .collect();
-            let h_min = members
-                .iter()
-                .map(|&k| horizontal_nt[k])
-                .fold(f64::INFINITY, f64::min);
-            // Optimise over (S / H_min) so that the r of the weakest-field cast
-            // stays below MAX_R; r_j = x * H_min / H_j. The mean criterion of
-            // the casts `subset`:
-            let cost = |subset: &[usize], x: f64, alpha: f64, buf: &mut (Vec<f64>, Vec<f64>)| {
-                let mut total = 0.0;
-                for &k in subset {
-                    let r = x * h_min / horizontal_nt[k];
-                    let n_harm = casts[k].max_harmonic();
-                    let Some(series) = planar_series(r, alpha, n_harm, cfg.series_tol) else {
-                        return f64::INFINITY;
-                    };
-                    total += casts[k].cost_series(&series, buf).unwrap_or(0.0);
-                }
-                total / subset.len().max(1) as f64
-            };
-            let mut buf = (Vec::new(), Vec::new());
-            let mut f = |x: f64, alpha: f64| cost(&compared, x, alpha, &mut buf);
-            let (x, alpha_deg) = if compared.is_empty() {
-                (0.0, 0.0)
-            } else {
-                fit_planar(&[start], FIELD_SCAN, &mut f)
-            };
-            let strength_nt = x * h_min;
-            // Uncertainty of (x, alpha) by the sandwich over the compared
-            // casts; steps 0.005 in x (about 1 % of a typical r) and one
-            // degree in alpha. For a field near zero the derivatives are
-            // taken at x = hx, so that no step reaches a negative strength.
-            let (hx, ha) = (0.005, 1.0);
-            let xc = x.max(hx);
-            let (_, hessian) = hessian(&mut f, (xc, alpha_deg), (hx, ha));
-            let meats: Vec<_> = compared
-                .iter()
-                .filter_map(|&k| {
-                    let res = |x: f64, alpha: f64| {
-                        let r = x * h_min / horizontal_nt[k];
-                        let series =
-                            planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)?;
-                        casts[k].residuals_series(&series)
-                    };
-                    meat_of(res, (xc, alpha_deg), (hx, ha))
-                })
-                .collect();
-            let rho = within_cast_correlation(&meats);
-            let sandwich = sandwich_covariance(hessian, &meats, compared.len(), rho)
-                .filter(|c| c.iter().all(|v| v.is_finite()));
-            let jack = field_jackknife(&compared, (x, alpha_deg), &cost);
-            // The larger of the two, per parameter, keeping the sandwich's
-            // correlation between them.
-            let cov = match (sandwich, jack) {
-                (Some([sxx, sxa, saa]), Some([jxx, _, jaa])) => {
-                    let (vx, va) = (sxx.max(jxx), saa.max(jaa));
-                    let c = Some(sxa / (sxx * saa).sqrt())
-                        .filter(|c| c.is_finite())
-                        .unwrap_or(0.0);
-                    Some([vx, c * (vx * va).sqrt(), va])
-                }
-                (s, _) => s,
-            };
-            // (A, B) of a cast as a function of (x, alpha), and its sigma.
-            let ab = |k: usize, x: f64, alpha: f64| {
-                Planar::new((x * h_min / horizontal_nt[k]).min(MAX_R), alpha)
-                    .map(|p| first_harmonic_of(&p))
-                    .ok()
-            };
-            let sigma_of = |k: usize| -> Option<(f64, f64)> {
-                let [cxx, cxa, caa] = cov?;
-                let d = |p: Option<(f64, f64)>, q: Option<(f64, f64)>, h: f64| {
-                    let (p, q) = (p?, q?);
-                    Some(((p.0 - q.0) / (2.0 * h), (p.1 - q.1) / (2.0 * h)))
-                };
-                let jx = d(ab(k, xc + hx, alpha_deg), ab(k, xc - hx, alpha_deg), hx)?;
-                let ja = d(ab(k, xc, alpha_deg + ha), ab(k, xc, alpha_deg - ha), ha)?;
-                let var = |gx: f64, ga: f64| gx * gx * cxx + 2.0 * gx * ga * cxa + ga * ga * caa;
-                Some((
-                    var(jx.0, ja.0).max(0.0).sqrt(),
-                    var(jx.1, ja.1).max(0.0).sqrt(),
-                ))
-            };
-            let per_cast = members
-                .iter()
-                .map(|&k| {
-                    let r = (strength_nt / horizontal_nt[k]).min(MAX_R);
-                    // An invalid horizontal intensity (not finite, not positive)
-                    // makes r NaN: the cast is listed with NaN coefficients, not dropped.
-                    let (a_deg, b_deg) = Planar::new(r, alpha_deg)
-                        .map(|p| first_harmonic_of(&p))
-                        .unwrap_or((f64::NAN, f64::NAN));
-                    let after =
-                        planar_series(r, alpha_deg, casts[k].max_harmonic(), cfg.series_tol)
-                            .and_then(|s| casts[k].compare_series(&s));
-                    PlanarFit {
-                        id: casts[k].id.clone(),
-                        r,
-                        alpha_deg,
-                        a_deg,
-                        b_deg,
-                        after,
-                        sigma_deg: sigma_of(k),
-                    }
-                })
-                .collect();
+            let est = estimate_field(
+                casts,
+                &compared,
+                horizontal_nt,
+                &[start],
+                FIELD_SCAN,
+                None,
+                cfg,
+            )
+            .unwrap_or(FieldEstimate {
+                x: 0.0,
+                alpha_deg: 0.0,
+                h_ref: 1.0,
+                cov: None,
+                rho: 0.0,
+            });
             FieldFit {
                 group: g.to_string(),
-                strength_nt,
-                alpha_deg,
+                strength_nt: if compared.is_empty() {
+                    0.0
+                } else {
+                    est.strength_nt()
+                },
+                alpha_deg: est.alpha_deg,
                 n_casts: compared.len(),
-                sigma: cov.map(|[cxx, _, caa]| (h_min * cxx.sqrt(), caa.sqrt())),
-                within_cast_correlation: rho,
-                casts: per_cast,
+                sigma: est
+                    .cov
+                    .map(|[cxx, _, caa]| (est.h_ref * cxx.sqrt(), caa.sqrt())),
+                within_cast_correlation: est.rho,
+                casts: members
+                    .iter()
+                    .map(|&k| est.for_cast(casts, k, horizontal_nt, cfg))
+                    .collect(),
             }
         })
         .collect()

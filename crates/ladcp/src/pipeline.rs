@@ -545,15 +545,18 @@ pub struct Applied {
     pub b_deg: f64,
     /// The exact 2-D model, when one was fitted.
     pub planar: Option<Planar>,
-    /// 1-sigma uncertainty of A and B, degrees. The sinusoid and the exact
-    /// model: the search's at the cast's smoothed minimum; the field model:
-    /// its group's field uncertainty carried to the cast.
+    /// 1-sigma uncertainty of A and B, degrees. The sinusoid: the search's
+    /// at the cast's smoothed minimum; the exact model: the uncertainty of
+    /// its window's field carried to the cast; the field model: its
+    /// group's field uncertainty carried to the cast.
     pub sigma_deg: Option<(f64, f64)>,
-    /// Why not to trust it; empty when well defined. The sinusoid and the
-    /// exact model: the search's flags. The field model: `NoComparison`
-    /// when the cast inherits its group's field without a comparison of its
-    /// own, `FlatField` when the field leaves A or B less certain than
-    /// `max_sigma_deg`.
+    /// Why not to trust it; empty when well defined. The sinusoid: the
+    /// search's flags. The exact model: the search's flags on the data
+    /// (`NoComparison`, `LowHeadingCoverage`, `LowFlow`, `NoContrast`), and
+    /// `FlatField` when its own sigma exceeds `max_sigma_deg`. The field
+    /// model: `NoComparison` when the cast inherits its group's field
+    /// without a comparison of its own, `FlatField` when the field leaves A
+    /// or B less certain than `max_sigma_deg`.
     pub flags: Vec<Flag>,
 }
 
@@ -661,6 +664,20 @@ pub fn fit_headings(
         problems.push(p);
     }
     let results = search(&problems, &h.search);
+    // The earth's horizontal intensity at each problem's cast (IGRF at its
+    // position and start), NaN where it cannot be had.
+    let horizontal_nt = || -> Vec<f64> {
+        cast_index
+            .iter()
+            .map(|&k| {
+                outcomes[k].result.as_ref().ok().map_or(f64::NAN, |r| {
+                    let s = &r.summary;
+                    geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
+                        .map_or(f64::NAN, |f| f.horizontal_nt)
+                })
+            })
+            .collect()
+    };
     let mut applied: Vec<Option<Applied>> = vec![None; outcomes.len()];
     let mut field = Vec::new();
     match h.model {
@@ -680,30 +697,37 @@ pub fn fit_headings(
         HeadingModel::Exact => {
             let wins = windows(&problems, h.search.window);
             let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
-            let fits = fit_exact(&problems, &wins, &start, &h.search);
+            let rho: Vec<f64> = results.iter().map(|r| r.within_cast_correlation).collect();
+            let fits = fit_exact(&problems, &wins, &horizontal_nt(), &start, &rho, &h.search);
             for ((fit, &k), res) in fits.iter().zip(&cast_index).zip(&results) {
                 if let Some(f) = fit {
+                    // The search's flags on the data; the field's shape is
+                    // judged by the model's own uncertainty.
+                    let mut flags: Vec<Flag> = res
+                        .flags
+                        .iter()
+                        .copied()
+                        .filter(|f| {
+                            !matches!(f, Flag::FlatField | Flag::ValleyField | Flag::OnGridEdge)
+                        })
+                        .collect();
+                    if f.sigma_deg
+                        .is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg)
+                    {
+                        flags.push(Flag::FlatField);
+                    }
                     applied[k] = Some(Applied {
                         a_deg: f.a_deg,
                         b_deg: f.b_deg,
                         planar: Planar::new(f.r, f.alpha_deg).ok(),
-                        sigma_deg: res.sigma_deg,
-                        flags: res.flags.clone(),
+                        sigma_deg: f.sigma_deg,
+                        flags,
                     });
                 }
             }
         }
         HeadingModel::Field => {
-            let horizontal: Vec<f64> = cast_index
-                .iter()
-                .map(|&k| {
-                    outcomes[k].result.as_ref().ok().map_or(f64::NAN, |r| {
-                        let s = &r.summary;
-                        geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
-                            .map_or(f64::NAN, |f| f.horizontal_nt)
-                    })
-                })
-                .collect();
+            let horizontal = horizontal_nt();
             // Start from the median sinusoid amplitude of the searched casts
             // and the phase of the best-determined one (the fit scans
             // around it).

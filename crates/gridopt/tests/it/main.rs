@@ -398,7 +398,7 @@ fn exact_and_field_models_recover_the_physical_field() {
     // Exact model per cast, window 1 (each cast alone).
     let wins: Vec<Vec<usize>> = (0..casts.len()).map(|k| vec![k]).collect();
     let start: Vec<(f64, f64)> = vec![(10.0, 10.0); casts.len()];
-    let exact = fit_exact(&casts, &wins, &start, &cfg);
+    let exact = fit_exact(&casts, &wins, &h_nt, &start, &vec![0.0; casts.len()], &cfg);
     for (k, fit) in exact.iter().enumerate() {
         let fit = fit.as_ref().unwrap();
         let r_true = strength / h_nt[k];
@@ -416,6 +416,37 @@ fn exact_and_field_models_recover_the_physical_field() {
             fit.alpha_deg
         );
         assert!(fit.after.unwrap().mean_magnitude_m_s < 1e-3);
+    }
+    // Running-mean windows of 3 casts, over which r changes by up to 40 %:
+    // one field for the window gives each cast its own r = S / H (within
+    // 2e-3, as alone). One r for the window (every H equal) lands on one of
+    // its casts' r (noise-free, each cast's criterion is a sharp V): right
+    // for the centred windows, wrong at the track's ends, where the
+    // window is the end cast and its neighbour (r 0.046 and 0.15 off).
+    let wins = windows(&casts, 3);
+    let rho = vec![0.0; casts.len()];
+    let physical = fit_exact(&casts, &wins, &h_nt, &start, &rho, &cfg);
+    let one_r = fit_exact(&casts, &wins, &[1.0; 6], &start, &rho, &cfg);
+    for (k, p) in physical.iter().enumerate() {
+        let r_true = strength / h_nt[k];
+        let p = p.as_ref().unwrap();
+        assert!(
+            (p.r - r_true).abs() < 2e-3,
+            "{}: r {} vs {r_true}",
+            p.id,
+            p.r
+        );
+        assert!(
+            (p.alpha_deg - alpha).abs() < 0.3,
+            "{}: alpha {}",
+            p.id,
+            p.alpha_deg
+        );
+        assert!(p.sigma_deg.is_some(), "{}: no sigma", p.id);
+    }
+    for k in [0, 5] {
+        let (r, r_true) = (one_r[k].as_ref().unwrap().r, strength / h_nt[k]);
+        assert!((r - r_true).abs() > 0.03, "cast {k}: one r {r} vs {r_true}");
     }
     // From a start near the truth, and from one opposite it and near the
     // r bound (a local search from there stops on the bound or in the wrong
