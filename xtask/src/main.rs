@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 mod fixtures;
 mod layering;
+mod realisations;
 mod validate;
 
 /// Project automation for ladcp.
@@ -69,6 +70,12 @@ enum Command {
         /// seeds write target/validate/SCENARIO-seedN.md).
         #[arg(long, default_value_t = ladcp_sim::Scenario::DEFAULT_SEED)]
         seed: u64,
+        /// Instead of one run: the seed's cruise with noise seeds 1 to N,
+        /// the heading fits judged on each (the section
+        /// SCENARIO-realisations of docs/validation.md for the default
+        /// seed, target/validate/SCENARIO-seedN-realisations.md otherwise).
+        #[arg(long, conflicts_with_all = ["out", "noise_free"])]
+        realisations: Option<u64>,
     },
 }
 
@@ -98,10 +105,14 @@ fn main() -> Result<()> {
             out,
             noise_free,
             seed,
+            realisations,
         } => {
             let root = project_root();
             let doc = root.join("docs/validation.md");
-            validate::run(&root, &scenario, out, noise_free, seed, &doc)
+            match realisations {
+                Some(n) => realisations::run(&root, &scenario, seed, n, &doc),
+                None => validate::run(&root, &scenario, out, noise_free, seed, &doc),
+            }
         }
         Command::Layering => {
             let v = layering::violations(&layering::workspace_metadata()?)?;

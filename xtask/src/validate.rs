@@ -31,7 +31,7 @@ const BAR_MEAN_DIFF_RATIO: f64 = 0.10;
 const BAR_INVERSE_RMS_M_S: f64 = 0.02;
 const BAR_SHEAR_RMS_M_S: f64 = 0.03;
 
-const MODELS: [HeadingModel; 3] = [
+pub(crate) const MODELS: [HeadingModel; 3] = [
     HeadingModel::Sinusoid,
     HeadingModel::Exact,
     HeadingModel::Field,
@@ -49,24 +49,24 @@ struct TruthCruise {
 }
 
 #[derive(Deserialize)]
-struct TruthRow {
-    id: String,
-    compass_group: String,
+pub(crate) struct TruthRow {
+    pub(crate) id: String,
+    pub(crate) compass_group: String,
     horizontal_nt: f64,
-    a_deg: f64,
-    b_deg: f64,
+    pub(crate) a_deg: f64,
+    pub(crate) b_deg: f64,
     clock_offset_s: f64,
 }
 
 /// One cast's truth.
-struct Truth {
-    row: TruthRow,
-    model: CompassModel,
+pub(crate) struct Truth {
+    pub(crate) row: TruthRow,
+    pub(crate) model: CompassModel,
     /// The true ocean on its 1 m grid: depth, u, v.
     profile: Vec<(f64, f64, f64)>,
 }
 
-fn read_truth(dir: &Path) -> Result<(f64, Vec<Truth>)> {
+pub(crate) fn read_truth(dir: &Path) -> Result<(f64, Vec<Truth>)> {
     let file = dir.join("truth/truth.toml");
     let text =
         std::fs::read_to_string(&file).with_context(|| format!("reading {}", file.display()))?;
@@ -155,7 +155,7 @@ impl ModelRun {
     }
 }
 
-fn name(m: HeadingModel) -> &'static str {
+pub(crate) fn name(m: HeadingModel) -> &'static str {
     match m {
         HeadingModel::Sinusoid => "sinusoid",
         HeadingModel::Exact => "exact",
@@ -202,7 +202,7 @@ pub fn run(
         ("example", None, false, true) => root.join("fixtures/example"),
         (_, out, _, _) => {
             let dir = out.unwrap_or_else(|| root.join("target/validate").join(&label));
-            generate(scenario, noise_free, seed, &dir)?;
+            generate(scenario, noise_free, seed, seed, &dir)?;
             dir
         }
     };
@@ -675,11 +675,19 @@ pub fn run(
     Ok(())
 }
 
-/// Write the cruise of `scenario` with `seed` into `dir`.
-fn generate(scenario: &str, noise_free: bool, seed: u64, dir: &Path) -> Result<()> {
+/// Write the cruise of `scenario` drawn with `seed`, its noise with
+/// `noise_seed`, into `dir`.
+pub(crate) fn generate(
+    scenario: &str,
+    noise_free: bool,
+    seed: u64,
+    noise_seed: u64,
+    dir: &Path,
+) -> Result<()> {
     let sc = ladcp_sim::Scenario::from_name(scenario)?;
     let mut cruise = ladcp_sim::Cruise::build(sc, seed)?;
     cruise.noise = !noise_free;
+    cruise.noise_seed = noise_seed;
     cruise
         .write_files(&mut |name: &str, data: &[u8]| {
             let path = dir.join(name);
@@ -692,7 +700,7 @@ fn generate(scenario: &str, noise_free: bool, seed: u64, dir: &Path) -> Result<(
 }
 
 /// Replace (or append) the section of `scenario` in `doc`, between markers.
-fn write_section(doc: &Path, scenario: &str, command: &str, body: &str) -> Result<()> {
+pub(crate) fn write_section(doc: &Path, scenario: &str, command: &str, body: &str) -> Result<()> {
     let begin = format!("<!-- validate {scenario} begin -->");
     let end = format!("<!-- validate {scenario} end -->");
     let block =

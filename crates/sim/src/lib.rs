@@ -140,7 +140,7 @@ impl Cruise {
             frame: self.frame,
             noise: self.noise,
         };
-        let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ 0x5EED_AD0C);
+        let mut rng = ChaCha8Rng::seed_from_u64(self.noise_seed ^ 0x5EED_AD0C);
         rng.set_stream(index as u64 + 1);
         let n_pings = ((cast.motion.duration_s() - FIRST_PING_S - UP_LAG_S) / self.ping_interval_s)
             .floor()

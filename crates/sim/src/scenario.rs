@@ -147,6 +147,11 @@ pub struct Cruise {
     pub scenario: Scenario,
     /// The seed it was drawn with.
     pub seed: u64,
+    /// The seed of its measurement noise and recording defects (pings, CTD,
+    /// navigation, SADCP). [`Cruise::build`] sets it to `seed`; another
+    /// value draws the same cruise (casts, ocean, ship, compass) with other
+    /// noise.
+    pub noise_seed: u64,
     /// The casts, in station order.
     pub casts: Vec<CastSpec>,
     /// Compass groups.
@@ -345,6 +350,7 @@ impl Cruise {
             name: plan.name.to_string(),
             scenario,
             seed,
+            noise_seed: seed,
             casts,
             groups,
             down: Instrument::wh150(plan.down_cells),

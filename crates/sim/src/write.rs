@@ -165,7 +165,7 @@ pub(crate) fn write_files(
         if let Some(e) = &out.up {
             sink_file(sink, &up, &pd0(&up, e)?)?;
         }
-        let mut rng = ChaCha8Rng::seed_from_u64(cruise.seed ^ 0xC7D);
+        let mut rng = ChaCha8Rng::seed_from_u64(cruise.noise_seed ^ 0xC7D);
         rng.set_stream(i as u64 + 1);
         let scans = ctd_scans(cruise, &track, c, &mut rng);
         let text = if c.ctd_csv {
@@ -215,6 +215,7 @@ pub(crate) fn write_files(
             name: cruise.name.clone(),
             scenario: cruise.scenario.name().to_string(),
             seed: cruise.seed,
+            noise_seed: (cruise.noise_seed != cruise.seed).then_some(cruise.noise_seed),
             frame: match cruise.frame {
                 Frame::Beam => "beam",
                 Frame::Earth => "earth",
@@ -493,7 +494,7 @@ struct Fix {
 fn nav_fixes(cruise: &Cruise, track: &Track<'_>) -> Vec<Fix> {
     let (t0, t1) = track.span();
     let t0 = UtcTime((t0.0 / cruise.nav_interval_s).ceil() * cruise.nav_interval_s);
-    let mut rng = ChaCha8Rng::seed_from_u64(cruise.seed ^ 0x6E5);
+    let mut rng = ChaCha8Rng::seed_from_u64(cruise.noise_seed ^ 0x6E5);
     let n = ((t1 - t0) / cruise.nav_interval_s).floor() as u64;
     (0..=n)
         .map(|k| {
@@ -561,7 +562,7 @@ fn nav_nmea(fixes: &[Fix]) -> String {
 fn sadcp(cruise: &Cruise, track: &Track<'_>) -> SadcpData {
     let (t0, t1) = track.span();
     let t0 = UtcTime((t0.0 / SADCP_S).ceil() * SADCP_S);
-    let mut rng = ChaCha8Rng::seed_from_u64(cruise.seed ^ 0x5AD);
+    let mut rng = ChaCha8Rng::seed_from_u64(cruise.noise_seed ^ 0x5AD);
     let n = ((t1 - t0) / SADCP_S).floor() as u64;
     let sd = if cruise.noise {
         cruise.sadcp_noise_m_s
@@ -628,6 +629,9 @@ struct TruthCruise {
     name: String,
     scenario: String,
     seed: u64,
+    /// Only where it differs from `seed`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    noise_seed: Option<u64>,
     frame: String,
     noise: bool,
     ping_interval_s: f64,

@@ -369,3 +369,30 @@ fn cruise_toml_names_every_file_written() {
     // Deterministic: the same seed gives the same bytes.
     assert_eq!(files(&c), all);
 }
+
+#[test]
+fn another_noise_seed_draws_the_same_cruise_with_other_noise() {
+    let a = one_cast(true);
+    let mut b = a.clone();
+    b.noise_seed = a.seed + 1;
+    let (ca, cb) = (a.simulate_cast(0).unwrap(), b.simulate_cast(0).unwrap());
+    // The same package, ocean and compass: every ping's truth is equal ...
+    assert_eq!(ca.pings.len(), cb.pings.len());
+    for (p, q) in ca.pings.iter().zip(&cb.pings) {
+        assert_eq!(p.state.heading_deg, q.state.heading_deg);
+        assert_eq!(p.measured_heading_deg, q.measured_heading_deg);
+    }
+    assert_eq!(ca.harmonic.sinusoid.a_deg, cb.harmonic.sinusoid.a_deg);
+    // ... the recorded headings (0.3 degree of compass noise) are not.
+    let differ = ca
+        .down
+        .iter()
+        .zip(&cb.down)
+        .filter(|(x, y)| x.variable.heading_cdeg != y.variable.heading_cdeg)
+        .count();
+    assert!(differ > ca.down.len() / 2, "{differ} of {}", ca.down.len());
+    // The truth names the noise seed only where it differs from the seed.
+    let truth = |c: &Cruise| String::from_utf8(files(c)["truth/truth.toml"].clone()).unwrap();
+    assert!(!truth(&a).contains("noise_seed"));
+    assert!(truth(&b).contains(&format!("noise_seed = {}", a.seed + 1)));
+}

@@ -1,0 +1,208 @@
+//! `cargo xtask validate --realisations N`: one synthetic cruise (its casts,
+//! ocean, ship and compass drawn from the scenario's seed) simulated with N
+//! noise seeds, and the heading fits judged against the truth on each. One
+//! realisation shows one draw of the noise; a bar missed on it may be the
+//! draw or the method, and only the spread over draws tells which.
+//!
+//! Per realisation, model and compass group: the casts each model calls
+//! well-defined and their largest (A, B) error, the errors over the
+//! reported sigmas, the field model's fit, and the pooled mean
+//! |LADCP - SADCP| against the true headings'. Printed, and written as the
+//! section `SCENARIO-realisations` of docs/validation.md (the default seed)
+//! or to `target/validate/SCENARIO-seedG-realisations.md` (another seed).
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use ladcp::config::Cruise;
+use ladcp::pipeline::{
+    Verbosity, comparisons, corrections, fit_headings, process_all, process_uncorrected, read_all,
+    read_cruise_inputs,
+};
+use ladcp_compass::HeadingCorrection;
+
+use crate::validate::{MODELS, generate, name, read_truth, write_section};
+
+/// Per model and group, over the realisations.
+#[derive(Default)]
+struct Tally {
+    /// Realisations with at least one well-defined cast, and those whose
+    /// well-defined casts are all within the 2-degree bar.
+    with_defined: usize,
+    met: usize,
+    /// Every cast's error over its sigma (the larger of A and B).
+    z: Vec<f64>,
+    /// Per realisation: mean |LADCP - SADCP| over the perfect headings'.
+    ratio: Vec<f64>,
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Run `n` noise realisations of `scenario`'s cruise drawn with `seed`.
+pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result<()> {
+    let default_seed = seed == ladcp_sim::Scenario::DEFAULT_SEED;
+    let label = if default_seed {
+        scenario.to_string()
+    } else {
+        format!("{scenario}-seed{seed}")
+    };
+    let mut rows = String::from(
+        "| noise seed | model | group | well-defined casts | max error (deg), well-defined | error / sigma, median | mean \\|LADCP - SADCP\\| / perfect | field model |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    let mut tally: BTreeMap<(usize, String), Tally> = BTreeMap::new();
+    for noise_seed in 1..=n {
+        let dir = root
+            .join("target/validate")
+            .join(format!("{label}-noise{noise_seed}"));
+        generate(scenario, false, seed, noise_seed, &dir)?;
+        let cruise = Cruise::load(&dir.join("cruise.toml"))?;
+        let (_, truth) = read_truth(&dir)?;
+        let truth_of = cruise
+            .casts
+            .iter()
+            .map(|c| {
+                truth
+                    .iter()
+                    .find(|t| t.row.id == c.id)
+                    .with_context(|| format!("cast {} has no truth", c.id))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let quiet = Verbosity::Quiet;
+        let inputs = read_cruise_inputs(&cruise)?;
+        let files = read_all(&cruise);
+        let perfect = process_all(
+            &cruise,
+            &inputs,
+            &files,
+            |k| Box::new(truth_of[k].model.clone()) as Box<dyn HeadingCorrection>,
+            "perfect",
+            quiet,
+        );
+        let before = process_uncorrected(&cruise, &inputs, &files, true, quiet);
+        for (m, model) in MODELS.into_iter().enumerate() {
+            let mut c = cruise.clone();
+            c.heading.model = model;
+            let fit = fit_headings(&c, &inputs, &before)
+                .with_context(|| format!("noise seed {noise_seed}: {} fit", name(model)))?;
+            let after = process_all(&c, &inputs, &files, corrections(&fit), "correct", quiet);
+            let cmp = comparisons(&c, &perfect, &after, &fit);
+            let mut groups: Vec<&str> = Vec::new();
+            for t in &truth_of {
+                if !groups.contains(&t.row.compass_group.as_str()) {
+                    groups.push(&t.row.compass_group);
+                }
+            }
+            for g in groups {
+                let (mut defined, mut worst, mut z) = (0usize, 0.0f64, Vec::new());
+                for (k, t) in truth_of.iter().enumerate() {
+                    let Some(a) = fit.applied[k].as_ref().filter(|_| t.row.compass_group == g)
+                    else {
+                        continue;
+                    };
+                    let (ea, eb) = ((a.a_deg - t.row.a_deg).abs(), (a.b_deg - t.row.b_deg).abs());
+                    if a.flags.is_empty() {
+                        defined += 1;
+                        worst = worst.max(ea.max(eb));
+                    }
+                    if let Some((sa, sb)) = a.sigma_deg.filter(|s| s.0 > 0.0 && s.1 > 0.0) {
+                        z.push((ea / sa).max(eb / sb));
+                    }
+                }
+                let ratio = cmp
+                    .table2
+                    .iter()
+                    .find(|(cg, _, _)| cg == g)
+                    .map(|(_, p, a)| a.mean_diff_magnitude_m_s / p.mean_diff_magnitude_m_s);
+                let field = fit
+                    .field
+                    .iter()
+                    .find(|f| f.group == g)
+                    .map_or(String::new(), |f| match f.sigma {
+                        Some((ss, sa)) => format!(
+                            "{:.0} +- {:.0} nT at {:.1} +- {:.1} deg",
+                            f.strength_nt, ss, f.alpha_deg, sa
+                        ),
+                        None => format!(
+                            "{:.0} nT at {:.1} deg, undetermined",
+                            f.strength_nt, f.alpha_deg
+                        ),
+                    });
+                let entry = tally.entry((m, g.to_string())).or_default();
+                if defined > 0 {
+                    entry.with_defined += 1;
+                    entry.met += usize::from(worst <= 2.0);
+                }
+                entry.ratio.extend(ratio);
+                let median = quantile(&mut z.clone(), 0.5);
+                entry.z.extend(z);
+                let _ = writeln!(
+                    rows,
+                    "| {noise_seed} | {} | {g} | {defined} | {} | {median:.2} | {} | {field} |",
+                    name(model),
+                    if defined > 0 {
+                        format!("{worst:.2}")
+                    } else {
+                        "-".into()
+                    },
+                    ratio.map_or("-".into(), |r| format!("{r:.3}")),
+                );
+            }
+        }
+        eprintln!("noise seed {noise_seed} of {n} done");
+    }
+    let mut summary = String::from(
+        "| model | group | realisations with well-defined casts | of those, all within 2 deg | error / sigma: median, 90th percentile (casts) | mean \\|LADCP - SADCP\\| / perfect: min, median, max |\n\
+         | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for ((m, g), t) in &mut tally {
+        let (z50, z90) = (quantile(&mut t.z, 0.5), quantile(&mut t.z, 0.9));
+        let (r0, r50, r1) = (
+            quantile(&mut t.ratio, 0.0),
+            quantile(&mut t.ratio, 0.5),
+            quantile(&mut t.ratio, 1.0),
+        );
+        let _ = writeln!(
+            summary,
+            "| {} | {g} | {} of {n} | {} | {z50:.2}, {z90:.2} ({}) | {r0:.3}, {r50:.3}, {r1:.3} |",
+            name(MODELS[*m]),
+            t.with_defined,
+            t.met,
+            t.z.len(),
+        );
+    }
+    let body = format!(
+        "The cruise of `cargo xtask validate --scenario {scenario} --seed {seed}` (its casts, \
+         ocean, ship and compass) simulated with noise seeds 1 to {n}; noise seed {seed} is that \
+         run's. For calibrated sigmas, error / sigma (the larger of A and B) is about 1.05 at the \
+         median and 1.95 at the 90th percentile over independent errors; the field model's casts \
+         share their group's error, so its values come in blocks of one group.\n\n\
+         {summary}\n{rows}\n"
+    );
+    let command = format!(
+        "cargo xtask validate --scenario {scenario}{} --realisations {n}",
+        if default_seed {
+            String::new()
+        } else {
+            format!(" --seed {seed}")
+        }
+    );
+    let section = format!("{label}-realisations");
+    print!("{body}");
+    let doc = if default_seed {
+        doc.to_path_buf()
+    } else {
+        root.join("target/validate").join(format!("{section}.md"))
+    };
+    write_section(&doc, &section, &command, &body)?;
+    eprintln!("wrote the {section} section of {}", doc.display());
+    Ok(())
+}
