@@ -30,8 +30,8 @@ const FIELD_SCAN: (usize, usize) = (12, 24);
 /// `sin delta = r sin psi` is one harmonic and `cos delta = sqrt(1 - r^2
 /// sin^2 psi)` is analytic in the strip `|Im psi| < acosh(1 / r)`: its
 /// harmonics fall off as `q^n`, `q = (1 - sqrt(1 - r^2)) / r`. The series
-/// is sampled for the harmonics that reach `tol` (8 to spare; 20 at
-/// r = 0.3, 55 at r = 0.85) rather than for all the response has, which
+/// is sampled for the harmonics that reach `tol` (8 to spare; 23 at
+/// r = 0.3, 56 at r = 0.85) rather than for all the response has, which
 /// makes it several times cheaper; its own tail check still decides, and
 /// the full number is tried where that check fails.
 fn planar_series(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<RotationSeries> {
@@ -507,4 +507,37 @@ pub fn fit_field(
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_planar_series_keeps_what_the_full_series_keeps() {
+        // Sampling for the harmonics that r needs must not change the
+        // series: the same harmonics kept, each coefficient within 1e-13
+        // (two FFT sizes round differently; the series' tolerance is 1e-12).
+        for r in [0.02, 0.2, 0.3, 0.5, 0.7, 0.85, 0.93] {
+            for alpha in [0.0, 77.0, 250.0] {
+                let short = planar_series(r, alpha, 96, 1e-12).unwrap();
+                let p = Planar::new(r, alpha).unwrap();
+                let full = RotationSeries::from_fn(|h| p.correction_deg(h), 96, 0, 1e-12).unwrap();
+                assert_eq!(short.len(), full.len(), "r {r} alpha {alpha}");
+                for (s, f) in [
+                    (&short.alpha, &full.alpha),
+                    (&short.beta, &full.beta),
+                    (&short.gamma, &full.gamma),
+                    (&short.eta, &full.eta),
+                ] {
+                    for (n, (x, y)) in s.iter().zip(f).enumerate() {
+                        assert!(
+                            (x - y).abs() < 1e-13,
+                            "r {r} alpha {alpha} n {n}: {x} vs {y}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
