@@ -107,16 +107,20 @@ proptest! {
         prop_assert!((compass_math_deg(compass_math_deg(h)) - h).abs() < 1e-12);
     }
 
-    /// Forward and inverse closed forms undo each other to 1e-12 degrees
-    /// (r <= 0.9 keeps the inverse's slope, at most 1 + r / sqrt(1 - r^2)
-    /// = 3.1, from amplifying rounding beyond that).
+    /// Forward and inverse closed forms undo each other to 1e-11 degrees:
+    /// each is a handful of roundings of O(1) trigonometry, worth about
+    /// 1e-16 of a few hundred degrees apiece once in degrees (an ulp at 285
+    /// degrees is 5.7e-14), and r <= 0.9 keeps the inverse's slope, at most
+    /// 1 + r / sqrt(1 - r^2) = 3.1, from amplifying them further. A draw at
+    /// r = 0.85 came back 1.04e-12 degrees off (18 ulps; kept in
+    /// proptest-regressions), past the 1e-12 this test first asked.
     #[test]
     fn forward_and_inverse_are_inverses(r in 0.0..0.9_f64, alpha in -360.0..360.0_f64, h in 0.0..360.0_f64) {
         let p = Planar::new(r, alpha).unwrap();
         let back = p.true_from_measured_deg(p.measured_from_true_deg(h));
-        prop_assert!(wrap_180(back - h).abs() < 1e-12, "{back} vs {h}");
+        prop_assert!(wrap_180(back - h).abs() < 1e-11, "{back} vs {h}");
         let fwd = p.measured_from_true_deg(p.true_from_measured_deg(h));
-        prop_assert!(wrap_180(fwd - h).abs() < 1e-12, "{fwd} vs {h}");
+        prop_assert!(wrap_180(fwd - h).abs() < 1e-11, "{fwd} vs {h}");
     }
 
     /// The closed forms agree with the vector construction (1e-10 degrees:
