@@ -129,10 +129,13 @@ pub struct SearchConfig {
     /// Flag when the flow past the package is below this, m/s.
     pub min_flow_m_s: f64,
     /// Flag when the 1-sigma uncertainty of A or B exceeds this, degrees (a
-    /// flat field). Default 1: two sigma within 2 degrees. A heading error
-    /// of 2 degrees makes about 1 cm/s of velocity error at 0.3 m/s of flow
-    /// past the package, the accuracy of a 5-minute shipboard ADCP average;
-    /// a correction not known that well at 95 % is not one to trust.
+    /// flat field). Default 0.7: A and B both within 2 degrees at 99 %
+    /// (2.8 sigma each). A heading error of 2 degrees makes about 1 cm/s of
+    /// velocity error at 0.3 m/s of flow past the package, the accuracy of a
+    /// 5-minute shipboard ADCP average. With 1 degree (two sigma), the worse
+    /// of A and B misses 2 degrees on about one cast or group in ten by
+    /// chance alone: the field model's north-atlantic group B did on one of
+    /// 11 noise draws with casts under 1 degree (`docs/validation.md`).
     pub max_sigma_deg: f64,
     /// Flag when the ratio of the principal curvatures exceeds this (a valley).
     pub max_curvature_ratio: f64,
@@ -150,7 +153,7 @@ impl Default for SearchConfig {
             refine: true,
             min_heading_coverage: 0.5,
             min_flow_m_s: 0.05,
-            max_sigma_deg: 1.0,
+            max_sigma_deg: 0.7,
             max_curvature_ratio: 25.0,
             series_tol: 1e-12,
         }
