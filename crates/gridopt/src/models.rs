@@ -446,10 +446,12 @@ pub struct FieldFit {
 }
 
 /// Fit one spurious field per group to the mean of the raw criteria of the
-/// group's compared casts, from `start` (r at the group's weakest-field
+/// group's compared casts, from `start` (r at the weakest-field compared
 /// cast, alpha) and a polar scan. `horizontal_nt[j]` is the earth's
-/// horizontal intensity at cast `j`. Casts without comparison (or flagged)
-/// inherit the physically consistent `r_j = S / H_j` of their group.
+/// horizontal intensity at cast `j`; a cast whose intensity is not known
+/// (not finite, not positive) stays out of the fit and is listed with NaN
+/// coefficients. Casts without comparison (or flagged) inherit the
+/// physically consistent `r_j = S / H_j` of their group.
 pub fn fit_field(
     casts: &[CastProblem],
     horizontal_nt: &[f64],
@@ -469,7 +471,10 @@ pub fn fit_field(
             let compared: Vec<usize> = members
                 .iter()
                 .copied()
-                .filter(|&k| casts[k].compared.is_some())
+                .filter(|&k| {
+                    let h = horizontal_nt[k];
+                    casts[k].compared.is_some() && h.is_finite() && h > 0.0
+                })
                 .collect();
             let est = estimate_field(
                 casts,

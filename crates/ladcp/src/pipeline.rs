@@ -665,16 +665,25 @@ pub fn fit_headings(
     }
     let results = search(&problems, &h.search);
     // The earth's horizontal intensity at each problem's cast (IGRF at its
-    // position and start), NaN where it cannot be had.
-    let horizontal_nt = || -> Vec<f64> {
+    // position and start), or why it cannot be had.
+    let horizontal_nt = || -> Vec<Result<f64, String>> {
         cast_index
             .iter()
             .map(|&k| {
-                outcomes[k].result.as_ref().ok().map_or(f64::NAN, |r| {
-                    let s = &r.summary;
-                    geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
-                        .map_or(f64::NAN, |f| f.horizontal_nt)
-                })
+                let id = &outcomes[k].config.id;
+                let r = outcomes[k]
+                    .result
+                    .as_ref()
+                    .map_err(|_| format!("cast {id}: not processed"))?;
+                let s = &r.summary;
+                geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
+                    .map(|f| f.horizontal_nt)
+                    .map_err(|e| {
+                        format!(
+                            "cast {id} ({:.3}, {:.3}) at {}: {e}",
+                            s.lat_deg, s.lon_deg, s.start_time
+                        )
+                    })
             })
             .collect()
     };
@@ -698,7 +707,12 @@ pub fn fit_headings(
             let wins = windows(&problems, h.search.window);
             let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
             let rho: Vec<f64> = results.iter().map(|r| r.within_cast_correlation).collect();
-            let fits = fit_exact(&problems, &wins, &horizontal_nt(), &start, &rho, &h.search);
+            // Without the earth's field at a cast, its window holds one r.
+            let horizontal: Vec<f64> = horizontal_nt()
+                .into_iter()
+                .map(|h| h.unwrap_or(f64::NAN))
+                .collect();
+            let fits = fit_exact(&problems, &wins, &horizontal, &start, &rho, &h.search);
             for ((fit, &k), res) in fits.iter().zip(&cast_index).zip(&results) {
                 if let Some(f) = fit {
                     // The search's flags on the data; the field's shape is
@@ -727,7 +741,14 @@ pub fn fit_headings(
             }
         }
         HeadingModel::Field => {
-            let horizontal = horizontal_nt();
+            let horizontal = horizontal_nt()
+                .into_iter()
+                .collect::<Result<Vec<f64>, String>>()
+                .map_err(|e| {
+                    anyhow::anyhow!(
+                        "the field model needs the earth's field (IGRF-14) at every cast: {e}"
+                    )
+                })?;
             // Start from the median sinusoid amplitude of the searched casts
             // and the phase of the best-determined one (the fit scans
             // around it).
