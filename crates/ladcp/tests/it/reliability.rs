@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use ladcp::config::Cruise;
+use ladcp::config::{Cruise, HeadingModel};
 use ladcp::pipeline::{CastOutcome, Verbosity, process_all, read_all, read_cruise_inputs};
 use ladcp_compass::{HeadingCorrection, NoCorrection};
 
@@ -854,4 +854,37 @@ fn streaming_navigation_memory_does_not_grow_with_length() {
         at_end < at_20 + 4096,
         "peak grew from {at_20} kB to {at_end} kB"
     );
+}
+
+/// A cast dated where IGRF-14 gives no field (here 2058): the field model,
+/// which needs the earth's horizontal field at every cast, stops and names
+/// the cast; the exact model holds one r over that cast's window instead,
+/// and the sinusoid needs no field. (Regression: the cast made the group's
+/// criterion infinite everywhere and was itself given r = MAX_R.)
+#[test]
+fn the_field_model_names_a_cast_without_an_earth_field() {
+    let dir = scratch("igrf");
+    let cruise_path = example_copy(&dir, &["001", "002", "003"], false);
+    let mut cruise = Cruise::load(&cruise_path).unwrap();
+    let inputs = read_cruise_inputs(&cruise).unwrap();
+    let mut before = run(&cruise_path);
+    let s = &mut before[1].result.as_mut().unwrap().summary;
+    s.start_time = ladcp_units::UtcTime(s.start_time.0 + 40.0 * 365.25 * 86400.0);
+    for model in [HeadingModel::Sinusoid, HeadingModel::Exact] {
+        cruise.heading.model = model;
+        let fit = ladcp::pipeline::fit_headings(&cruise, &inputs, &before).unwrap();
+        assert!(
+            fit.applied
+                .iter()
+                .flatten()
+                .all(|a| a.a_deg.is_finite() && a.b_deg.is_finite()),
+            "{model:?}"
+        );
+    }
+    cruise.heading.model = HeadingModel::Field;
+    let Err(e) = ladcp::pipeline::fit_headings(&cruise, &inputs, &before) else {
+        panic!("the field model fitted without the earth's field at cast 002");
+    };
+    let msg = format!("{e:#}");
+    assert!(msg.contains("cast 002") && msg.contains("IGRF"), "{msg}");
 }
