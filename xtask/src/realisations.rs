@@ -21,9 +21,10 @@ use ladcp::pipeline::{
     Verbosity, comparisons, corrections, fit_headings, process_all, process_uncorrected, read_all,
     read_cruise_inputs,
 };
-use ladcp_compass::HeadingCorrection;
 
-use crate::validate::{MODELS, generate, name, read_truth, write_section};
+use crate::validate::{
+    MODELS, generate, name, process_perfect, read_truth, truth_by_cast, write_section,
+};
 
 /// Per model and group, over the realisations.
 #[derive(Default)]
@@ -66,27 +67,11 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
         generate(scenario, false, seed, noise_seed, &dir)?;
         let cruise = Cruise::load(&dir.join("cruise.toml"))?;
         let (_, truth) = read_truth(&dir)?;
-        let truth_of = cruise
-            .casts
-            .iter()
-            .map(|c| {
-                truth
-                    .iter()
-                    .find(|t| t.row.id == c.id)
-                    .with_context(|| format!("cast {} has no truth", c.id))
-            })
-            .collect::<Result<Vec<_>>>()?;
+        let truth_of = truth_by_cast(&cruise, &truth)?;
         let quiet = Verbosity::Quiet;
         let inputs = read_cruise_inputs(&cruise)?;
         let files = read_all(&cruise);
-        let perfect = process_all(
-            &cruise,
-            &inputs,
-            &files,
-            |k| Box::new(truth_of[k].model.clone()) as Box<dyn HeadingCorrection>,
-            "perfect",
-            quiet,
-        );
+        let perfect = process_perfect(&cruise, &inputs, &files, &truth_of);
         let before = process_uncorrected(&cruise, &inputs, &files, true, quiet);
         for (m, model) in MODELS.into_iter().enumerate() {
             let mut c = cruise.clone();

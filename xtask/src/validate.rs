@@ -17,8 +17,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use ladcp::config::{Cruise, HeadingModel};
 use ladcp::pipeline::{
-    CastOutcome, HeadingFit, Verbosity, compare, corrections, fit_headings, process_all,
-    process_uncorrected, read_all, read_cruise_inputs,
+    CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, compare, corrections,
+    fit_headings, process_all, process_uncorrected, read_all, read_cruise_inputs,
 };
 use ladcp_compass::{CompassModel, HeadingCorrection};
 use ladcp_sadcp::{CruiseStats, Metrics};
@@ -100,6 +100,37 @@ pub(crate) fn read_truth(dir: &Path) -> Result<(f64, Vec<Truth>)> {
         });
     }
     Ok((t.cruise.ping_interval_s, out))
+}
+
+/// The truth of each of the cruise's casts, in its order.
+pub(crate) fn truth_by_cast<'a>(cruise: &Cruise, truth: &'a [Truth]) -> Result<Vec<&'a Truth>> {
+    cruise
+        .casts
+        .iter()
+        .map(|c| {
+            truth
+                .iter()
+                .find(|t| t.row.id == c.id)
+                .with_context(|| format!("cast {} has no truth", c.id))
+        })
+        .collect()
+}
+
+/// Every cast processed with the simulator's true compass correction.
+pub(crate) fn process_perfect(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    files: &[Result<CastFiles, String>],
+    truth_of: &[&Truth],
+) -> Vec<CastOutcome> {
+    process_all(
+        cruise,
+        inputs,
+        files,
+        |k| Box::new(truth_of[k].model.clone()) as Box<dyn HeadingCorrection>,
+        "perfect",
+        Verbosity::Quiet,
+    )
 }
 
 /// RMS per component of the profile minus the truth averaged over each of
@@ -215,30 +246,14 @@ pub fn run(
     };
     let cruise = Cruise::load(&dir.join("cruise.toml"))?;
     let (ping_s, truth) = read_truth(&dir)?;
-    let truth_of: Vec<&Truth> = cruise
-        .casts
-        .iter()
-        .map(|c| {
-            truth
-                .iter()
-                .find(|t| t.row.id == c.id)
-                .with_context(|| format!("cast {} has no truth", c.id))
-        })
-        .collect::<Result<_>>()?;
+    let truth_of = truth_by_cast(&cruise, &truth)?;
     let quiet = Verbosity::Quiet;
     let t = Instant::now();
     let inputs = read_cruise_inputs(&cruise)?;
     let files = read_all(&cruise);
     let read_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let perfect = process_all(
-        &cruise,
-        &inputs,
-        &files,
-        |k| Box::new(truth_of[k].model.clone()) as Box<dyn HeadingCorrection>,
-        "perfect",
-        quiet,
-    );
+    let perfect = process_perfect(&cruise, &inputs, &files, &truth_of);
     let perfect_s = t.elapsed().as_secs_f64();
     let t = Instant::now();
     // As `ladcp heading` does.
