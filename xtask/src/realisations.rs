@@ -23,7 +23,7 @@ use ladcp::pipeline::{
 };
 
 use crate::validate::{
-    MODELS, generate, name, process_perfect, read_truth, truth_by_cast, write_section,
+    BAR_AB_DEG, MODELS, generate, name, process_perfect, read_truth, truth_by_cast, write_section,
 };
 
 /// Per model and group, over the realisations.
@@ -124,7 +124,7 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                 let entry = tally.entry((m, g.to_string())).or_default();
                 if defined > 0 {
                     entry.with_defined += 1;
-                    entry.met += usize::from(worst <= 2.0);
+                    entry.met += usize::from(worst <= BAR_AB_DEG);
                 }
                 entry.ratio.extend(ratio);
                 let median = quantile(&mut z.clone(), 0.5);

@@ -26,7 +26,7 @@ use ladcp_shear::Profile;
 use serde::Deserialize;
 
 /// Bars from issues 6 and 8.
-const BAR_AB_DEG: f64 = 2.0;
+pub(crate) const BAR_AB_DEG: f64 = 2.0;
 const BAR_MEAN_DIFF_RATIO: f64 = 0.10;
 const BAR_INVERSE_RMS_M_S: f64 = 0.02;
 const BAR_SHEAR_RMS_M_S: f64 = 0.03;
