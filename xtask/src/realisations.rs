@@ -23,7 +23,8 @@ use ladcp::pipeline::{
 };
 
 use crate::validate::{
-    BAR_AB_DEG, MODELS, generate, name, process_perfect, read_truth, truth_by_cast, write_section,
+    BAR_AB_DEG, MODELS, ab_error, generate, name, process_perfect, read_truth, truth_by_cast,
+    write_section,
 };
 
 /// Per model and group, over the realisations.
@@ -93,14 +94,12 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                     else {
                         continue;
                     };
-                    let (ea, eb) = ((a.a_deg - t.row.a_deg).abs(), (a.b_deg - t.row.b_deg).abs());
+                    let (e, over_sigma) = ab_error(a, &t.row);
                     if a.flags.is_empty() {
                         defined += 1;
-                        worst = worst.max(ea.max(eb));
+                        worst = worst.max(e);
                     }
-                    if let Some((sa, sb)) = a.sigma_deg.filter(|s| s.0 > 0.0 && s.1 > 0.0) {
-                        z.push((ea / sa).max(eb / sb));
-                    }
+                    z.extend(over_sigma);
                 }
                 let ratio = cmp
                     .table2

@@ -17,7 +17,7 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use ladcp::config::{Cruise, HeadingModel};
 use ladcp::pipeline::{
-    CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, compare, corrections,
+    Applied, CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, compare, corrections,
     fit_headings, process_all, process_uncorrected, read_all, read_cruise_inputs,
 };
 use ladcp_compass::{CompassModel, HeadingCorrection};
@@ -114,6 +114,18 @@ pub(crate) fn truth_by_cast<'a>(cruise: &Cruise, truth: &'a [Truth]) -> Result<V
                 .with_context(|| format!("cast {} has no truth", c.id))
         })
         .collect()
+}
+
+/// A correction's error against the truth's first harmonic, degrees (the
+/// larger of A's and B's), and that over its sigma (the larger of the two
+/// ratios) where it has one.
+pub(crate) fn ab_error(a: &Applied, t: &TruthRow) -> (f64, Option<f64>) {
+    let (ea, eb) = ((a.a_deg - t.a_deg).abs(), (a.b_deg - t.b_deg).abs());
+    let over_sigma = a
+        .sigma_deg
+        .filter(|s| s.0 > 0.0 && s.1 > 0.0)
+        .map(|(sa, sb)| (ea / sa).max(eb / sb));
+    (ea.max(eb), over_sigma)
 }
 
 /// Every cast processed with the simulator's true compass correction.
@@ -423,13 +435,11 @@ pub fn run(
         for (m, run) in runs.iter().enumerate() {
             match &run.fit.applied[k] {
                 Some(a) => {
-                    let (ea, eb) = ((a.a_deg - t.a_deg).abs(), (a.b_deg - t.b_deg).abs());
+                    let (e, over_sigma) = ab_error(a, t);
                     let w = usize::from(!a.flags.is_empty());
-                    worst[m][w].0 = worst[m][w].0.max(ea.max(eb));
+                    worst[m][w].0 = worst[m][w].0.max(e);
                     worst[m][w].1 += 1;
-                    if let Some((sa, sb)) = a.sigma_deg.filter(|s| s.0 > 0.0 && s.1 > 0.0) {
-                        z[m].push((ea / sa).max(eb / sb));
-                    }
+                    z[m].extend(over_sigma);
                     let flags: Vec<String> = a.flags.iter().map(|f| format!("{f:?}")).collect();
                     let _ = write!(
                         cells,

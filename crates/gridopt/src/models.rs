@@ -405,17 +405,19 @@ pub fn fit_exact(
                 .iter()
                 .chain([&j])
                 .all(|&k| horizontal_nt[k].is_finite() && horizontal_nt[k] > 0.0);
-            let h: Vec<f64> = if known {
-                horizontal_nt.to_vec()
+            let ones;
+            let h: &[f64] = if known {
+                horizontal_nt
             } else {
-                vec![1.0; casts.len()]
+                ones = vec![1.0; casts.len()];
+                &ones
             };
             let (a, b) = sinusoid[j];
             let r = a.to_radians().hypot(b.to_radians()).min(0.9);
             let h_ref = subset.iter().map(|&k| h[k]).fold(f64::INFINITY, f64::min);
             let start = ((r * h[j] / h_ref).min(0.9), b.atan2(a).to_degrees());
-            let est = estimate_field(casts, &subset, &h, &[start], EXACT_SCAN, Some(rho[j]), cfg)?;
-            Some(est.for_cast(casts, j, &h, cfg))
+            let est = estimate_field(casts, &subset, h, &[start], EXACT_SCAN, Some(rho[j]), cfg)?;
+            Some(est.for_cast(casts, j, h, cfg))
         })
         .collect()
 }

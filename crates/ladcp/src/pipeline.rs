@@ -687,6 +687,9 @@ pub fn fit_headings(
             })
             .collect()
     };
+    // A model's own sigma that leaves A or B less certain than the target.
+    let flat =
+        |sigma: Option<(f64, f64)>| sigma.is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg);
     let mut applied: Vec<Option<Applied>> = vec![None; outcomes.len()];
     let mut field = Vec::new();
     match h.model {
@@ -725,9 +728,7 @@ pub fn fit_headings(
                             !matches!(f, Flag::FlatField | Flag::ValleyField | Flag::OnGridEdge)
                         })
                         .collect();
-                    if f.sigma_deg
-                        .is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg)
-                    {
+                    if flat(f.sigma_deg) {
                         flags.push(Flag::FlatField);
                     }
                     applied[k] = Some(Applied {
@@ -772,10 +773,7 @@ pub fn fit_headings(
                         if problems[j].compared.is_none() {
                             flags.push(Flag::NoComparison);
                         }
-                        if fit
-                            .sigma_deg
-                            .is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg)
-                        {
+                        if flat(fit.sigma_deg) {
                             flags.push(Flag::FlatField);
                         }
                         applied[cast_index[j]] = Some(Applied {
