@@ -33,6 +33,27 @@ pub enum OutputError {
         /// The output path.
         path: PathBuf,
     },
+    /// A name from the configuration would not be one file name inside the
+    /// output folder (see [`crate::layout`]).
+    #[error("refusing to write outside {}: name '{}' {why}", root.display(), name.escape_debug())]
+    UnsafeName {
+        /// The output folder.
+        root: PathBuf,
+        /// The offending name.
+        name: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
+    /// Another run holds the output folder's lock.
+    #[error("output folder {} is in use by another ladcp run (lock {} held{holder})", path.display(), lock.display())]
+    Locked {
+        /// The output folder.
+        path: PathBuf,
+        /// The lock file.
+        lock: PathBuf,
+        /// What the lock file says about its holder (`: pid ...`), or empty.
+        holder: String,
+    },
     /// A NetCDF data set could not be defined or written.
     #[error("netcdf {}: {message}", path.display())]
     NetCdf {
@@ -125,31 +146,180 @@ pub fn write_bytes_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> 
     write_atomic(path, |f| f.write_all(bytes))
 }
 
-/// Makes `dir` ready to receive outputs: creates it (and its parents) when
-/// missing; refuses an existing non-empty folder unless `force` is true.
+/// The lock file that marks an output folder in use (held with an exclusive
+/// advisory lock, so a killed run's lock is released with its process).
+pub const LOCK_FILE: &str = ".ladcp.lock";
+
+/// Written last by a run that finished: its absence in a folder with
+/// products means the run that wrote them stopped before the end.
+pub const COMPLETE_FILE: &str = "COMPLETE";
+
+/// An output folder held by this run: created if needed, locked against
+/// other `ladcp` runs, and emptied of a killed run's temporaries.
 ///
-/// With `force`, existing files are kept and overwritten one by one as the
-/// new products are written, and the temporary files a killed run left
-/// (`.<name>.tmp-<pid>-<n>`, never complete products) are removed.
-pub fn prepare_output_dir(dir: &Path, force: bool) -> Result<(), OutputError> {
-    match fs::metadata(dir) {
-        Ok(meta) if !meta.is_dir() => Err(OutputError::NotAFolder {
-            path: dir.to_path_buf(),
-        }),
-        Ok(_) => {
-            let mut entries = fs::read_dir(dir).map_err(|e| io_error(dir, e))?;
-            if !force && entries.next().is_some() {
-                return Err(OutputError::NotEmpty {
+/// [`OutputDir::finish`] writes [`COMPLETE_FILE`] last; dropping the guard
+/// without it (an error) leaves the folder marked incomplete. Either way
+/// the lock file is removed.
+#[derive(Debug)]
+pub struct OutputDir {
+    dir: PathBuf,
+    lock: Option<File>,
+    /// The folder held products but no [`COMPLETE_FILE`]: an earlier run
+    /// into it stopped before the end (the caller should say so).
+    pub earlier_run_incomplete: bool,
+}
+
+fn open_locked(dir: &Path) -> Result<File, OutputError> {
+    let lock_path = dir.join(LOCK_FILE);
+    for _ in 0..8 {
+        let file = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .read(true)
+            .write(true)
+            .open(&lock_path)
+            .map_err(|e| io_error(&lock_path, e))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                let holder = fs::read_to_string(&lock_path)
+                    .ok()
+                    .map(|t| t.split_whitespace().collect::<Vec<_>>().join(" "))
+                    .filter(|t| !t.is_empty())
+                    .map_or(String::new(), |t| format!(": {t}"));
+                return Err(OutputError::Locked {
+                    path: dir.to_path_buf(),
+                    lock: lock_path,
+                    holder,
+                });
+            }
+            Err(fs::TryLockError::Error(e)) => return Err(io_error(&lock_path, e)),
+        }
+        // A run that finished removes its lock file; if that happened
+        // between our open and our lock, we hold a lock on a deleted file:
+        // open the path again.
+        if same_file(&file, &lock_path) {
+            return Ok(file);
+        }
+    }
+    Err(io_error(
+        &lock_path,
+        io::Error::other("the lock file keeps being replaced"),
+    ))
+}
+
+#[cfg(unix)]
+fn same_file(file: &File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(_file: &File, path: &Path) -> bool {
+    path.exists()
+}
+
+impl OutputDir {
+    /// Makes `dir` ready to receive outputs: creates it (and its parents)
+    /// when missing, takes its lock (refused with [`OutputError::Locked`]
+    /// while another run holds it), and refuses a folder that holds
+    /// anything else unless `force` is true.
+    ///
+    /// With `force`, existing files are kept and overwritten one by one as
+    /// the new products are written, and the temporary files a killed run
+    /// left (`.<name>.tmp-<pid>-<n>`, never complete products) are removed.
+    pub fn prepare(dir: &Path, force: bool) -> Result<Self, OutputError> {
+        match fs::metadata(dir) {
+            Ok(meta) if !meta.is_dir() => {
+                return Err(OutputError::NotAFolder {
                     path: dir.to_path_buf(),
                 });
             }
-            remove_temporaries(dir)
+            Ok(_) => {}
+            Err(e) if e.kind() == io::ErrorKind::NotFound => {
+                fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?
+            }
+            Err(e) => return Err(io_error(dir, e)),
         }
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            fs::create_dir_all(dir).map_err(|e| io_error(dir, e))
+        let mut lock = open_locked(dir)?;
+        let mut others = false;
+        let mut complete = false;
+        for entry in fs::read_dir(dir).map_err(|e| io_error(dir, e))? {
+            let name = entry.map_err(|e| io_error(dir, e))?.file_name();
+            match name.to_str() {
+                Some(LOCK_FILE) => {}
+                Some(COMPLETE_FILE) => complete = true,
+                _ => others = true,
+            }
         }
-        Err(e) => Err(io_error(dir, e)),
+        if !force && (others || complete) {
+            return Err(OutputError::NotEmpty {
+                path: dir.to_path_buf(),
+            });
+        }
+        let marker = dir.join(COMPLETE_FILE);
+        if complete {
+            fs::remove_file(&marker).map_err(|e| io_error(&marker, e))?;
+        }
+        remove_temporaries(dir)?;
+        let lock_path = dir.join(LOCK_FILE);
+        use std::io::Write;
+        lock.set_len(0)
+            .and_then(|()| {
+                writeln!(
+                    lock,
+                    "pid {} started {:.0} s after 1970 UTC",
+                    std::process::id(),
+                    std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0.0, |d| d.as_secs_f64())
+                )
+            })
+            .map_err(|e| io_error(&lock_path, e))?;
+        Ok(OutputDir {
+            dir: dir.to_path_buf(),
+            lock: Some(lock),
+            earlier_run_incomplete: others && !complete,
+        })
     }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Marks the run complete: writes [`COMPLETE_FILE`] (with `summary`,
+    /// e.g. the command and the casts' counts) last, then releases the lock.
+    pub fn finish(mut self, summary: &str) -> Result<(), OutputError> {
+        write_bytes_atomic(&self.dir.join(COMPLETE_FILE), summary.as_bytes())?;
+        self.release();
+        Ok(())
+    }
+
+    fn release(&mut self) {
+        if let Some(lock) = self.lock.take() {
+            // Removed while still held, so no other run can take a lock
+            // on it in between (a run that opened it before sees the
+            // replacement check in `open_locked`).
+            let _ = fs::remove_file(self.dir.join(LOCK_FILE));
+            drop(lock);
+        }
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        self.release();
+    }
+}
+
+/// Makes `dir` ready to receive outputs without holding it (see
+/// [`OutputDir::prepare`], whose guard is dropped at once).
+pub fn prepare_output_dir(dir: &Path, force: bool) -> Result<(), OutputError> {
+    OutputDir::prepare(dir, force).map(drop)
 }
 
 /// Removes, under `dir`, the temporary files of [`write_atomic`] that a
@@ -160,11 +330,28 @@ fn remove_temporaries(dir: &Path) -> Result<(), OutputError> {
         let name = path.file_name().unwrap_or_default().to_string_lossy();
         if path.is_dir() {
             remove_temporaries(&path)?;
-        } else if name.starts_with('.') && name.contains(".tmp-") {
+        } else if is_temporary(&name) {
             fs::remove_file(&path).map_err(|e| io_error(&path, e))?;
         }
     }
     Ok(())
+}
+
+/// `.<name>.tmp-<pid>-<n>`, as [`write_atomic`] names its temporaries.
+fn is_temporary(name: &str) -> bool {
+    let Some((head, tail)) = name.rsplit_once(".tmp-") else {
+        return false;
+    };
+    let mut numbers = tail.split('-');
+    head.starts_with('.')
+        && head.len() > 1
+        && numbers
+            .next()
+            .is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit()))
+        && numbers
+            .next()
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+        && numbers.next().is_none()
 }
 
 #[cfg(test)]
@@ -260,5 +447,52 @@ mod tests {
         let err = prepare_output_dir(&out.join("summary.csv"), true).unwrap_err();
         assert!(matches!(err, OutputError::NotAFolder { .. }), "{err}");
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn one_writer_per_folder_and_a_marker_written_last() {
+        let dir = scratch("lock");
+        let out = dir.join("out");
+        let first = OutputDir::prepare(&out, false).unwrap();
+        assert!(!first.earlier_run_incomplete);
+        // A second run into the same folder, while the first holds it:
+        // refused, naming the holder's pid, with or without force.
+        for force in [false, true] {
+            let err = OutputDir::prepare(&out, force).unwrap_err();
+            assert!(matches!(err, OutputError::Locked { .. }), "{err}");
+            assert!(
+                err.to_string()
+                    .contains(&format!("pid {}", std::process::id())),
+                "{err}"
+            );
+        }
+        fs::write(out.join("summary.csv"), b"x").unwrap();
+        // The first run stops without finishing (an error): lock released,
+        // no marker, and the next run is told.
+        drop(first);
+        assert!(!out.join(LOCK_FILE).exists());
+        let second = OutputDir::prepare(&out, true).unwrap();
+        assert!(second.earlier_run_incomplete);
+        second.finish("done\n").unwrap();
+        assert_eq!(fs::read(out.join(COMPLETE_FILE)).unwrap(), b"done\n");
+        assert!(!out.join(LOCK_FILE).exists());
+        // A finished folder: not empty without force; with force the old
+        // marker goes at once, so a run that dies leaves none.
+        let err = OutputDir::prepare(&out, false).unwrap_err();
+        assert!(matches!(err, OutputError::NotEmpty { .. }), "{err}");
+        let third = OutputDir::prepare(&out, true).unwrap();
+        assert!(!third.earlier_run_incomplete);
+        assert!(!out.join(COMPLETE_FILE).exists());
+        drop(third);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_product_named_like_a_temporary_is_not_one() {
+        assert!(is_temporary(".004.csv.tmp-123-0"));
+        assert!(!is_temporary(".a.tmp-1-2.csv"));
+        assert!(!is_temporary("a.tmp-1-2"));
+        assert!(!is_temporary(".x.tmp-1"));
+        assert!(!is_temporary(".x.tmp-1-2-3"));
     }
 }

@@ -178,7 +178,7 @@ struct RawCruise {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCruiseTable {
-    name: String,
+    name: Spanned<String>,
 }
 
 #[derive(Deserialize)]
@@ -197,6 +197,59 @@ struct RawCast {
     group: Option<String>,
     clock_offset_s: Option<f64>,
     declination_deg: Option<f64>,
+}
+
+/// Names of the cruise-wide products that share a folder with per-cast ones
+/// (`figures/cruise/`, `logs/inputs.log`): no cast may be called so. The
+/// cruise name is reserved too (`nc/<cruise>.nc` beside `nc/<cast>.nc`).
+pub const RESERVED_IDS: [&str; 2] = ["cruise", "inputs"];
+
+/// The longest cast id or cruise name accepted.
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Why `name` cannot be a cast id or cruise name, which become file and
+/// folder names: allowed are 1 to [`MAX_NAME_LEN`] ASCII letters, digits,
+/// `-`, `_` and `.`, but not `.` or `..` alone.
+pub fn check_name(name: &str) -> Result<(), String> {
+    if name.is_empty() {
+        return Err("is empty".into());
+    }
+    if name.chars().count() > MAX_NAME_LEN {
+        return Err(format!(
+            "is {} characters long (at most {MAX_NAME_LEN})",
+            name.chars().count()
+        ));
+    }
+    if name == "." || name == ".." {
+        return Err("is not a file name".into());
+    }
+    if let Some(c) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')))
+    {
+        return Err(format!(
+            "contains '{}' (allowed: letters, digits, '-', '_', '.')",
+            c.escape_debug()
+        ));
+    }
+    Ok(())
+}
+
+/// Why `path` cannot be read as an input file, or `None` when it can be
+/// opened as a regular file (symbolic links followed).
+pub fn input_file_problem(path: &Path) -> Option<String> {
+    let shown = path.display();
+    match std::fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Some(format!("file not found: {shown}"))
+        }
+        Err(e) => Some(format!("cannot read {shown}: {e}")),
+        Ok(m) if m.is_dir() => Some(format!("{shown} is a folder, not a file")),
+        Ok(m) if !m.is_file() => Some(format!(
+            "{shown} is not a regular file (a device, pipe or socket cannot be read as data)"
+        )),
+        Ok(_) => None,
+    }
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -320,16 +373,17 @@ impl Cruise {
         let base = file.parent().unwrap_or(Path::new("."));
         let resolve = |key: String, value: &Spanned<String>| -> Result<PathBuf, ConfigError> {
             let path = base.join(value.get_ref());
-            if path.is_file() {
-                Ok(path)
-            } else {
-                Err(err(
-                    Some(key),
-                    Some(value.span()),
-                    format!("file not found: {}", path.display()),
-                ))
-            }
+            input_file_problem(&path)
+                .map_or(Ok(path), |why| Err(err(Some(key), Some(value.span()), why)))
         };
+        let name = raw.cruise.name.get_ref().trim().to_string();
+        if let Err(why) = check_name(&name) {
+            return Err(err(
+                Some("cruise.name".into()),
+                Some(raw.cruise.name.span()),
+                format!("cruise name '{}' {why}", name.escape_debug()),
+            ));
+        }
         let nav = raw
             .nav
             .as_ref()
@@ -342,19 +396,27 @@ impl Cruise {
             .transpose()?;
         let mut casts: Vec<CastConfig> = Vec::with_capacity(raw.cast.len());
         for (i, c) in raw.cast.iter().enumerate() {
-            let id = c.id.get_ref().trim().to_string();
-            if id.is_empty() {
+            let id = c.id.get_ref().clone();
+            let problem = check_name(&id).err().or_else(|| {
+                if RESERVED_IDS.iter().any(|r| r.eq_ignore_ascii_case(&id))
+                    || id.eq_ignore_ascii_case(&name)
+                {
+                    Some(format!(
+                        "is taken by a cruise-wide product (reserved: {}, and the cruise name)",
+                        RESERVED_IDS.join(", ")
+                    ))
+                } else {
+                    casts
+                        .iter()
+                        .any(|other| other.id.eq_ignore_ascii_case(&id))
+                        .then(|| "is used twice (ids differing only in case count as one: they are one file on some file systems)".into())
+                }
+            });
+            if let Some(why) = problem {
                 return Err(err(
                     Some(format!("cast[{i}].id")),
                     Some(c.id.span()),
-                    "cast id is empty".into(),
-                ));
-            }
-            if casts.iter().any(|other| other.id == id) {
-                return Err(err(
-                    Some(format!("cast[{i}].id")),
-                    Some(c.id.span()),
-                    format!("cast id '{id}' is used twice"),
+                    format!("cast id '{}' {why}", id.escape_debug()),
                 ));
             }
             let opt = |name: &str, v: &Option<Spanned<String>>| {
@@ -377,7 +439,7 @@ impl Cruise {
         }
         Ok(Cruise {
             file: file.to_path_buf(),
-            name: raw.cruise.name,
+            name,
             nav,
             sadcp,
             casts,

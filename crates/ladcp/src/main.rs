@@ -98,9 +98,7 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e:#}");
-            let usage = e.chain().any(|c| {
-                c.is::<ladcp::config::ConfigError>() || c.is::<ladcp::atomic::OutputError>()
-            });
+            let usage = e.downcast_ref::<process::NothingProcessed>().is_some();
             ExitCode::from(if usage { exit::USAGE } else { exit::FAILED })
         }
     }

@@ -25,8 +25,9 @@ use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, process_cast};
 use ladcp_units::UtcTime;
 use rayon::prelude::*;
 
-use crate::atomic::write_bytes_atomic;
+use crate::atomic::{OutputError, write_bytes_atomic};
 use crate::config::{CastConfig, Cruise, HeadingModel};
+use crate::layout::Layout;
 
 /// How much the pipeline says while it works.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -161,6 +162,13 @@ fn nav_spans(cruise: &Cruise) -> Option<Vec<(UtcTime, UtcTime)>> {
 /// recoverable defects go to [`CruiseInputs::defects`] (the commands write
 /// them to `logs/inputs.log` and count them on standard error).
 pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
+    read_inputs(cruise, true)
+}
+
+/// As [`read_cruise_inputs`]; when `sadcp_required` is false, a SADCP file
+/// that cannot be read is a warning (in [`CruiseInputs::defects`] and on
+/// standard error) and the cruise goes on without it.
+pub fn read_inputs(cruise: &Cruise, sadcp_required: bool) -> Result<CruiseInputs> {
     let mut defects = Vec::new();
     let nav = cruise
         .nav
@@ -179,18 +187,26 @@ pub fn read_cruise_inputs(cruise: &Cruise) -> Result<CruiseInputs> {
             Ok(nav)
         })
         .transpose()?;
-    let sadcp = cruise
+    let sadcp = match cruise
         .sadcp
         .as_deref()
-        .map(|p| -> Result<SadcpData> {
-            let data = ladcp_sadcp::read_path(p)?;
-            let rows = &data.diagnostics.damaged_rows;
-            for d in rows {
+        .map(|p| (p, ladcp_sadcp::read_path(p)))
+    {
+        None => None,
+        Some((p, Ok(data))) => {
+            for d in &data.diagnostics.damaged_rows {
                 defects.push(format!("{}: {d}", p.display()));
             }
-            Ok(data)
-        })
-        .transpose()?;
+            Some(data)
+        }
+        Some((_, Err(e))) if !sadcp_required => {
+            let line = format!("SADCP not used (not needed here): {e}");
+            eprintln!("warning: {line}");
+            defects.push(line);
+            None
+        }
+        Some((_, Err(e))) => return Err(e.into()),
+    };
     Ok(CruiseInputs {
         nav,
         sadcp,
@@ -279,8 +295,40 @@ impl Progress {
     }
 }
 
+/// One cast's outcome from its files (or why they could not be read).
+fn outcome(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    files: Result<&CastFiles, &String>,
+    inputs: &CruiseInputs,
+    correction: &dyn HeadingCorrection,
+    progress: &Progress,
+) -> CastOutcome {
+    let (result, defects) = match files {
+        Ok(f) => (
+            process_one(cruise, cast, f, inputs, correction),
+            f.defects.clone(),
+        ),
+        Err(e) => (Err(e.clone()), Vec::new()),
+    };
+    let line = match &result {
+        Ok(r) => format!(
+            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
+            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
+        ),
+        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
+    };
+    progress.cast(&line);
+    CastOutcome {
+        config: cast.clone(),
+        result,
+        defects,
+    }
+}
+
 /// Read and process every cast (in parallel), each with the correction
-/// `correction(k)` for cast `k`. One failing cast does not stop the others.
+/// `correction(k)` for cast `k`, from files already read ([`read_all`]).
+/// One failing cast does not stop the others.
 pub fn process_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -296,26 +344,47 @@ pub fn process_all(
         .zip(files)
         .enumerate()
         .map(|(k, (cast, files))| {
-            let (result, defects) = match files {
-                Ok(f) => (
-                    process_one(cruise, cast, f, inputs, correction(k).as_ref()),
-                    f.defects.clone(),
-                ),
-                Err(e) => (Err(e.clone()), Vec::new()),
-            };
-            let line = match &result {
-                Ok(r) => format!(
-                    "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
-                    cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
-                ),
-                Err(e) => format!("cast {}: FAILED: {e}", cast.id),
-            };
-            progress.cast(&line);
-            CastOutcome {
-                config: cast.clone(),
-                result,
-                defects,
-            }
+            let corr = correction(k);
+            outcome(
+                cruise,
+                cast,
+                files.as_ref(),
+                inputs,
+                corr.as_ref(),
+                &progress,
+            )
+        })
+        .collect();
+    progress.finish();
+    out
+}
+
+/// As [`process_all`], but each cast's files are read from disk when its
+/// turn comes and dropped when it is done, so memory holds the results and
+/// only the casts in flight (one per thread), whatever the cruise's length.
+pub fn process_streaming(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    let progress = Progress::new(what, cruise.casts.len(), verbosity);
+    let out: Vec<CastOutcome> = cruise
+        .casts
+        .par_iter()
+        .enumerate()
+        .map(|(k, cast)| {
+            let files = read_cast(cast).map_err(|e| format!("{e:#}"));
+            let corr = correction(k);
+            outcome(
+                cruise,
+                cast,
+                files.as_ref(),
+                inputs,
+                corr.as_ref(),
+                &progress,
+            )
         })
         .collect();
     progress.finish();
@@ -334,18 +403,24 @@ pub fn process_uncorrected(
     for_fit: bool,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    let mut first = cruise.clone();
-    if for_fit {
-        first.shear.processing.up_down_offset = false;
-    }
     process_all(
-        &first,
+        &first_pass(cruise, for_fit),
         inputs,
         files,
         |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
         "process",
         verbosity,
     )
+}
+
+/// The configuration of the uncorrected pass: for a heading fit, without
+/// the up/down compass offset (see [`process_uncorrected`]).
+pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
+    let mut first = cruise.clone();
+    if for_fit {
+        first.shear.processing.up_down_offset = false;
+    }
+    first
 }
 
 /// Read every cast's files in parallel; a cast whose files fail keeps its error.
@@ -381,7 +456,7 @@ pub fn summary_csv(outcomes: &[CastOutcome]) -> String {
                 let _ = writeln!(
                     s,
                     "{},{},{},{},{},{},{},{},{},{},ok,",
-                    o.config.id,
+                    csv_field(&o.config.id),
                     m.start_time.to_iso8601_millis(),
                     m.end_time.to_iso8601_millis(),
                     num(m.lat_deg),
@@ -394,16 +469,24 @@ pub fn summary_csv(outcomes: &[CastOutcome]) -> String {
                 );
             }
             Err(e) => {
-                let _ = writeln!(s, "{},,,,,,,,,,failed,{}", o.config.id, csv_field(e));
+                let _ = writeln!(
+                    s,
+                    "{},,,,,,,,,,failed,{}",
+                    csv_field(&o.config.id),
+                    csv_field(e)
+                );
             }
         }
     }
     s
 }
 
-fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n']) {
-        format!("\"{}\"", text.replace('"', "\"\"").replace('\n', " "))
+/// One CSV field (RFC 4180): quoted when it holds a comma, a quote, a
+/// line break or leading/trailing space, with quotes doubled; every text
+/// round-trips through a CSV reader unchanged.
+pub fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) || text.trim() != text {
+        format!("\"{}\"", text.replace('"', "\"\""))
     } else {
         text.to_string()
     }
@@ -473,14 +556,15 @@ fn cast_log(cruise: &Cruise, o: &CastOutcome) -> String {
 /// Write `logs/inputs.log`: the cruise-wide inputs (navigation, SADCP) and
 /// every recoverable defect found reading them, one `input defect:` line
 /// each (the per-cast files' defects are in the cast logs).
-pub fn write_inputs_log(out: &Path, cruise: &Cruise, inputs: &CruiseInputs) -> Result<()> {
-    std::fs::create_dir_all(out.join("logs"))?;
+pub fn write_inputs_log(out: &Layout, cruise: &Cruise, inputs: &CruiseInputs) -> Result<()> {
+    let path = out.inputs_log();
+    create_parent(&path)?;
     let mut log = format!("cruise {}\n", cruise.name);
-    let path = |p: &Option<PathBuf>| {
+    let shown = |p: &Option<PathBuf>| {
         p.as_ref()
             .map_or("none".into(), |p| p.display().to_string())
     };
-    let _ = writeln!(log, "navigation {}", path(&cruise.nav));
+    let _ = writeln!(log, "navigation {}", shown(&cruise.nav));
     if let Some(nav) = &inputs.nav {
         let _ = writeln!(
             log,
@@ -489,34 +573,25 @@ pub fn write_inputs_log(out: &Path, cruise: &Cruise, inputs: &CruiseInputs) -> R
             nav.outside_window
         );
     }
-    let _ = writeln!(log, "sadcp {}", path(&cruise.sadcp));
+    let _ = writeln!(log, "sadcp {}", shown(&cruise.sadcp));
     for d in &inputs.defects {
         let _ = writeln!(log, "input defect: {d}");
     }
     let _ = writeln!(log, "{} input defects", inputs.defects.len());
-    Ok(write_bytes_atomic(
-        &out.join("logs").join("inputs.log"),
-        log.as_bytes(),
-    )?)
+    Ok(write_bytes_atomic(&path, log.as_bytes())?)
 }
 
 /// Write `summary.csv`, `profiles/<cast>.csv` and `logs/<cast>.log` under `out`.
-pub fn write_cast_tables(out: &Path, cruise: &Cruise, outcomes: &[CastOutcome]) -> Result<()> {
-    std::fs::create_dir_all(out.join("profiles"))?;
-    std::fs::create_dir_all(out.join("logs"))?;
+pub fn write_cast_tables(out: &Layout, cruise: &Cruise, outcomes: &[CastOutcome]) -> Result<()> {
+    create_dir(&out.folder(&["profiles"])?)?;
+    create_dir(&out.folder(&["logs"])?)?;
     for o in outcomes {
         if let Ok(r) = &o.result {
-            write_bytes_atomic(
-                &out.join("profiles").join(format!("{}.csv", o.config.id)),
-                profile_csv(r).as_bytes(),
-            )?;
+            write_bytes_atomic(&out.profile_csv(&o.config.id)?, profile_csv(r).as_bytes())?;
         }
-        write_bytes_atomic(
-            &out.join("logs").join(format!("{}.log", o.config.id)),
-            cast_log(cruise, o).as_bytes(),
-        )?;
+        write_bytes_atomic(&out.cast_log(&o.config.id)?, cast_log(cruise, o).as_bytes())?;
     }
-    write_bytes_atomic(&out.join("summary.csv"), summary_csv(outcomes).as_bytes())?;
+    write_bytes_atomic(&out.summary_csv(), summary_csv(outcomes).as_bytes())?;
     Ok(())
 }
 
@@ -887,12 +962,12 @@ pub fn comparisons(
 
 /// `heading.csv` rows, `fields/`, and the Table 2 statistics, written under `out`.
 pub fn write_heading(
-    out: &Path,
+    out: &Layout,
     before: &[CastOutcome],
     fit: &HeadingFit,
     cmp: &Comparisons,
 ) -> Result<String> {
-    std::fs::create_dir_all(out.join("fields"))?;
+    create_dir(&out.folder(&["fields"])?)?;
     let mut csv = String::from(
         "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags\n",
     );
@@ -913,7 +988,7 @@ pub fn write_heading(
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            o.config.id,
+            csv_field(&o.config.id),
             num(app.a_deg),
             num(app.b_deg),
             num(s.amplitude_deg()),
@@ -941,16 +1016,12 @@ pub fn write_heading(
                             num(*v)
                         );
                     }
-                    write_bytes_atomic(
-                        &out.join("fields")
-                            .join(format!("{}_{name}.csv", o.config.id)),
-                        t.as_bytes(),
-                    )?;
+                    write_bytes_atomic(&out.field_csv(&o.config.id, name)?, t.as_bytes())?;
                 }
             }
         }
     }
-    write_bytes_atomic(&out.join("heading.csv"), csv.as_bytes())?;
+    write_bytes_atomic(&out.heading_csv(), csv.as_bytes())?;
     // Table 2: SADCP - LADCP pooled over the compared cells, per group and all.
     let mut table = String::from(
         "group,when,n_casts,n_cells,mean_du_m_s,mean_dv_m_s,mean_magnitude_m_s,rms_du_m_s,rms_dv_m_s\n",
@@ -987,7 +1058,7 @@ pub fn write_heading(
             );
         }
     }
-    write_bytes_atomic(&out.join("table2.csv"), table.as_bytes())?;
+    write_bytes_atomic(&out.table2_csv(), table.as_bytes())?;
     Ok(text)
 }
 
@@ -1002,7 +1073,14 @@ pub fn corrections(fit: &HeadingFit) -> impl Fn(usize) -> Box<dyn HeadingCorrect
     }
 }
 
-/// Where outputs go when no folder is given.
-pub fn default_out(cruise: &Cruise) -> PathBuf {
-    PathBuf::from("out").join(&cruise.name)
+/// Creates a product folder, naming it when that fails.
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })
+}
+
+fn create_parent(path: &Path) -> Result<(), OutputError> {
+    path.parent().map_or(Ok(()), create_dir)
 }

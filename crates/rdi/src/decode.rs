@@ -148,7 +148,8 @@ pub struct DefectCounts {
 }
 
 impl DefectCounts {
-    fn add(&mut self, kind: &DefectKind) {
+    /// Count one diagnostic of `kind`.
+    pub fn add(&mut self, kind: &DefectKind) {
         let slot = match kind {
             DefectKind::Junk => &mut self.junk,
             DefectKind::Corrupt => &mut self.corrupt,
@@ -252,13 +253,14 @@ pub fn decode_strict(bytes: &[u8]) -> Result<Vec<Ensemble>, Diagnostic> {
     }
 }
 
-/// Read and decode a file (see [`decode`]).
+/// Read and decode a file (see [`decode`]), streamed from disk: memory
+/// holds the decoded ensembles, never the file's bytes.
 pub fn decode_file(path: &Path) -> Result<Decoded, FileError> {
-    let bytes = std::fs::read(path).map_err(|source| FileError {
+    let file = std::fs::File::open(path).map_err(|source| FileError {
         path: path.to_path_buf(),
         source,
     })?;
-    Ok(decode(&bytes))
+    Ok(Decoder::new(file).into_decoded())
 }
 
 /// Read and decode a file, failing on its first defect.
@@ -297,6 +299,11 @@ impl<R: Read> Decoder<R> {
             scanner: Scanner::default(),
             queue: VecDeque::new(),
         }
+    }
+
+    /// The bytes consumed from the reader so far.
+    pub fn bytes_read(&self) -> u64 {
+        self.scanner.pos
     }
 
     /// Read the rest of the input into a [`Decoded`].

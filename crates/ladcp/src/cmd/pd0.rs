@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use ladcp_rdi::{CellBeam, Decoded, Ensemble, decode_file};
+use ladcp_rdi::{CellBeam, Ensemble};
 use ladcp_units::UtcTime;
 
 /// `ladcp pd0`.
@@ -33,37 +33,66 @@ pub enum Pd0Action {
     },
 }
 
-/// Run `ladcp pd0`.
+fn open(path: &Path) -> anyhow::Result<ladcp_rdi::Decoder<std::fs::File>> {
+    if let Some(why) = crate::config::input_file_problem(path) {
+        anyhow::bail!("{why}");
+    }
+    let file =
+        std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
+    Ok(ladcp_rdi::Decoder::new(file))
+}
+
+/// Run `ladcp pd0`. Files are streamed: memory does not grow with their
+/// length. A file without a single ensemble is an error (after the others
+/// have been inspected).
 pub fn run(args: &Pd0Args) -> anyhow::Result<()> {
     match &args.action {
         Pd0Action::Inspect { files } => {
             let stdout = std::io::stdout();
             let mut out = BufWriter::new(stdout.lock());
+            let mut empty = Vec::new();
             for (k, path) in files.iter().enumerate() {
-                let decoded = decode_file(path)?;
+                let mut summary = Summary::default();
+                let mut decoder = open(path)?;
+                for item in decoder.by_ref() {
+                    summary.push(item);
+                }
+                summary.bytes = decoder.bytes_read();
                 if k > 0 {
                     writeln!(out)?;
                 }
-                out.write_all(inspect(path, &decoded).as_bytes())?;
+                out.write_all(summary.render(path).as_bytes())?;
+                if summary.n == 0 {
+                    empty.push(path.display().to_string());
+                }
             }
             out.flush()?;
+            anyhow::ensure!(
+                empty.is_empty(),
+                "no PD0 ensemble found in {}",
+                empty.join(", ")
+            );
             Ok(())
         }
         Pd0Action::Dump { file } => {
-            let decoded = decode_file(file)?;
-            for d in &decoded.diagnostics {
-                eprintln!("{}: {d}", file.display());
-            }
             let stdout = std::io::stdout();
             let mut out = BufWriter::with_capacity(1 << 16, stdout.lock());
             let mut line = String::with_capacity(8192);
-            for (index, e) in decoded.ensembles.iter().enumerate() {
-                line.clear();
-                dump_line(&mut line, index, e);
-                out.write_all(line.as_bytes())
-                    .with_context(|| "writing to standard output")?;
+            let mut index = 0;
+            for item in open(file)? {
+                match item {
+                    Ok(e) => {
+                        line.clear();
+                        dump_line(&mut line, index, &e);
+                        index += 1;
+                        out.write_all(line.as_bytes())
+                            .with_context(|| "writing to standard output")?;
+                    }
+                    Err(d) => eprintln!("{}: {d}", file.display()),
+                }
             }
             out.flush()?;
+            anyhow::ensure!(index > 0, "{}: no PD0 ensemble found", file.display());
             Ok(())
         }
     }
@@ -102,14 +131,6 @@ fn iso(t: Option<f64>) -> String {
     )
 }
 
-/// Minimum and maximum of a quantity over the ensembles.
-fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
-    values.fold(None, |acc, v| match acc {
-        None => Some((v, v)),
-        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-    })
-}
-
 fn fmt_range(r: Option<(f64, f64)>, unit: &str) -> String {
     match r {
         None => "none".to_owned(),
@@ -118,11 +139,107 @@ fn fmt_range(r: Option<(f64, f64)>, unit: &str) -> String {
     }
 }
 
-fn inspect(path: &Path, d: &Decoded) -> String {
-    let mut s = String::new();
-    let _ = writeln!(s, "{}: {} bytes", path.display(), d.bytes);
-    let ens = &d.ensembles;
-    if let Some(first) = ens.first() {
+/// Running range of a quantity (non-finite values skipped).
+#[derive(Clone, Copy, Default)]
+struct Range(Option<(f64, f64)>);
+
+impl Range {
+    fn add(&mut self, v: f64) {
+        if v.is_finite() {
+            self.0 = Some(self.0.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
+        }
+    }
+}
+
+/// What `pd0 inspect` prints, gathered one ensemble at a time.
+#[derive(Default)]
+struct Summary {
+    first: Option<Ensemble>,
+    last: Option<(u32, Option<f64>)>,
+    n: usize,
+    up: usize,
+    bt: usize,
+    cells: Range,
+    cell_m: Range,
+    bin1_m: Range,
+    heading: Range,
+    pitch: Range,
+    roll: Range,
+    temperature: Range,
+    pressure: Range,
+    sound_speed: Range,
+    counts: ladcp_rdi::DefectCounts,
+    defects: Vec<ladcp_rdi::Diagnostic>,
+    bytes: u64,
+}
+
+/// Defects listed by `pd0 inspect` (the rest are counted).
+const SHOWN: usize = 20;
+
+impl Summary {
+    fn push(&mut self, item: Result<Ensemble, ladcp_rdi::Diagnostic>) {
+        let e = match item {
+            Ok(e) => e,
+            Err(d) => {
+                self.counts.add(&d.kind);
+                if d.kind.is_defect() && self.defects.len() < SHOWN {
+                    self.defects.push(d);
+                }
+                return;
+            }
+        };
+        self.n += 1;
+        self.up += usize::from(e.is_up_looking());
+        self.bt += usize::from(e.bottom_track.is_some());
+        self.cells.add(f64::from(e.fixed.n_cells));
+        self.cell_m.add(e.cell_size_m());
+        self.bin1_m.add(e.bin1_distance_m());
+        self.heading.add(e.heading_deg());
+        self.pitch.add(e.pitch_deg());
+        self.roll.add(e.roll_deg());
+        self.temperature.add(e.temperature_deg_c());
+        if let Some(p) = e.pressure_dbar() {
+            self.pressure.add(p);
+        }
+        self.sound_speed.add(e.sound_speed_m_s());
+        self.last = Some((e.number(), e.unix_seconds()));
+        if self.first.is_none() {
+            self.first = Some(e);
+        }
+    }
+
+    fn render(&self, path: &Path) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "{}: {} bytes", path.display(), self.bytes);
+        match &self.first {
+            Some(first) => self.render_ensembles(&mut s, first),
+            None => {
+                let _ = writeln!(s, "  no ensembles");
+            }
+        }
+        let c = &self.counts;
+        let _ = writeln!(
+            s,
+            "  defects:      {} (junk {}, corrupt {}, truncated {}, invalid {}, bad blocks {}, read errors {}); {} other records skipped",
+            c.defects(),
+            c.junk,
+            c.corrupt,
+            c.truncated,
+            c.invalid,
+            c.bad_block,
+            c.io,
+            c.other_records
+        );
+        for x in &self.defects {
+            let _ = writeln!(s, "    {x}");
+        }
+        if c.defects() > self.defects.len() {
+            let _ = writeln!(s, "    ... and {} more", c.defects() - self.defects.len());
+        }
+        s
+    }
+
+    fn render_ensembles(&self, s: &mut String, first: &Ensemble) {
         let f = &first.fixed;
         let serial = f
             .serial_number
@@ -135,11 +252,10 @@ fn inspect(path: &Path, d: &Decoded) -> String {
             f.fw_version,
             f.fw_revision
         );
-        let up = ens.iter().filter(|e| e.is_up_looking()).count();
-        let orientation = match up {
+        let orientation = match self.up {
             0 => "down-looking".to_owned(),
-            n if n == ens.len() => "up-looking".to_owned(),
-            n => format!("{} down / {n} up ensembles", ens.len() - n),
+            n if n == self.n => "up-looking".to_owned(),
+            n => format!("{} down / {n} up ensembles", self.n - n),
         };
         let _ = writeln!(
             s,
@@ -151,9 +267,9 @@ fn inspect(path: &Path, d: &Decoded) -> String {
         let _ = writeln!(
             s,
             "  profile:      {} cells of {}, bin 1 at {}, blank {} m, {} pings/ensemble, ping interval {} s",
-            fmt_range(range(ens.iter().map(|e| f64::from(e.fixed.n_cells))), ""),
-            fmt_range(range(ens.iter().map(Ensemble::cell_size_m)), "m"),
-            fmt_range(range(ens.iter().map(Ensemble::bin1_distance_m)), "m"),
+            fmt_range(self.cells.0, ""),
+            fmt_range(self.cell_m.0, "m"),
+            fmt_range(self.bin1_m.0, "m"),
             f.blank_m(),
             f.pings_per_ensemble,
             f.ping_interval_s(),
@@ -166,8 +282,8 @@ fn inspect(path: &Path, d: &Decoded) -> String {
             f.three_beam_allowed(),
             f.bin_mapping()
         );
-        let last = ens.last().unwrap_or(first);
-        let (t0, t1) = (first.unix_seconds(), last.unix_seconds());
+        let (last_number, t1) = self.last.unwrap_or((first.number(), first.unix_seconds()));
+        let t0 = first.unix_seconds();
         let span = match (t0, t1) {
             (Some(a), Some(b)) => format!(" ({:.1} s)", b - a),
             _ => String::new(),
@@ -175,60 +291,28 @@ fn inspect(path: &Path, d: &Decoded) -> String {
         let _ = writeln!(
             s,
             "  ensembles:    {} (numbers {} .. {}), {} .. {}{span}",
-            ens.len(),
+            self.n,
             first.number(),
-            last.number(),
+            last_number,
             iso(t0),
             iso(t1)
         );
-        let bt = ens.iter().filter(|e| e.bottom_track.is_some()).count();
         let _ = writeln!(
             s,
             "  attitude:     heading {}, pitch {}, roll {}",
-            fmt_range(range(ens.iter().map(Ensemble::heading_deg)), "deg"),
-            fmt_range(range(ens.iter().map(Ensemble::pitch_deg)), "deg"),
-            fmt_range(range(ens.iter().map(Ensemble::roll_deg)), "deg"),
+            fmt_range(self.heading.0, "deg"),
+            fmt_range(self.pitch.0, "deg"),
+            fmt_range(self.roll.0, "deg"),
         );
         let _ = writeln!(
             s,
             "  sensors:      temperature {}, pressure {}, sound speed {}",
-            fmt_range(range(ens.iter().map(Ensemble::temperature_deg_c)), "degC"),
-            fmt_range(
-                range(ens.iter().filter_map(Ensemble::pressure_dbar)),
-                "dbar"
-            ),
-            fmt_range(range(ens.iter().map(Ensemble::sound_speed_m_s)), "m/s"),
+            fmt_range(self.temperature.0, "degC"),
+            fmt_range(self.pressure.0, "dbar"),
+            fmt_range(self.sound_speed.0, "m/s"),
         );
-        let _ = writeln!(s, "  bottom track: in {bt} of {} ensembles", ens.len());
-    } else {
-        let _ = writeln!(s, "  no ensembles");
+        let _ = writeln!(s, "  bottom track: in {} of {} ensembles", self.bt, self.n);
     }
-    let c = &d.counts;
-    let _ = writeln!(
-        s,
-        "  defects:      {} (junk {}, corrupt {}, truncated {}, invalid {}, bad blocks {}, read errors {}); {} other records skipped",
-        c.defects(),
-        c.junk,
-        c.corrupt,
-        c.truncated,
-        c.invalid,
-        c.bad_block,
-        c.io,
-        c.other_records
-    );
-    const SHOWN: usize = 20;
-    let defects: Vec<_> = d
-        .diagnostics
-        .iter()
-        .filter(|x| x.kind.is_defect())
-        .collect();
-    for x in defects.iter().take(SHOWN) {
-        let _ = writeln!(s, "    {x}");
-    }
-    if defects.len() > SHOWN {
-        let _ = writeln!(s, "    ... and {} more", defects.len() - SHOWN);
-    }
-    s
 }
 
 fn push_f64(s: &mut String, x: f64) {

@@ -1,17 +1,18 @@
 //! `ladcp process`, `ladcp heading` and `ladcp report`: a cruise end to end.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
 
-use crate::atomic::{prepare_output_dir, write_bytes_atomic};
+use crate::atomic::{OutputDir, write_bytes_atomic};
 use crate::config::{Cruise, HeadingModel};
 use crate::convert::cruise_product;
+use crate::layout::Layout;
 use crate::pipeline::{
-    CastFiles, CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, corrections,
-    fit_headings, process_all, process_uncorrected, read_all, read_cruise_inputs,
-    write_cast_tables, write_heading, write_inputs_log,
+    CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, corrections, create_dir,
+    first_pass, fit_headings, process_streaming, read_inputs, write_cast_tables, write_heading,
+    write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, netcdf, plot, report};
@@ -45,26 +46,87 @@ pub struct HeadingArgs {
 
 /// What a cruise command produced.
 pub struct Outcome {
-    /// Exit code: OK, or PARTIAL when some casts failed.
+    /// Exit code: OK; PARTIAL when some casts failed; FAILED when all did.
     pub code: u8,
     /// Lines for the user.
     pub lines: Vec<String>,
 }
 
-fn load(args: &CruiseArgs) -> Result<Cruise> {
-    let mut cruise = Cruise::load(&args.cruise)?;
-    if !args.casts.is_empty() {
-        if let Some(id) = args
-            .casts
-            .iter()
-            .find(|id| !cruise.casts.iter().any(|c| &c.id == *id))
-        {
-            anyhow::bail!("{}: no cast '{id}'", args.cruise.display());
-        }
-        cruise.casts.retain(|c| args.casts.contains(&c.id));
+/// An error raised before anything was processed: a bad command line,
+/// configuration or output folder (exit code [`exit::USAGE`]).
+#[derive(Debug)]
+pub struct NothingProcessed;
+
+impl std::fmt::Display for NothingProcessed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("nothing processed")
     }
-    prepare_output_dir(&args.out, args.force)?;
-    Ok(cruise)
+}
+
+impl std::error::Error for NothingProcessed {}
+
+/// The cruise, checked, and its output folder, held.
+fn load(args: &CruiseArgs, needs_sadcp: bool) -> Result<(Cruise, OutputDir)> {
+    let checked = || -> Result<(Cruise, OutputDir)> {
+        let mut cruise = Cruise::load(&args.cruise)?;
+        if !args.casts.is_empty() {
+            if let Some(id) = args
+                .casts
+                .iter()
+                .find(|id| !cruise.casts.iter().any(|c| &c.id == *id))
+            {
+                anyhow::bail!("{}: no cast '{id}'", args.cruise.display());
+            }
+            cruise.casts.retain(|c| args.casts.contains(&c.id));
+        }
+        if needs_sadcp && cruise.sadcp.is_none() {
+            anyhow::bail!(
+                "{}: no [sadcp] table: the heading fit compares with the shipboard ADCP (add [sadcp] path = \"...\")",
+                args.cruise.display()
+            );
+        }
+        let out = OutputDir::prepare(&args.out, args.force)?;
+        Ok((cruise, out))
+    };
+    let (cruise, out) = checked().context(NothingProcessed)?;
+    if out.earlier_run_incomplete {
+        eprintln!(
+            "warning: an earlier run into {} did not finish (no {}): its products are rewritten now",
+            args.out.display(),
+            crate::atomic::COMPLETE_FILE
+        );
+    }
+    Ok((cruise, out))
+}
+
+/// Marks the folder complete, with what was done.
+fn finish(out: OutputDir, command: &str, outcomes: &[CastOutcome]) -> Result<()> {
+    let ok = outcomes.iter().filter(|o| o.result.is_ok()).count();
+    let text = format!(
+        "command = \"{command}\"\nversion = \"{}\"\ncasts = {}\nprocessed = {ok}\nfailed = {}\n",
+        env!("CARGO_PKG_VERSION"),
+        outcomes.len(),
+        outcomes.len() - ok
+    );
+    Ok(out.finish(&text)?)
+}
+
+/// Per-cast input defects, one line per cast with any (the details are in
+/// the cast logs).
+fn defect_lines(outcomes: &[CastOutcome]) -> Vec<String> {
+    outcomes
+        .iter()
+        .filter(|o| !o.defects.is_empty())
+        .map(|o| {
+            format!(
+                "warning: cast {}: {} input defects (see logs/{}.log; first: {})",
+                o.config.id,
+                o.defects.len(),
+                o.config.id,
+                o.defects[0]
+            )
+        })
+        .collect()
 }
 
 fn failures(outcomes: &[CastOutcome]) -> Vec<String> {
@@ -79,32 +141,31 @@ fn failures(outcomes: &[CastOutcome]) -> Vec<String> {
         .collect()
 }
 
-fn write_products(out: &Path, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
-    write_bytes_atomic(&out.join("cruise.toml"), &std::fs::read(&cruise.file)?)?;
+fn write_products(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
+    let copy = out.root().join("cruise.toml");
+    let text = std::fs::read(&cruise.file)
+        .with_context(|| format!("reading {}", cruise.file.display()))?;
+    write_bytes_atomic(&copy, &text)?;
     write_bytes_atomic(
-        &out.join("config.effective.toml"),
+        &out.root().join("config.effective.toml"),
         cruise.effective_toml().as_bytes(),
     )?;
     if cruise.output.netcdf {
-        std::fs::create_dir_all(out.join("nc"))?;
+        create_dir(&out.folder(&["nc"])?)?;
         for cast in &product.casts {
-            netcdf::write_cast(&out.join("nc").join(format!("{}.nc", cast.id)), cast)?;
+            netcdf::write_cast(&out.netcdf(&cast.id)?, cast)?;
         }
         if !product.casts.is_empty() {
-            netcdf::write_cruise(&out.join("nc").join(format!("{}.nc", cruise.name)), product)?;
+            netcdf::write_cruise(&out.netcdf(&cruise.name)?, product)?;
         }
     }
     if cruise.output.figures {
         let formats = [plot::Format::Png, plot::Format::Svg];
         for cast in &product.casts {
-            plot::write_figures(
-                &out.join("figures").join(&cast.id),
-                &plot::cast_figures(cast),
-                &formats,
-            )?;
+            plot::write_figures(&out.figures(&cast.id)?, &plot::cast_figures(cast), &formats)?;
         }
         plot::write_figures(
-            &out.join("figures").join("cruise"),
+            &out.figures("cruise")?,
             &plot::cruise_figures(product),
             &formats,
         )?;
@@ -112,39 +173,65 @@ fn write_products(out: &Path, cruise: &Cruise, product: &CruiseProduct) -> Resul
     Ok(())
 }
 
+/// OK when every cast was processed, PARTIAL when some were, FAILED when none.
 fn summary_code(outcomes: &[CastOutcome]) -> u8 {
-    if outcomes.iter().any(|o| o.result.is_err()) {
-        exit::PARTIAL
-    } else {
-        exit::OK
+    let failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+    match failed {
+        0 => exit::OK,
+        n if n == outcomes.len() => exit::FAILED,
+        _ => exit::PARTIAL,
     }
 }
 
+/// Whether a command fits the heading correction.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Fit {
+    /// Never (`process`).
+    No,
+    /// When the SADCP can be read (`report`).
+    IfSadcp,
+    /// Always; an unreadable SADCP is an error (`heading`).
+    Required,
+}
+
 /// A cruise read and processed without heading correction: where every
-/// cruise command starts.
+/// cruise command starts. Casts are read from disk as they are processed
+/// ([`process_streaming`]), so memory holds their results, not their files.
 struct Run {
     cruise: Cruise,
     inputs: CruiseInputs,
-    files: Vec<Result<CastFiles, String>>,
     before: Vec<CastOutcome>,
 }
 
 impl Run {
-    /// Read and process without heading correction ([`process_uncorrected`]).
-    fn start(cruise: Cruise, verbosity: Verbosity, for_fit: bool) -> Result<Self> {
-        let inputs = read_cruise_inputs(&cruise)?;
+    /// Read and process without heading correction (the first pass of
+    /// [`first_pass`], for a fit when `fit` asks for one and the SADCP
+    /// could be read). A command that does not need the SADCP is not
+    /// stopped by it.
+    fn start(cruise: Cruise, verbosity: Verbosity, fit: Fit) -> Result<Self> {
+        let inputs = read_inputs(&cruise, fit == Fit::Required)?;
+        let for_fit = fit != Fit::No && inputs.sadcp.is_some();
         if let (false, Some(first)) = (verbosity == Verbosity::Quiet, inputs.defects.first()) {
             eprintln!(
                 "warning: {} input defects, all in logs/inputs.log (first: {first})",
                 inputs.defects.len()
             );
         }
-        let files = read_all(&cruise);
-        let before = process_uncorrected(&cruise, &inputs, &files, for_fit, verbosity);
+        let before = process_streaming(
+            &first_pass(&cruise, for_fit),
+            &inputs,
+            |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>,
+            "process",
+            verbosity,
+        );
+        if verbosity != Verbosity::Quiet {
+            for line in defect_lines(&before) {
+                eprintln!("{line}");
+            }
+        }
         Ok(Run {
             cruise,
             inputs,
-            files,
             before,
         })
     }
@@ -152,10 +239,9 @@ impl Run {
     /// Fit the heading correction and reprocess every cast with it.
     fn fit_and_correct(&self, verbosity: Verbosity) -> Result<(HeadingFit, Vec<CastOutcome>)> {
         let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
-        let after = process_all(
+        let after = process_streaming(
             &self.cruise,
             &self.inputs,
-            &self.files,
             corrections(&fit),
             "correct",
             verbosity,
@@ -166,11 +252,14 @@ impl Run {
 
 /// `ladcp process`: profiles of every cast, no heading fit.
 pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
-    let run = Run::start(load(args)?, verbosity, false)?;
-    write_inputs_log(&args.out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&args.out, &run.cruise, &run.before)?;
+    let (cruise, dir) = load(args, false)?;
+    let out = Layout::new(dir.path());
+    let run = Run::start(cruise, verbosity, Fit::No)?;
+    write_inputs_log(&out, &run.cruise, &run.inputs)?;
+    write_cast_tables(&out, &run.cruise, &run.before)?;
     let product = cruise_product(&run.cruise, &run.before, None);
-    write_products(&args.out, &run.cruise, &product)?;
+    write_products(&out, &run.cruise, &product)?;
+    finish(dir, "process", &run.before)?;
     let ok = run.before.iter().filter(|o| o.result.is_ok()).count();
     let mut lines = vec![format!(
         "{ok} of {} casts processed; products in {}",
@@ -186,27 +275,28 @@ pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
 
 /// `ladcp heading`: process, fit the heading correction, reprocess with it.
 pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
-    let mut cruise = load(&args.cruise)?;
+    let (mut cruise, dir) = load(&args.cruise, true)?;
     if let Some(m) = args.model {
         cruise.heading.model = m;
     }
-    let out = &args.cruise.out;
-    let run = Run::start(cruise, verbosity, true)?;
+    let out = Layout::new(dir.path());
+    let run = Run::start(cruise, verbosity, Fit::Required)?;
     let (fit, after) = run.fit_and_correct(verbosity)?;
-    write_inputs_log(out, &run.cruise, &run.inputs)?;
-    write_cast_tables(out, &run.cruise, &after)?;
+    write_inputs_log(&out, &run.cruise, &run.inputs)?;
+    write_cast_tables(&out, &run.cruise, &after)?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
-    let table = write_heading(out, &run.before, &fit, &cmp)?;
+    let table = write_heading(&out, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
-    write_products(out, &run.cruise, &product)?;
-    report::write_report(&out.join("report"), &product)?;
+    write_products(&out, &run.cruise, &product)?;
+    report::write_report(&out.report(), &product)?;
+    finish(dir, "heading", &after)?;
     let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
     let mut lines = vec![
         format!(
             "{} casts, {fitted} with a {} heading correction; products in {}",
             after.len(),
             fit.model.name(),
-            out.display()
+            args.cruise.out.display()
         ),
         String::new(),
         table,
@@ -233,9 +323,8 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
 /// `ladcp report`: process and fit as `heading` does (when the cruise has
 /// SADCP) and write the HTML report.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
-    let cruise = load(args)?;
-    let for_fit = cruise.sadcp.is_some();
-    let run = Run::start(cruise, verbosity, for_fit)?;
+    let (cruise, dir) = load(args, false)?;
+    let run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let product = if run.inputs.sadcp.is_some() {
         let (fit, after) = run.fit_and_correct(verbosity)?;
         let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
@@ -243,7 +332,8 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     } else {
         cruise_product(&run.cruise, &run.before, None)
     };
-    let pages = report::write_report(&args.out, &product)?;
+    let pages = report::write_report(dir.path(), &product)?;
+    finish(dir, "report", &run.before)?;
     Ok(Outcome {
         code: summary_code(&run.before),
         lines: vec![format!(
