@@ -10,9 +10,11 @@ use ladcp::pipeline::Verbosity;
 
 /// Process lowered-ADCP casts into ocean velocity profiles and fix their compass errors.
 ///
-/// Exit codes: 0 done; 1 failed (bad input data, I/O); 2 bad command line or
-/// configuration (nothing processed); 3 some casts failed, the others were
-/// processed (see summary.csv).
+/// Exit codes: 0 done; 1 failed (bad input data, I/O, or every cast
+/// failed); 2 bad command line, configuration or output folder (nothing
+/// processed); 3 some casts failed, the others were processed (see
+/// summary.csv). A finished run writes `COMPLETE` in its output folder
+/// last; one run at a time holds a folder (`.ladcp.lock`).
 #[derive(Debug, Parser)]
 #[command(name = "ladcp", version, about, long_about)]
 struct Cli {

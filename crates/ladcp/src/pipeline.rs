@@ -89,15 +89,35 @@ fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<Vec<ladcp_rdi::Ens
     Ok(decoded.ensembles)
 }
 
+/// Checks that most of a head's ensembles look the way the configuration
+/// says (`up`): the PD0 orientation bit (its tilt switch). A file of the
+/// other head is an error that suggests the swap.
+fn check_orientation(path: &Path, ensembles: &[ladcp_rdi::Ensemble], up: bool) -> Result<()> {
+    let wrong = ensembles.iter().filter(|e| e.is_up_looking() != up).count();
+    if 2 * wrong > ensembles.len() {
+        let (said, is) = if up { ("up", "down") } else { ("down", "up") };
+        anyhow::bail!(
+            "{}: given as the {said}looker, but {wrong} of {} ensembles look {is} (PD0 orientation): are `down` and `up` swapped?",
+            path.display(),
+            ensembles.len()
+        );
+    }
+    Ok(())
+}
+
 /// Read the files of one cast.
 pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
     let mut defects = Vec::new();
     let down = read_pd0(&cast.down, &mut defects)?;
+    check_orientation(&cast.down, &down, false)?;
     let up = cast
         .up
         .as_deref()
         .map(|p| read_pd0(p, &mut defects))
         .transpose()?;
+    if let (Some(p), Some(up)) = (&cast.up, &up) {
+        check_orientation(p, up, true)?;
+    }
     let ctd = cast
         .ctd
         .as_deref()

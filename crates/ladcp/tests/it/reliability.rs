@@ -13,10 +13,10 @@ use ladcp::config::{Cruise, HeadingModel};
 use ladcp::pipeline::{CastOutcome, Verbosity, process_all, read_all, read_cruise_inputs};
 use ladcp_compass::{HeadingCorrection, NoCorrection};
 
-const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/example/");
+pub(crate) const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/example/");
 
 /// A scratch folder, emptied.
-fn scratch(name: &str) -> PathBuf {
+pub(crate) fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ladcp-rel-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -26,7 +26,7 @@ fn scratch(name: &str) -> PathBuf {
 /// Copy the example's files of `casts` (ids like "001") with nav and SADCP
 /// into `dir` and write a `cruise.toml` naming them (figures and NetCDF off
 /// unless `products`).
-fn example_copy(dir: &Path, casts: &[&str], products: bool) -> PathBuf {
+pub(crate) fn example_copy(dir: &Path, casts: &[&str], products: bool) -> PathBuf {
     for sub in ["raw", "ctd", "nav", "sadcp"] {
         std::fs::create_dir_all(dir.join(sub)).unwrap();
     }
@@ -86,7 +86,7 @@ fn clean_001() -> (usize, Vec<u8>) {
 }
 
 /// Ensemble byte ranges of a clean PD0 file.
-fn records(bytes: &[u8]) -> Vec<(usize, usize)> {
+pub(crate) fn records(bytes: &[u8]) -> Vec<(usize, usize)> {
     let d = ladcp_rdi::decode(bytes);
     assert_eq!(d.counts.defects(), 0);
     let starts: Vec<usize> = d.ensembles.iter().map(|e| e.offset as usize).collect();
@@ -631,7 +631,7 @@ fn killed_whole_example_ten_times_each() {
 
 // ---- bounded memory ----
 
-fn vm_hwm_kb() -> u64 {
+pub(crate) fn vm_hwm_kb() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .unwrap()
         .lines()
@@ -664,7 +664,7 @@ impl std::io::Read for Repeat<'_> {
 /// Run the test `name` again alone in a child process (with
 /// `LADCP_STREAM_CHILD` set, and `env`), so that the peak memory it reports
 /// is its own, and return the numbers on the line it prints after `tag`.
-fn child_figures(name: &str, tag: &str, env: &[(&str, String)]) -> Vec<f64> {
+pub(crate) fn child_figures(name: &str, tag: &str, env: &[(&str, String)]) -> Vec<f64> {
     let out = Command::new(std::env::current_exe().unwrap())
         .args([name, "--exact", "--nocapture"])
         .env("LADCP_STREAM_CHILD", "1")
