@@ -26,7 +26,8 @@ struct Cli {
 enum Command {
     /// Generate synthetic cruises with known truth (the bundled example, and more).
     Fixtures {
-        /// Scenario: example, north-atlantic, big.
+        /// Scenario: example, north-atlantic, big, field-change, high-latitude,
+        /// heading-patterns, uplooker.
         #[arg(long, default_value = "example")]
         scenario: String,
         /// Random seed.
@@ -55,7 +56,8 @@ enum Command {
     Layering,
     /// Run a synthetic cruise against its truth and write docs/validation.md.
     Validate {
-        /// Scenario: example, north-atlantic, big.
+        /// Scenario: example, north-atlantic, big, field-change, high-latitude,
+        /// heading-patterns, uplooker.
         #[arg(long, default_value = "example")]
         scenario: String,
         /// Folder to generate the cruise into (default: fixtures/example for

@@ -42,6 +42,9 @@ pub struct Instrument {
     pub echo_decay_m: f64,
     /// Serial number written in the fixed leader.
     pub serial: u32,
+    /// Heading of the instrument's forward axis (beam 3) clockwise from the
+    /// package's forward axis, degrees: how it is mounted on the package.
+    pub mount_deg: f64,
 }
 
 /// The Janus beam angle of Workhorse LADCPs, degrees.
@@ -71,6 +74,7 @@ impl Instrument {
             echo_floor: 62.0,
             echo_decay_m: 220.0,
             serial: 18145,
+            mount_deg: 0.0,
         }
     }
 
@@ -91,6 +95,7 @@ impl Instrument {
             echo_floor: 70.0,
             echo_decay_m: 55.0,
             serial: 13493,
+            mount_deg: 0.0,
         }
     }
 
@@ -183,7 +188,8 @@ pub struct PingTruth {
     pub state: PackageState,
     /// Declination at the cast, degrees east.
     pub declination_deg: f64,
-    /// True magnetic heading (true heading minus declination), degrees.
+    /// True magnetic heading of the instrument (the package's true heading
+    /// plus the instrument's mounting, minus declination), degrees.
     pub magnetic_heading_deg: f64,
     /// Heading the compass reads (noise-free), degrees.
     pub measured_heading_deg: f64,
@@ -218,7 +224,11 @@ pub(crate) fn ping(
     let cast = ctx.cast;
     let s = cast.motion.package(t_s);
     let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
-    let magnetic = (s.heading_deg - ctx.declination_deg).rem_euclid(360.0);
+    // The instrument's own true heading: the package's plus its mounting.
+    // Tilts are the package's (a rotated mounting would mix pitch and roll;
+    // a few degrees of tilt leave that a second-order effect on the beams).
+    let heading_deg = (s.heading_deg + inst.mount_deg).rem_euclid(360.0);
+    let magnetic = (heading_deg - ctx.declination_deg).rem_euclid(360.0);
     let measured = ctx
         .compass
         .measured_heading_deg(&CompassAttitude {
@@ -233,7 +243,7 @@ pub(crate) fn ping(
     let roll_cdeg = ((s.roll_deg + n(rng, 0.1)) * 100.0).round() as i16;
 
     let true_rot = Rotation::from_attitude(&Attitude {
-        heading_deg: s.heading_deg,
+        heading_deg,
         pitch_deg: s.pitch_deg,
         roll_deg: s.roll_deg,
         up: inst.up,

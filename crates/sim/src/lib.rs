@@ -74,7 +74,10 @@ pub use scenario::{CastSpec, CompassGroup, CompassKind, Cruise, Frame, Scenario}
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
     /// No scenario of that name.
-    #[error("unknown scenario `{0}` (known: example, north-atlantic, big)")]
+    #[error(
+        "unknown scenario `{0}` (known: example, north-atlantic, big, field-change, \
+         high-latitude, heading-patterns, uplooker)"
+    )]
     UnknownScenario(String),
     /// A parameter outside what the models accept.
     #[error("{0}")]
@@ -108,8 +111,14 @@ pub struct CastOutput {
     pub pings: Vec<PingTruth>,
     /// Truth of each up-looker ping.
     pub up_pings: Vec<PingTruth>,
-    /// The compass model of the cast.
+    /// The compass model of the cast's downlooker.
     pub compass: CompassModel,
+    /// The compass model of its uplooker (the same package field seen from
+    /// the uplooker's mounting), if the cast has one.
+    pub up_compass: Option<CompassModel>,
+    /// First harmonic of the uplooker's true correction versus its own
+    /// measured heading, if the cast has one.
+    pub up_harmonic: Option<FirstHarmonic>,
     /// Declination at the cast (IGRF-14), degrees east.
     pub declination_deg: f64,
     /// Horizontal intensity of the earth's field at the cast, nT.
@@ -132,6 +141,10 @@ impl Cruise {
             .get(index)
             .ok_or_else(|| SimError::Parameter(format!("no cast {index}")))?;
         let compass = self.compass_model(cast)?;
+        let up_inst = self.up.as_ref().filter(|_| cast.uplooker);
+        let up_compass = up_inst
+            .map(|u| self.compass_model_mounted(cast, u.mount_deg))
+            .transpose()?;
         let f = scenario::field(cast.lat_deg, cast.lon_deg, cast.start)?;
         let ctx = instrument::PingContext {
             cast,
@@ -145,22 +158,27 @@ impl Cruise {
         let n_pings = ((cast.motion.duration_s() - FIRST_PING_S - UP_LAG_S) / self.ping_interval_s)
             .floor()
             .max(0.0) as u32;
-        let run = |inst: &Instrument, rng: &mut ChaCha8Rng, lag: f64, offset: f64| {
+        let run = |inst: &Instrument,
+                   ctx: &instrument::PingContext<'_>,
+                   rng: &mut ChaCha8Rng,
+                   lag: f64,
+                   offset: f64| {
             (0..n_pings)
                 .map(|k| {
                     let t = FIRST_PING_S + lag + self.ping_interval_s * f64::from(k);
-                    instrument::ping(inst, &ctx, rng, t, offset, k + 1)
+                    instrument::ping(inst, ctx, rng, t, offset, k + 1)
                 })
                 .collect::<Result<Vec<_>, _>>()
                 .map(|v| v.into_iter().unzip::<_, _, Vec<_>, Vec<_>>())
         };
-        let (down, pings) = run(&self.down, &mut rng, 0.0, cast.clock_offset_s)?;
-        let (up, up_pings) = match &self.up {
-            Some(inst) => {
-                let (e, p) = run(inst, &mut rng, UP_LAG_S, cast.clock_offset_up_s)?;
+        let (down, pings) = run(&self.down, &ctx, &mut rng, 0.0, cast.clock_offset_s)?;
+        let (up, up_pings) = match (up_inst, &up_compass) {
+            (Some(inst), Some(c)) => {
+                let up_ctx = instrument::PingContext { compass: c, ..ctx };
+                let (e, p) = run(inst, &up_ctx, &mut rng, UP_LAG_S, cast.clock_offset_up_s)?;
                 (Some(e), p)
             }
-            None => (None, Vec::new()),
+            _ => (None, Vec::new()),
         };
         let pitch = cast.motion.pitch_mean_deg;
         let roll = cast.motion.roll_mean_deg;
@@ -170,6 +188,8 @@ impl Cruise {
             pings,
             up_pings,
             harmonic: compass.first_harmonic(pitch, roll),
+            up_harmonic: up_compass.as_ref().map(|c| c.first_harmonic(pitch, roll)),
+            up_compass,
             compass,
             declination_deg: f.declination_deg,
             horizontal_nt: f.horizontal_nt,

@@ -283,13 +283,36 @@ pub struct HeadingPattern {
     pub rate_deg_s: f64,
     /// Harmonics added to the heading, degrees.
     pub harmonics: Vec<Harmonic>,
+    /// A random walk added to the heading: its value (degrees) at `t_s = k *
+    /// walk_step_s` for `k = 0, 1, ...`, linear in between and held after the
+    /// last knot. Empty for none; the first knot is 0.
+    pub walk_deg: Vec<f64>,
+    /// Time between the random walk's knots, s.
+    pub walk_step_s: f64,
 }
 
 impl HeadingPattern {
     /// True heading at `t_s`, degrees in [0, 360).
     pub fn heading_deg(&self, t_s: f64) -> f64 {
         let c: f64 = self.harmonics.iter().map(|h| h.value(0.0)).sum();
-        (self.start_deg + self.rate_deg_s * t_s + sum(&self.harmonics, t_s) - c).rem_euclid(360.0)
+        (self.start_deg + self.rate_deg_s * t_s + sum(&self.harmonics, t_s) - c + self.walk(t_s))
+            .rem_euclid(360.0)
+    }
+
+    /// The random walk at `t_s`, degrees (0 without one).
+    pub fn walk(&self, t_s: f64) -> f64 {
+        let (Some(&first), Some(&last)) = (self.walk_deg.first(), self.walk_deg.last()) else {
+            return 0.0;
+        };
+        if self.walk_step_s.is_nan() || self.walk_step_s <= 0.0 || t_s <= 0.0 {
+            return first;
+        }
+        let x = t_s / self.walk_step_s;
+        let k = x.floor() as usize;
+        match (self.walk_deg.get(k), self.walk_deg.get(k + 1)) {
+            (Some(a), Some(b)) => a + (b - a) * (x - k as f64),
+            _ => last,
+        }
     }
 }
 
@@ -463,6 +486,8 @@ mod tests {
             start_deg: 350.0,
             rate_deg_s: 360.0 / 120.0,
             harmonics: vec![h(5.0, 17.0, 0.3)],
+            walk_deg: Vec::new(),
+            walk_step_s: 0.0,
         };
         assert!((p.heading_deg(0.0) - 350.0).abs() < 1e-9);
         // After one wobble-free period the heading is back up to the wobble.

@@ -23,13 +23,35 @@ pub enum Scenario {
     NorthAtlantic,
     /// 150 casts of 800-2500 m, for benchmarks (generated, never committed).
     Big,
+    /// 16 casts in the Irminger Sea whose package field changes along the
+    /// cruise in one compass group: a part magnetised a little more at every
+    /// cast, and a battery swap before cast 9 (breaks the one-field model).
+    FieldChange,
+    /// 16 casts with one constant package field from 55N 20W into Baffin
+    /// Bay, so that r = S / H grows from 0.3 to about 0.9 as H falls.
+    HighLatitude,
+    /// 18 casts, six each of vane, spin and wander (a random walk): the
+    /// package's heading pattern decides the heading coverage.
+    HeadingPatterns,
+    /// 15 casts, 10 with an uplooker mounted 45 degrees from the
+    /// downlooker, whose compass sees the same package field.
+    Uplooker,
 }
 
 impl Scenario {
     /// All scenarios, in the order `--help` lists them.
-    pub const ALL: [Scenario; 3] = [Scenario::Example, Scenario::NorthAtlantic, Scenario::Big];
+    pub const ALL: [Scenario; 7] = [
+        Scenario::Example,
+        Scenario::NorthAtlantic,
+        Scenario::Big,
+        Scenario::FieldChange,
+        Scenario::HighLatitude,
+        Scenario::HeadingPatterns,
+        Scenario::Uplooker,
+    ];
 
-    /// The scenario of a name (`example`, `north-atlantic`, `big`).
+    /// The scenario of a name (`example`, `north-atlantic`, `big`,
+    /// `field-change`, `high-latitude`, `heading-patterns`, `uplooker`).
     pub fn from_name(name: &str) -> Result<Self, SimError> {
         Self::ALL
             .into_iter()
@@ -43,6 +65,10 @@ impl Scenario {
             Scenario::Example => "example",
             Scenario::NorthAtlantic => "north-atlantic",
             Scenario::Big => "big",
+            Scenario::FieldChange => "field-change",
+            Scenario::HighLatitude => "high-latitude",
+            Scenario::HeadingPatterns => "heading-patterns",
+            Scenario::Uplooker => "uplooker",
         }
     }
 
@@ -64,7 +90,8 @@ pub enum CompassKind {
     ThreeD,
 }
 
-/// A compass group: casts that share one instrument set-up and one
+/// A compass group: casts that share one instrument set-up and (unless the
+/// scenario changes it cast by cast, [`CastSpec::spurious_nt`]) one
 /// spurious field fixed to the package.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CompassGroup {
@@ -97,6 +124,14 @@ pub struct CastSpec {
     pub motion: CastMotion,
     /// Index into [`Cruise::groups`].
     pub group: usize,
+    /// Horizontal magnitude of the package's spurious field at this cast,
+    /// nT (its group's, unless the scenario changes the field along the
+    /// cruise).
+    pub spurious_nt: f64,
+    /// Its direction, degrees clockwise from the package's forward axis.
+    pub spurious_alpha_deg: f64,
+    /// The cast has an uplooker (only where [`Cruise::up`] is fitted).
+    pub uplooker: bool,
     /// Downlooker clock minus true time, s (a multiple of 0.01 s).
     pub clock_offset_s: f64,
     /// Uplooker clock minus true time, s.
@@ -158,7 +193,8 @@ pub struct Cruise {
     pub groups: Vec<CompassGroup>,
     /// The down-looking instrument.
     pub down: Instrument,
-    /// The up-looking instrument, if fitted.
+    /// The up-looking instrument, if fitted (on the casts with
+    /// [`CastSpec::uplooker`]).
     pub up: Option<Instrument>,
     /// Frame of the PD0 velocities.
     pub frame: Frame,
@@ -253,6 +289,19 @@ struct Plan {
     nav_interval_s: f64,
     down_cells: u8,
     up: bool,
+    /// Casts (by index) without the uplooker, where one is fitted.
+    no_up: fn(usize) -> bool,
+    /// Heading of the uplooker's forward axis from the package's, degrees.
+    up_mount_deg: f64,
+    /// Fixed heading patterns, one per cast (else drawn).
+    patterns: Option<&'static [&'static str]>,
+    /// `wander` is a random walk (else slow harmonics).
+    walk_wander: bool,
+}
+
+/// No cast goes without the uplooker.
+fn always_up(_: usize) -> bool {
+    false
 }
 
 impl Cruise {
@@ -272,6 +321,10 @@ impl Cruise {
                 nav_interval_s: 20.0,
                 down_cells: 12,
                 up: false,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: Some(&PATTERNS),
+                walk_wander: false,
             },
             Scenario::NorthAtlantic => Plan {
                 name: "NA1997",
@@ -294,6 +347,10 @@ impl Cruise {
                 nav_interval_s: 10.0,
                 down_cells: 20,
                 up: true,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: None,
+                walk_wander: false,
             },
             Scenario::Big => Plan {
                 name: "BIG",
@@ -308,12 +365,90 @@ impl Cruise {
                 nav_interval_s: 30.0,
                 down_cells: 16,
                 up: false,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: None,
+                walk_wander: false,
+            },
+            Scenario::FieldChange => Plan {
+                name: "FC2021",
+                start: "2021-03-10T06:00:00Z",
+                from: (59.0, -36.0),
+                to: (60.5, -28.0),
+                n_casts: 16,
+                bottom: &[(0.0, 2200.0), (0.5, 2800.0), (1.0, 1600.0)],
+                bottom_jitter_m: 100.0,
+                drift_m_s: (0.0, 0.5),
+                soak_s: (60.0, 120.0),
+                nav_interval_s: 10.0,
+                down_cells: 16,
+                up: false,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: None,
+                walk_wander: false,
+            },
+            Scenario::HighLatitude => Plan {
+                name: "HL2015",
+                start: "2015-08-01T06:00:00Z",
+                from: (HIGH_LATITUDE_FROM.0, HIGH_LATITUDE_FROM.1),
+                to: (HIGH_LATITUDE_TO.0, HIGH_LATITUDE_TO.1),
+                n_casts: 16,
+                bottom: &[(0.0, 2400.0), (0.5, 2000.0), (1.0, 1200.0)],
+                bottom_jitter_m: 100.0,
+                drift_m_s: (0.0, 0.5),
+                soak_s: (60.0, 120.0),
+                nav_interval_s: 10.0,
+                down_cells: 16,
+                up: false,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: None,
+                walk_wander: false,
+            },
+            Scenario::HeadingPatterns => Plan {
+                name: "HP2019",
+                start: "2019-05-02T06:00:00Z",
+                from: (50.0, -25.0),
+                to: (56.0, -35.0),
+                n_casts: 18,
+                bottom: &[(0.0, 2500.0), (0.5, 2000.0), (1.0, 1500.0)],
+                bottom_jitter_m: 100.0,
+                drift_m_s: (0.0, 0.5),
+                soak_s: (60.0, 120.0),
+                nav_interval_s: 10.0,
+                down_cells: 16,
+                up: false,
+                no_up: always_up,
+                up_mount_deg: 0.0,
+                patterns: Some(&HEADING_PATTERNS),
+                walk_wander: true,
+            },
+            Scenario::Uplooker => Plan {
+                name: "UL2022",
+                start: "2022-06-05T06:00:00Z",
+                from: (48.0, -20.0),
+                to: (55.0, -30.0),
+                n_casts: 15,
+                bottom: &[(0.0, 2500.0), (0.5, 1800.0), (1.0, 1200.0)],
+                bottom_jitter_m: 100.0,
+                drift_m_s: (0.0, 0.5),
+                soak_s: (60.0, 120.0),
+                nav_interval_s: 10.0,
+                down_cells: 16,
+                up: true,
+                // Every third cast without the uplooker (casts 3, 6, ...).
+                no_up: |i| i % 3 == 2,
+                up_mount_deg: UPLOOKER_MOUNT_DEG,
+                patterns: None,
+                walk_wander: false,
             },
         };
         let start = UtcTime::parse_iso8601(plan.start)
             .map_err(|e| SimError::Parameter(format!("start time: {e}")))?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let groups = groups(scenario, &plan, start)?;
+        let h_start = field(plan.from.0, plan.from.1, start)?.horizontal_nt;
         let transit_m_s = 5.0;
         let mut casts = Vec::with_capacity(plan.n_casts);
         let mut t = start;
@@ -344,7 +479,14 @@ impl Cruise {
             let bottom = interpolate(plan.bottom, f)
                 + plan.bottom_jitter_m * (2.0 * rng.random::<f64>() - 1.0);
             let group = group_of(scenario, i, plan.n_casts);
-            casts.push(draw_cast(&mut rng, &plan, i, lat, lon, t, bottom, group));
+            let mut cast = draw_cast(&mut rng, &plan, i, lat, lon, t, bottom, group);
+            if let Some(g) = groups.get(group) {
+                let (s, a) = field_along_cruise(scenario, g, i, plan.n_casts, h_start);
+                cast.spurious_nt = s;
+                cast.spurious_alpha_deg = a;
+            }
+            cast.uplooker = plan.up && !(plan.no_up)(i);
+            casts.push(cast);
         }
         Ok(Cruise {
             name: plan.name.to_string(),
@@ -354,7 +496,10 @@ impl Cruise {
             casts,
             groups,
             down: Instrument::wh150(plan.down_cells),
-            up: plan.up.then(Instrument::wh300),
+            up: plan.up.then(|| Instrument {
+                mount_deg: plan.up_mount_deg,
+                ..Instrument::wh300()
+            }),
             frame: Frame::Beam,
             noise: true,
             ping_interval_s: 1.3,
@@ -366,29 +511,44 @@ impl Cruise {
         })
     }
 
-    /// The compass model of a cast: its group's spurious field over the
-    /// earth's horizontal field (IGRF-14) at the cast's position and date.
+    /// The compass model of a cast's downlooker: the cast's spurious field
+    /// over the earth's horizontal field (IGRF-14) at the cast's position
+    /// and date.
     pub fn compass_model(&self, cast: &CastSpec) -> Result<CompassModel, SimError> {
+        self.compass_model_mounted(cast, 0.0)
+    }
+
+    /// The compass model of an instrument whose forward axis points
+    /// `mount_deg` clockwise from the package's: the same package field,
+    /// seen at `alpha - mount_deg` from that instrument's forward axis (its
+    /// horizontal direction on the earth, and so its deflection of the
+    /// compass at a given package heading, is the downlooker's).
+    pub fn compass_model_mounted(
+        &self,
+        cast: &CastSpec,
+        mount_deg: f64,
+    ) -> Result<CompassModel, SimError> {
         let g = self.groups.get(cast.group).ok_or_else(|| {
             SimError::Parameter(format!("cast {}: no compass group {}", cast.id, cast.group))
         })?;
         let f = field(cast.lat_deg, cast.lon_deg, cast.start)?;
-        let r = g.spurious_nt / f.horizontal_nt;
+        let r = cast.spurious_nt / f.horizontal_nt;
+        let alpha_deg = (cast.spurious_alpha_deg - mount_deg).rem_euclid(360.0);
         let bad =
             |e: ladcp_compass::CompassError| SimError::Parameter(format!("cast {}: {e}", cast.id));
         Ok(match g.kind {
             CompassKind::None => CompassModel::None,
-            CompassKind::Exact => CompassModel::Exact(Planar::new(r, g.alpha_deg).map_err(bad)?),
+            CompassKind::Exact => CompassModel::Exact(Planar::new(r, alpha_deg).map_err(bad)?),
             CompassKind::Sinusoid => {
-                let a = g.alpha_deg.to_radians();
+                let a = alpha_deg.to_radians();
                 CompassModel::Sinusoid(Sinusoid {
                     a_deg: (r * a.cos()).to_degrees(),
                     b_deg: (r * a.sin()).to_degrees(),
                 })
             }
             CompassKind::ThreeD => {
-                let a = g.alpha_deg.to_radians();
-                let s = g.spurious_nt;
+                let a = alpha_deg.to_radians();
+                let s = cast.spurious_nt;
                 CompassModel::Spatial(
                     Spatial::new(
                         [s * a.cos(), s * a.sin(), 0.5 * s],
@@ -429,8 +589,53 @@ fn group_of(scenario: Scenario, i: usize, n: usize) -> usize {
         Scenario::Example => usize::from(i + 2 >= n),
         // A compass swap half way.
         Scenario::NorthAtlantic => usize::from(2 * i >= n),
-        Scenario::Big => 0,
+        Scenario::Big
+        | Scenario::FieldChange
+        | Scenario::HighLatitude
+        | Scenario::HeadingPatterns
+        | Scenario::Uplooker => 0,
     }
+}
+
+/// Where `high-latitude` starts and ends (latitude, longitude): from the
+/// subpolar North Atlantic into northern Baffin Bay, where the IGRF
+/// horizontal intensity is about a third of that at the start.
+pub const HIGH_LATITUDE_FROM: (f64, f64) = (55.0, -20.0);
+/// See [`HIGH_LATITUDE_FROM`].
+pub const HIGH_LATITUDE_TO: (f64, f64) = (73.6, -63.3);
+
+/// Heading of the `uplooker` scenario's uplooker forward axis, degrees
+/// clockwise from the downlooker's.
+pub const UPLOOKER_MOUNT_DEG: f64 = 45.0;
+
+/// The cast of `field-change` before which the battery is swapped.
+pub const FIELD_SWAP_CAST: usize = 8;
+
+/// The package field at cast `i` of `n`, (magnitude nT, direction degrees
+/// from the package's forward axis): the group's, except in `field-change`,
+/// where a part magnetised a little more at every cast adds `0.02 H0` per
+/// cast at 140 degrees (H0 the horizontal intensity at the first station),
+/// and the battery swap before cast [`FIELD_SWAP_CAST`] replaces the
+/// group's `0.3 H0` at 50 degrees by `0.15 H0` at 250 degrees.
+fn field_along_cruise(
+    scenario: Scenario,
+    g: &CompassGroup,
+    i: usize,
+    _n: usize,
+    h0_nt: f64,
+) -> (f64, f64) {
+    if scenario != Scenario::FieldChange {
+        return (g.spurious_nt, g.alpha_deg);
+    }
+    let xy = |s: f64, a: f64| [s * a.to_radians().cos(), s * a.to_radians().sin()];
+    let base = if i < FIELD_SWAP_CAST {
+        xy(g.spurious_nt, g.alpha_deg)
+    } else {
+        xy(0.15 * h0_nt, 250.0)
+    };
+    let part = xy(0.02 * h0_nt * i as f64, 140.0);
+    let (x, y) = (base[0] + part[0], base[1] + part[1]);
+    (x.hypot(y), y.atan2(x).to_degrees().rem_euclid(360.0))
 }
 
 /// The groups of a scenario. Spurious fields are set from a target `r` at a
@@ -457,6 +662,10 @@ fn groups(scenario: Scenario, plan: &Plan, start: UtcTime) -> Result<Vec<Compass
             g("B", CompassKind::Exact, 0.85 * h_at(1.0)?, 330.0),
         ],
         Scenario::Big => vec![g("A", CompassKind::Exact, 0.3 * h_at(0.0)?, 100.0)],
+        Scenario::FieldChange => vec![g("A", CompassKind::Exact, 0.3 * h_at(0.0)?, 50.0)],
+        Scenario::HighLatitude => vec![g("A", CompassKind::Exact, 0.3 * h_at(0.0)?, 300.0)],
+        Scenario::HeadingPatterns => vec![g("A", CompassKind::Exact, 0.4 * h_at(0.0)?, 200.0)],
+        Scenario::Uplooker => vec![g("A", CompassKind::Exact, 0.45 * h_at(0.0)?, 120.0)],
     })
 }
 
@@ -464,6 +673,19 @@ const PATTERNS: [&str; 12] = [
     "spin", "spin", "wander", "spin", "vane", "spin", "spin", "wander", "spin", "spin", "vane",
     "spin",
 ];
+
+/// `heading-patterns`: vane, spin, wander in turn, six of each.
+const HEADING_PATTERNS: [&str; 18] = [
+    "vane", "spin", "wander", "vane", "spin", "wander", "vane", "spin", "wander", "vane", "spin",
+    "wander", "vane", "spin", "wander", "vane", "spin", "wander",
+];
+
+/// Random-walk wander: a knot every 20 s, steps of 9 degrees standard
+/// deviation (a diffusion of 4 degrees squared per second, so the heading
+/// spreads by about 120 degrees over a one-hour cast).
+pub const WANDER_STEP_S: f64 = 20.0;
+/// See [`WANDER_STEP_S`].
+pub const WANDER_STEP_SD_DEG: f64 = 9.0;
 
 #[allow(clippy::too_many_arguments)]
 fn draw_cast(
@@ -525,8 +747,8 @@ fn draw_cast(
         ramp_s: 30.0,
     });
     let heave = heave_spectrum(rng);
-    let kind = if plan.n_casts == PATTERNS.len() {
-        PATTERNS[i]
+    let kind = if let Some(&p) = plan.patterns.and_then(|p| p.get(i)) {
+        p
     } else {
         match rng.random_range(0..20) {
             0..12 => "spin",
@@ -543,6 +765,25 @@ fn draw_cast(
                 start_deg,
                 rate_deg_s: sign * 360.0 / uniform(rng, 60.0, 300.0),
                 harmonics: harmonics(rng, 1, (3.0, 15.0), (20.0, 60.0)),
+                walk_deg: Vec::new(),
+                walk_step_s: 0.0,
+            }
+        }
+        "wander" if plan.walk_wander => {
+            let n = (winch.duration_s() / WANDER_STEP_S).ceil() as usize + 1;
+            let mut walk_deg = Vec::with_capacity(n);
+            let mut x = 0.0;
+            for _ in 0..n {
+                walk_deg.push(x);
+                x += WANDER_STEP_SD_DEG * gauss(rng);
+            }
+            HeadingPattern {
+                kind,
+                start_deg,
+                rate_deg_s: 0.0,
+                harmonics: Vec::new(),
+                walk_deg,
+                walk_step_s: WANDER_STEP_S,
             }
         }
         "wander" => HeadingPattern {
@@ -550,12 +791,16 @@ fn draw_cast(
             start_deg,
             rate_deg_s: 0.0,
             harmonics: harmonics(rng, 3, (40.0, 120.0), (400.0, 2400.0)),
+            walk_deg: Vec::new(),
+            walk_step_s: 0.0,
         },
         _ => HeadingPattern {
             kind,
             start_deg,
             rate_deg_s: 0.0,
             harmonics: harmonics(rng, 2, (5.0, 20.0), (60.0, 400.0)),
+            walk_deg: Vec::new(),
+            walk_step_s: 0.0,
         },
     };
     let motion = CastMotion {
@@ -582,6 +827,9 @@ fn draw_cast(
         ocean,
         motion,
         group,
+        spurious_nt: 0.0,
+        spurious_alpha_deg: 0.0,
+        uplooker: plan.up,
         clock_offset_s,
         clock_offset_up_s,
         temperature: [

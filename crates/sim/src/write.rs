@@ -273,7 +273,7 @@ fn cruise_toml(cruise: &Cruise) -> String {
     for c in &cruise.casts {
         let [down, up, ctd] = cast_paths(c);
         let _ = write!(s, "\n[[cast]]\nid = \"{}\"\ndown = \"{down}\"\n", c.id);
-        if cruise.up.is_some() {
+        if cruise.up.is_some() && c.uplooker {
             let _ = writeln!(s, "up = \"{up}\"");
         }
         let _ = writeln!(s, "ctd = \"{ctd}\"");
@@ -669,12 +669,20 @@ struct TruthCast {
     amplitude_deg: f64,
     phase_deg: f64,
     offset_deg: f64,
+    /// The uplooker's mounting and the first harmonic of its own compass
+    /// error (versus its own measured heading), on casts with one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    up_mount_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    up_a_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    up_b_deg: Option<f64>,
 }
 
 fn truth_cast(cruise: &Cruise, c: &CastSpec, out: &CastOutput, max_depth_m: f64) -> TruthCast {
     let group = cruise.groups.get(c.group);
     let s = out.harmonic.sinusoid;
-    let spurious_nt = group.map_or(0.0, |g| g.spurious_nt);
+    let spurious_nt = c.spurious_nt;
     let ship = c.motion.ship.mean_m_s;
     TruthCast {
         id: c.id.clone(),
@@ -687,7 +695,7 @@ fn truth_cast(cruise: &Cruise, c: &CastSpec, out: &CastOutput, max_depth_m: f64)
         declination_deg: round(out.declination_deg, 4),
         horizontal_nt: round(out.horizontal_nt, 1),
         clock_offset_s: c.clock_offset_s,
-        clock_offset_up_s: cruise.up.as_ref().map(|_| c.clock_offset_up_s),
+        clock_offset_up_s: out.up.as_ref().map(|_| c.clock_offset_up_s),
         ship_u_m_s: round(ship[0], 4),
         ship_v_m_s: round(ship[1], 4),
         package_lag_s: round(c.motion.ship.lag_s, 1),
@@ -699,7 +707,7 @@ fn truth_cast(cruise: &Cruise, c: &CastSpec, out: &CastOutput, max_depth_m: f64)
         },
         compass_group: group.map_or(String::new(), |g| g.name.clone()),
         spurious_nt: round(spurious_nt, 1),
-        spurious_alpha_deg: group.map_or(0.0, |g| g.alpha_deg),
+        spurious_alpha_deg: round(c.spurious_alpha_deg, 6),
         field_r: round(spurious_nt / out.horizontal_nt, 6),
         compass: out.compass.clone(),
         a_deg: round(s.a_deg, 6),
@@ -707,5 +715,12 @@ fn truth_cast(cruise: &Cruise, c: &CastSpec, out: &CastOutput, max_depth_m: f64)
         amplitude_deg: round(s.amplitude_deg(), 6),
         phase_deg: round(s.phase_deg(), 6),
         offset_deg: round(out.harmonic.offset_deg, 6),
+        up_mount_deg: cruise
+            .up
+            .as_ref()
+            .filter(|_| out.up.is_some())
+            .map(|u| u.mount_deg),
+        up_a_deg: out.up_harmonic.map(|h| round(h.sinusoid.a_deg, 6)),
+        up_b_deg: out.up_harmonic.map(|h| round(h.sinusoid.b_deg, 6)),
     }
 }

@@ -8,6 +8,8 @@ use ladcp_compass::geomagnetic_field;
 use ladcp_rdi::{Attitude, BeamGeometry, Rotation};
 use ladcp_sim::{BEAM_ANGLE_DEG, Cruise, Scenario};
 
+mod scenarios;
+
 /// The example's first cast (spinning, exact 2-D compass error), without noise.
 fn one_cast(noise: bool) -> Cruise {
     let mut c = Cruise::build(Scenario::Example, 7).expect("example builds");
