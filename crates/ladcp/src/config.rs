@@ -94,8 +94,10 @@ impl Default for HeadingConfig {
 pub struct OutputConfig {
     /// Write CF NetCDF-3 files per cast and for the cruise. Default true.
     pub netcdf: bool,
-    /// Write PNG and SVG figures. Default true.
+    /// Write PNG figures. Default true.
     pub figures: bool,
+    /// Write each figure as SVG too. Default false.
+    pub svg: bool,
 }
 
 impl Default for OutputConfig {
@@ -103,6 +105,7 @@ impl Default for OutputConfig {
         OutputConfig {
             netcdf: true,
             figures: true,
+            svg: false,
         }
     }
 }

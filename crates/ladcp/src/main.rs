@@ -24,6 +24,9 @@ struct Cli {
     /// Print more detail: each cast's processing steps.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     verbose: u8,
+    /// Worker threads (default: one per core).
+    #[arg(short, long, global = true, value_name = "N")]
+    jobs: Option<std::num::NonZeroUsize>,
     #[command(subcommand)]
     command: Command,
 }
@@ -66,6 +69,14 @@ fn print_lines(lines: &[String]) {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(Err(e)) = cli.jobs.map(|n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n.get())
+            .build_global()
+    }) {
+        eprintln!("error: --jobs: {e}");
+        return ExitCode::from(exit::USAGE);
+    }
     let verbosity = match (cli.quiet, cli.verbose) {
         (true, _) => Verbosity::Quiet,
         (false, 0) => Verbosity::Normal,

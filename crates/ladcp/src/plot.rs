@@ -201,7 +201,7 @@ impl Figure<'_> {
         let mut enc = png::Encoder::new(&mut out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Best);
+        enc.set_compression(png::Compression::Fast);
         enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         enc.write_header()
             .and_then(|mut wr| wr.write_image_data(&rgb).and_then(|()| wr.finish()))

@@ -2,10 +2,12 @@
 //!
 //! `index.html` holds the cruise tables (casts, heading results, the
 //! Table 2 statistics before and after) and the cruise figures; one page per
-//! cast, `casts/<cast>.html`, holds its figures and tables. Every page is
-//! self-contained: inline CSS, figures embedded as base64 PNG, no scripts
-//! and no external resources, so the folder can be mailed or opened
-//! offline. Every string from the data is HTML-escaped.
+//! cast, `casts/<cast>.html`, holds its figures and tables. Pages have
+//! inline CSS and no scripts. Figures are linked to the PNG files written
+//! beside the report ([`Figures::Linked`]), or embedded as base64 PNG
+//! ([`Figures::Embedded`], `--self-contained`), so that one folder (or one
+//! page) can be mailed or opened offline. Every string from the data is
+//! HTML-escaped.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -97,14 +99,52 @@ fn fmt(v: f64, decimals: usize) -> String {
     }
 }
 
-fn figure_html(out: &mut String, fig: &Figure<'_>) -> Result<(), OutputError> {
-    let png = fig.png()?;
+/// How the report shows its figures.
+#[derive(Clone, Copy, Debug)]
+pub enum Figures<'a> {
+    /// Rendered and embedded in each page as base64 PNG: self-contained
+    /// pages, at the cost of rendering every figure again.
+    Embedded,
+    /// Linked to the PNG files already written: the figures folder as a
+    /// URL relative to the report's folder (e.g. `../figures`), which holds
+    /// `<cast>/<name>.png` and `cruise/<name>.png`.
+    Linked(&'a str),
+}
+
+/// Percent-encodes what a relative URL path segment may not hold as it is
+/// (cast ids are checked plain names, but `.` and `-` are all they need).
+fn url_segment(s: &str) -> String {
+    s.bytes()
+        .map(|b| match b {
+            b'A'..=b'Z' | b'a'..=b'z' | b'0'..=b'9' | b'-' | b'_' | b'.' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
+
+/// One figure; `folder` is its figures subfolder (`cruise` or the cast id)
+/// and `up` the path from the page to the report's folder (`""` or `"../"`).
+fn figure_html(
+    out: &mut String,
+    fig: &Figure<'_>,
+    figures: Figures<'_>,
+    folder: &str,
+    up: &str,
+) -> Result<(), OutputError> {
     let (w, h) = fig.size();
     let caption = escape(fig.caption());
+    let src = match figures {
+        Figures::Embedded => format!("data:image/png;base64,{}", base64(&fig.png()?)),
+        Figures::Linked(rel) => format!(
+            "{up}{}/{}/{}.png",
+            escape(rel),
+            url_segment(folder),
+            fig.name()
+        ),
+    };
     let _ = writeln!(
         out,
-        "<figure><img width=\"{w}\" height=\"{h}\" alt=\"{caption}\" src=\"data:image/png;base64,{}\"><figcaption>{caption}</figcaption></figure>",
-        base64(&png)
+        "<figure><img width=\"{w}\" height=\"{h}\" alt=\"{caption}\" src=\"{src}\"><figcaption>{caption}</figcaption></figure>"
     );
     Ok(())
 }
@@ -242,7 +282,11 @@ fn comparison_rows(before: Option<&Comparison>, after: Option<&Comparison>) -> V
         .collect()
 }
 
-fn index_html(cruise: &CruiseProduct, stems: &[String]) -> Result<String, OutputError> {
+fn index_html(
+    cruise: &CruiseProduct,
+    stems: &[String],
+    figures: Figures<'_>,
+) -> Result<String, OutputError> {
     let mut b = String::new();
     let _ = writeln!(b, "<h1>{}: LADCP report</h1>", escape(&cruise.name));
     b.push_str("<nav><a href=\"#casts\">casts</a><a href=\"#heading\">heading correction</a><a href=\"#table2\">Table 2</a><a href=\"#figures\">figures</a></nav>\n");
@@ -302,12 +346,16 @@ fn index_html(cruise: &CruiseProduct, stems: &[String]) -> Result<String, Output
 
     b.push_str("<h2 id=\"figures\">Figures</h2>\n");
     for fig in cruise_figures(cruise) {
-        figure_html(&mut b, &fig)?;
+        figure_html(&mut b, &fig, figures, "cruise", "")?;
     }
     Ok(page(&format!("{}: LADCP report", cruise.name), &b))
 }
 
-fn cast_html(cruise: &CruiseProduct, cast: &CastProduct) -> Result<String, OutputError> {
+fn cast_html(
+    cruise: &CruiseProduct,
+    cast: &CastProduct,
+    figures: Figures<'_>,
+) -> Result<String, OutputError> {
     let mut b = String::new();
     let _ = writeln!(
         b,
@@ -354,7 +402,7 @@ fn cast_html(cruise: &CruiseProduct, cast: &CastProduct) -> Result<String, Outpu
     }
     b.push_str("<h2>Figures</h2>\n");
     for fig in cast_figures(cast) {
-        figure_html(&mut b, &fig)?;
+        figure_html(&mut b, &fig, figures, &cast.id, "../")?;
     }
     if let Some(p) = &cast.profiles.combined {
         b.push_str("<h2>Final profile</h2>\n");
@@ -387,7 +435,11 @@ fn cast_html(cruise: &CruiseProduct, cast: &CastProduct) -> Result<String, Outpu
 /// Writes `index.html` and `casts/<cast>.html` under `dir` (created if
 /// missing), each atomically; cast pages are rendered in parallel. Returns
 /// the paths written, index first.
-pub fn write_report(dir: &Path, cruise: &CruiseProduct) -> Result<Vec<PathBuf>, OutputError> {
+pub fn write_report(
+    dir: &Path,
+    cruise: &CruiseProduct,
+    figures: Figures<'_>,
+) -> Result<Vec<PathBuf>, OutputError> {
     let casts_dir = dir.join("casts");
     std::fs::create_dir_all(&casts_dir).map_err(|source| OutputError::Io {
         path: casts_dir.clone(),
@@ -395,14 +447,14 @@ pub fn write_report(dir: &Path, cruise: &CruiseProduct) -> Result<Vec<PathBuf>, 
     })?;
     let stems = cast_page_stems(cruise);
     let index = dir.join("index.html");
-    write_bytes_atomic(&index, index_html(cruise, &stems)?.as_bytes())?;
+    write_bytes_atomic(&index, index_html(cruise, &stems, figures)?.as_bytes())?;
     let pages: Vec<PathBuf> = cruise
         .casts
         .par_iter()
         .zip(stems.par_iter())
         .map(|(cast, stem)| {
             let path = casts_dir.join(format!("{stem}.html"));
-            write_bytes_atomic(&path, cast_html(cruise, cast)?.as_bytes())?;
+            write_bytes_atomic(&path, cast_html(cruise, cast, figures)?.as_bytes())?;
             Ok(path)
         })
         .collect::<Result<_, OutputError>>()?;

@@ -31,6 +31,10 @@ pub struct CruiseArgs {
     /// Write into an existing, non-empty output folder.
     #[arg(long)]
     pub force: bool,
+    /// Embed the figures in the HTML report's pages (one file to share)
+    /// instead of linking the PNG files beside it.
+    #[arg(long)]
+    pub self_contained: bool,
 }
 
 /// `ladcp heading`.
@@ -160,17 +164,49 @@ fn write_products(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Res
         }
     }
     if cruise.output.figures {
-        let formats = [plot::Format::Png, plot::Format::Svg];
-        for cast in &product.casts {
-            plot::write_figures(&out.figures(&cast.id)?, &plot::cast_figures(cast), &formats)?;
-        }
-        plot::write_figures(
-            &out.figures("cruise")?,
-            &plot::cruise_figures(product),
-            &formats,
-        )?;
+        write_figures(out, cruise, product)?;
     }
     Ok(())
+}
+
+/// Every figure of the casts and the cruise, rendered in parallel, as PNG
+/// (and SVG when `[output] svg`).
+fn write_figures(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
+    use rayon::prelude::*;
+    let formats: &[plot::Format] = if cruise.output.svg {
+        &[plot::Format::Png, plot::Format::Svg]
+    } else {
+        &[plot::Format::Png]
+    };
+    let mut jobs: Vec<(std::path::PathBuf, Vec<plot::Figure<'_>>)> = Vec::new();
+    for cast in &product.casts {
+        let dir = out.figures(&cast.id)?;
+        jobs.extend(
+            plot::cast_figures(cast)
+                .into_iter()
+                .map(|f| (dir.clone(), vec![f])),
+        );
+    }
+    let dir = out.figures("cruise")?;
+    jobs.extend(
+        plot::cruise_figures(product)
+            .into_iter()
+            .map(|f| (dir.clone(), vec![f])),
+    );
+    jobs.par_iter()
+        .try_for_each(|(dir, figs)| plot::write_figures(dir, figs, formats).map(drop))?;
+    Ok(())
+}
+
+/// How the report shows figures: linked to the PNG files when they are
+/// written (`rel`: the figures folder relative to the report's), else
+/// embedded.
+fn report_figures<'a>(cruise: &Cruise, args: &CruiseArgs, rel: &'a str) -> report::Figures<'a> {
+    if cruise.output.figures && !args.self_contained {
+        report::Figures::Linked(rel)
+    } else {
+        report::Figures::Embedded
+    }
 }
 
 /// OK when every cast was processed, PARTIAL when some were, FAILED when none.
@@ -288,7 +324,11 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let table = write_heading(&out, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
     write_products(&out, &run.cruise, &product)?;
-    report::write_report(&out.report(), &product)?;
+    report::write_report(
+        &out.report(),
+        &product,
+        report_figures(&run.cruise, &args.cruise, "../figures"),
+    )?;
     finish(dir, "heading", &after)?;
     let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
     let mut lines = vec![
@@ -332,7 +372,15 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     } else {
         cruise_product(&run.cruise, &run.before, None)
     };
-    let pages = report::write_report(dir.path(), &product)?;
+    let out = Layout::new(dir.path());
+    if run.cruise.output.figures && !args.self_contained {
+        write_figures(&out, &run.cruise, &product)?;
+    }
+    let pages = report::write_report(
+        dir.path(),
+        &product,
+        report_figures(&run.cruise, args, "figures"),
+    )?;
     finish(dir, "report", &run.before)?;
     Ok(Outcome {
         code: summary_code(&run.before),

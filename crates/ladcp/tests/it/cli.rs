@@ -279,15 +279,32 @@ fn netcdf_and_figures_are_written() {
             "{fig}.png: {} bytes",
             png.len()
         );
-        let svg = std::fs::read_to_string(out.join(format!("figures/001/{fig}.svg"))).unwrap();
-        // Labelled axes carry units: m/s, m or degrees.
-        assert!(
-            svg.contains("<svg")
-                && (svg.contains("m/s") || svg.contains("(m)") || svg.contains('°')),
-            "{fig}.svg"
-        );
+        // SVG is opt-in (`[output] svg = true`); its labels are checked in
+        // tests/products.
+        assert!(!out.join(format!("figures/001/{fig}.svg")).exists());
     }
-    assert!(out.join("report/index.html").is_file());
+    // The report links the PNG files written beside it: every image of
+    // every page resolves to a PNG file, and none is embedded.
+    let pages: Vec<PathBuf> = std::iter::once(out.join("report/index.html"))
+        .chain(
+            std::fs::read_dir(out.join("report/casts"))
+                .unwrap()
+                .map(|e| e.unwrap().path()),
+        )
+        .collect();
+    let mut images = 0;
+    for page in &pages {
+        let html = std::fs::read_to_string(page).unwrap();
+        assert!(!html.contains("data:image"), "{}", page.display());
+        for src in html.split("src=\"").skip(1) {
+            let src = &src[..src.find('"').unwrap()];
+            let file = page.parent().unwrap().join(src);
+            let png = std::fs::read(&file).unwrap_or_else(|e| panic!("{src}: {e}"));
+            assert!(png.starts_with(b"\x89PNG"), "{src}");
+            images += 1;
+        }
+    }
+    assert!(images >= 4 * 12, "{images} images in {} pages", pages.len());
     // The per-cast log: steps, diagnostics and the parameters used.
     let log = std::fs::read_to_string(out.join("logs/001.log")).unwrap();
     assert!(
@@ -416,4 +433,39 @@ fn config_template_and_help() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["declination_deg"].is_number() && v["dip_pole_distance_km"].is_number());
+}
+
+/// `ladcp report --self-contained` embeds every figure (one page is
+/// enough to share) and writes no figure files; without it the report
+/// links the PNG files it writes beside itself.
+#[test]
+fn report_embeds_figures_only_when_self_contained() {
+    let cruise = example();
+    for (embed, name) in [(true, "report-embed"), (false, "report-link")] {
+        let out = temp(name);
+        let mut args = vec![
+            "report",
+            cruise.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--cast",
+            "001",
+            "-q",
+        ];
+        if embed {
+            args.push("--self-contained");
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let page = std::fs::read_to_string(out.join("casts/001.html")).unwrap();
+        let embedded = page.matches("src=\"data:image/png;base64,").count();
+        let linked = page.matches("src=\"../figures/001/").count();
+        if embed {
+            assert!(embedded >= 4 && linked == 0, "{embedded} {linked}");
+            assert!(!out.join("figures").exists());
+        } else {
+            assert!(embedded == 0 && linked >= 4, "{embedded} {linked}");
+            assert!(out.join("figures/001/profiles.png").is_file());
+        }
+    }
 }

@@ -485,7 +485,8 @@ fn report_is_self_contained_and_escaped() {
     cruise.casts[1].id = "<b>&\"x\"".to_string();
     cruise.casts[1].notes = vec!["bottom <track> only".to_string()];
     cruise.heading[1].cast = cruise.casts[1].id.clone();
-    let written = ladcp::report::write_report(&dir, &cruise).unwrap();
+    let written =
+        ladcp::report::write_report(&dir, &cruise, ladcp::report::Figures::Embedded).unwrap();
     assert_eq!(written.len(), 4);
     let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
     for page in &written {
