@@ -27,7 +27,11 @@
 //!    reference salinity for absolute salinity, errors in `c` below 0.02 %).
 //! 5. Uplooker ensembles are matched, on the CTD clock, to the nearest
 //!    downlooker ensemble within half the downlooker's median ensemble
-//!    interval. The compass offset between the heads is estimated after
+//!    interval. The uplooker is put on the downlooker's compass, ping by
+//!    ping (`up_compass_from_down`: its velocities rotated by the
+//!    downlooker's heading at its ping time plus the heads' mean heading
+//!    difference, minus its own heading). The compass offset between the
+//!    heads that remains is estimated after
 //!    both heads' heading changes (step 7): the uplooker's bins against the
 //!    ocean and package velocity of a downlooker-only inversion (at the
 //!    uplooker's ping time), and removed from the uplooker (its velocities
@@ -78,6 +82,15 @@ pub struct ProcessingConfig {
     /// Estimate and remove the compass offset between up- and downlooker.
     /// Default true.
     pub up_down_offset: bool,
+    /// Put the uplooker on the downlooker's compass, ping by ping: rotate
+    /// its velocities by the downlooker's heading (interpolated to the
+    /// uplooker's ping time) plus the heads' mean heading difference (their
+    /// mounting), minus its own heading. The two compasses' deviations
+    /// differ and depend on heading, so one constant offset between them
+    /// leaves opposite rotations where the package holds different
+    /// headings (TEST_CAST_004: 20 degrees on the down-cast, 200 on the
+    /// up-cast). Default true.
+    pub up_compass_from_down: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
     pub nav_max_gap_s: f64,
@@ -95,6 +108,7 @@ impl Default for ProcessingConfig {
             beam_min_percent_good: 1,
             min_pressure_dbar: 3.0,
             up_down_offset: true,
+            up_compass_from_down: true,
             nav_max_gap_s: 600.0,
             sound_speed_correction: true,
         }
@@ -775,6 +789,14 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
             })
         })
     };
+    if pc.up_compass_from_down
+        && let Some(m) = up_compass_from_down(&mut cast, &up_time)
+    {
+        log.push(format!(
+            "uplooker on the downlooker's compass: mean heading difference up - down {:.2} deg (mounting), ping-by-ping deviation from it rms {:.2} deg, {} pings",
+            m.mean_deg, m.rms_deg, m.n
+        ));
+    }
     let mut up_down_offset_deg = None;
     if pc.up_down_offset && cast.up_setup.is_some() {
         let mask = edit(&cast, &cfg.editing);
@@ -842,6 +864,86 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         clock,
         up_down_offset_deg,
         log,
+    })
+}
+
+/// What [`up_compass_from_down`] found.
+struct CompassDifference {
+    /// Circular mean of the uplooker's heading minus the downlooker's at the
+    /// same time, degrees: the heads' mounting difference.
+    mean_deg: f64,
+    /// RMS of the ping-by-ping difference about that mean, degrees.
+    rms_deg: f64,
+    /// Uplooker pings with a downlooker heading on each side.
+    n: usize,
+}
+
+/// Put the uplooker on the downlooker's compass (see
+/// [`ProcessingConfig::up_compass_from_down`]). Each uplooker ping with
+/// downlooker pings on both sides within 5 s gets the downlooker's heading
+/// `H_d` linearly interpolated (across north) to its ping time
+/// `up_time_s[i]` (true clock; NaN: the ensemble's own time); with `m` the
+/// circular mean of `H_u - H_d`, its velocities are rotated by
+/// `H_d + m - H_u` (the heading change that makes its earth transform use
+/// `H_d + m`) and its heading becomes `H_d`, the compass whose error its
+/// velocities now carry, so a compass correction of a heading is applied
+/// to the heads alike. Pings without that interpolation keep their own
+/// compass. `None` (nothing changed) with fewer than 50 such pings.
+fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDifference> {
+    let wrap = |x: f64| (x + 180.0).rem_euclid(360.0) - 180.0;
+    let ens = &cast.ensembles;
+    let down_heading_at = |i: usize| -> Option<f64> {
+        let e = ens.get(i)?;
+        let h0 = e.down.as_ref()?.heading_deg;
+        let t = up_time_s.get(i).copied().filter(|t| t.is_finite());
+        let Some(t) = t else { return Some(h0) };
+        let j = if t >= e.time.0 {
+            i + 1
+        } else {
+            i.checked_sub(1)?
+        };
+        let ej = ens.get(j)?;
+        let h1 = ej.down.as_ref()?.heading_deg;
+        let dt = ej.time.0 - e.time.0;
+        if dt == 0.0 || dt.abs() > 5.0 {
+            return None;
+        }
+        Some(h0 + (t - e.time.0) / dt * wrap(h1 - h0))
+    };
+    let pairs: Vec<Option<(f64, f64)>> = (0..ens.len())
+        .map(|i| {
+            let hu = ens[i].up.as_ref()?.heading_deg;
+            let hd = down_heading_at(i)?;
+            Some((hd, wrap(hu - hd)))
+        })
+        .collect();
+    let (mut c, mut s, mut n) = (0.0, 0.0, 0usize);
+    for (_, d) in pairs.iter().flatten() {
+        c += d.to_radians().cos();
+        s += d.to_radians().sin();
+        n += 1;
+    }
+    if n < 50 {
+        return None;
+    }
+    let mean_deg = s.atan2(c).to_degrees();
+    let mut ss = 0.0;
+    for (e, pair) in cast.ensembles.iter_mut().zip(&pairs) {
+        let (Some(h), Some((hd, d))) = (&mut e.up, pair) else {
+            continue;
+        };
+        let r = wrap(mean_deg - d);
+        ss += r * r;
+        let (cr, sr) = (r.to_radians().cos(), r.to_radians().sin());
+        for b in &mut h.bins {
+            (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, cr, sr);
+        }
+        h.heading_deg = hd.rem_euclid(360.0);
+    }
+    Some(CompassDifference {
+        mean_deg,
+        rms_deg: (ss / n as f64).sqrt(),
+        n,
     })
 }
 
