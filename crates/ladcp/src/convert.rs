@@ -131,7 +131,53 @@ pub fn cast_product(cruise: &Cruise, r: &CastResult, sadcp: Option<&CastSadcp>) 
         error_field: None,
         before: None,
         after: None,
+        diagnostics: diagnostics(r),
     }
+}
+
+/// The residual of each constraint and the barotropic velocity from each
+/// reference, named with their units; absent quantities are left out.
+fn diagnostics(r: &CastResult) -> Vec<(String, f64)> {
+    let d = &r.profiles.inversion.diagnostics;
+    let b = &r.barotropic;
+    let mut out = Vec::new();
+    let mut pair = |name: &str, units: (&str, &str), p: Option<(f64, f64)>| {
+        if let Some((x, y)) = p {
+            out.push((format!("{name}_{}", units.0), x));
+            out.push((format!("{name}_{}", units.1), y));
+        }
+    };
+    const UV: (&str, &str) = ("u_m_s", "v_m_s");
+    pair("barotropic_final", UV, Some(b.final_m_s));
+    pair("barotropic_navigation_only", UV, b.navigation_only_m_s);
+    pair("barotropic_bottom_track_only", UV, b.bottom_track_only_m_s);
+    pair(
+        "navigation_displacement_residual",
+        ("east_m", "north_m"),
+        d.barotropic_residual_m,
+    );
+    pair(
+        "bottom_track_residual_mean",
+        UV,
+        d.bottom_track_residual_mean_m_s,
+    );
+    pair("down_minus_up_mean", UV, d.down_up_mean_m_s);
+    let singles = [
+        (
+            "bottom_track_residual_rms_m_s",
+            d.bottom_track_residual_rms_m_s,
+        ),
+        ("smoothness_residual_rms_m_s", d.smoothness_residual_rms_m_s),
+        ("down_minus_up_rms_m_s", d.down_up_rms_m_s),
+        ("bin_residual_rms_m_s", Some(d.bin_residual_rms_m_s)),
+        ("up_down_compass_offset_deg", r.up_down_offset_deg),
+    ];
+    out.extend(
+        singles
+            .into_iter()
+            .filter_map(|(k, v)| v.map(|v| (k.to_string(), v))),
+    );
+    out
 }
 
 fn stats(st: ladcp_sadcp::CruiseStats) -> DiffStats {

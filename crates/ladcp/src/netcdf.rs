@@ -507,6 +507,9 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
     if !cast.notes.is_empty() {
         nc.global("comment", &cast.notes.join("; "))?;
     }
+    for (name, value) in &cast.diagnostics {
+        nc.global_f64(name, *value)?;
+    }
     nc.dim("nv", 2)?;
     nc.time_scalar("time", cast.start, cast.end, cast.start)?;
     nc.f64(

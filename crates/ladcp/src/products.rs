@@ -303,6 +303,10 @@ pub struct CastProduct {
     pub before: Option<Comparison>,
     /// LADCP-SADCP comparison after the heading correction.
     pub after: Option<Comparison>,
+    /// Profile diagnostics, `(name, value)` with the unit in the name: the
+    /// residual of each constraint and the barotropic velocity of each
+    /// reference (NetCDF global attributes of the cast file).
+    pub diagnostics: Vec<(String, f64)>,
 }
 
 /// The heading correction found for one cast.

@@ -248,10 +248,25 @@ pub struct InversionDiagnostics {
     pub bin_residual_rms_m_s: f64,
     /// RMS bottom-track residual over both components, m/s.
     pub bottom_track_residual_rms_m_s: Option<f64>,
+    /// Mean bottom-track residual (east, north), m/s: the package velocity
+    /// minus what bottom track says it is, averaged over the bottom-track
+    /// rows. A bias of the bottom track against the other constraints shows
+    /// here and in [`Self::barotropic_residual_m`] with opposite signs.
+    pub bottom_track_residual_mean_m_s: Option<(f64, f64)>,
     /// Barotropic residual (east, north), metres.
     pub barotropic_residual_m: Option<(f64, f64)>,
     /// RMS reference residual over both components, m/s.
     pub reference_residual_rms_m_s: Option<f64>,
+    /// RMS of the smoothness rows (second differences of the profile
+    /// between neighbouring cells; first differences in gaps) over both
+    /// components, m/s.
+    pub smoothness_residual_rms_m_s: Option<f64>,
+    /// Mean of the down-cast minus the up-cast profile (east, north) over
+    /// the cells both have, m/s.
+    pub down_up_mean_m_s: Option<(f64, f64)>,
+    /// RMS of the down-cast minus the up-cast profile over the cells both
+    /// have and both components, m/s.
+    pub down_up_rms_m_s: Option<f64>,
     /// Weighted residual sum of squares per degree of freedom (both
     /// components); the profile errors are scaled by its square root.
     pub chi2_per_dof: f64,
@@ -919,12 +934,15 @@ pub(crate) fn solve(
         chi2 += r.w2 * (ru * ru + rv * rv);
     }
     let mut bt_ss = 0.0;
+    let (mut bt_su, mut bt_sv) = (0.0, 0.0);
     let mut n_bt = 0;
     for a in 0..sys.used.len() {
         if sys.bt[a] {
             let ru = cu.p[a] + data.bt_u[a];
             let rv = cv.p[a] + data.bt_v[a];
             bt_ss += ru * ru + rv * rv;
+            bt_su += ru;
+            bt_sv += rv;
             n_bt += 1;
         }
     }
@@ -944,12 +962,14 @@ pub(crate) fn solve(
         ref_ss += ru * ru + rv * rv;
         chi2 += w2 * (ru * ru + rv * rv);
     }
+    let mut smooth_ss = 0.0;
     for &(k, coef) in &sys.smooth {
         for x in [&cu.x, &cv.x] {
             let s: f64 = coef.iter().zip(&x[k..]).map(|(c, x)| c * x).sum();
-            chi2 += sys.w_s2 * s * s;
+            smooth_ss += s * s;
         }
     }
+    chi2 += sys.w_s2 * smooth_ss;
     if sys.w_rel2 > 0.0 {
         for x in [&cu.x, &cv.x] {
             let mean = x.iter().sum::<f64>() / sys.m as f64;
@@ -1000,6 +1020,17 @@ pub(crate) fn solve(
     };
     let down = half(&acc_d);
     let up = half(&acc_u);
+    let (mut du_sum, mut dv_sum, mut dd_ss, mut n_du) = (0.0, 0.0, 0.0, 0usize);
+    for (a, b) in acc_d.iter().zip(&acc_u) {
+        if a.n > 0 && b.n > 0 {
+            let (((ua, va), _), ((ub, vb), _)) = (a.mean(), b.mean());
+            du_sum += ua - ub;
+            dv_sum += va - vb;
+            dd_ss += (ua - ub).powi(2) + (va - vb).powi(2);
+            n_du += 1;
+        }
+    }
+    let n_du_f = n_du as f64;
     let rms = |ss: f64, n: usize| (n > 0).then(|| (ss / (2 * n) as f64).sqrt());
     let diagnostics = InversionDiagnostics {
         n_cells: sys.m,
@@ -1012,8 +1043,13 @@ pub(crate) fn solve(
         min_pivot: sys.min_pivot,
         bin_residual_rms_m_s: rms(bin_ss, sys.rows.len()).unwrap_or(0.0),
         bottom_track_residual_rms_m_s: rms(bt_ss, n_bt),
+        bottom_track_residual_mean_m_s: (n_bt > 0)
+            .then(|| (bt_su / n_bt as f64, bt_sv / n_bt as f64)),
         barotropic_residual_m: baro,
         reference_residual_rms_m_s: rms(ref_ss, sys.refs.len()),
+        smoothness_residual_rms_m_s: rms(smooth_ss, sys.smooth.len()),
+        down_up_mean_m_s: (n_du > 0).then(|| (du_sum / n_du_f, dv_sum / n_du_f)),
+        down_up_rms_m_s: rms(dd_ss, n_du),
         chi2_per_dof,
     };
     let package = PackageVelocity {

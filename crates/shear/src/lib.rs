@@ -97,7 +97,8 @@ pub use invert::{
     Profile, Referencing, invert,
 };
 pub use process::{
-    CastError, CastInputs, CastResult, Config, ProcessingConfig, Summary, process_cast,
+    BarotropicReferences, CastError, CastInputs, CastResult, Config, ProcessingConfig, Summary,
+    process_cast,
 };
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};
 

@@ -236,6 +236,73 @@ pub struct Summary {
     pub declination_deg: f64,
 }
 
+/// The depth-mean (barotropic) velocity of the combined profile, east and
+/// north in m/s, referenced each way the cast allows, with the same editing
+/// and heading changes: an offset of one reference against the other shows
+/// as a difference here.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BarotropicReferences {
+    /// The final profile's (every constraint the cast has).
+    pub final_m_s: (f64, f64),
+    /// Referenced by navigation alone (bottom track left out); `None`
+    /// without navigation.
+    pub navigation_only_m_s: Option<(f64, f64)>,
+    /// Referenced by bottom track alone (navigation left out); `None`
+    /// without bottom track.
+    pub bottom_track_only_m_s: Option<(f64, f64)>,
+}
+
+impl BarotropicReferences {
+    /// Re-invert the cast without each reference in turn.
+    fn new(
+        cast: &Cast,
+        mask: &Mask,
+        deltas: &Deltas,
+        cfg: &InversionConfig,
+        combined: &Profile,
+    ) -> Self {
+        let mean = |p: &Profile| {
+            let n = p.u_m_s.len().max(1) as f64;
+            (
+                p.u_m_s.iter().sum::<f64>() / n,
+                p.v_m_s.iter().sum::<f64>() / n,
+            )
+        };
+        let final_m_s = mean(combined);
+        let has_nav = cast.ship_displacement.is_some();
+        let has_bt = mask.bottom_track.iter().any(|&b| b);
+        let navigation_only_m_s = match (has_nav, has_bt) {
+            (true, false) => Some(final_m_s),
+            (true, true) => {
+                let mut m = mask.clone();
+                m.bottom_track.iter_mut().for_each(|b| *b = false);
+                crate::invert(cast, &m, deltas, cfg)
+                    .ok()
+                    .map(|s| mean(&s.combined))
+            }
+            _ => None,
+        };
+        let bottom_track_only_m_s = match (has_nav, has_bt) {
+            (false, true) => Some(final_m_s),
+            (true, true) => {
+                let no_nav = Cast {
+                    ship_displacement: None,
+                    ..cast.clone()
+                };
+                crate::invert(&no_nav, mask, deltas, cfg)
+                    .ok()
+                    .map(|s| mean(&s.combined))
+            }
+            _ => None,
+        };
+        BarotropicReferences {
+            final_m_s,
+            navigation_only_m_s,
+            bottom_track_only_m_s,
+        }
+    }
+}
+
 /// Everything the processing of one cast produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CastResult {
@@ -254,6 +321,8 @@ pub struct CastResult {
     pub clock: ClockOffset,
     /// Compass offset removed from the uplooker, degrees.
     pub up_down_offset_deg: Option<f64>,
+    /// The barotropic velocity from each reference separately.
+    pub barotropic: BarotropicReferences,
     /// The steps taken and their diagnostics, one line each.
     pub log: Vec<String>,
 }
@@ -838,6 +907,14 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
     if d.referencing == crate::Referencing::Relative {
         log.push("WARNING: neither navigation nor bottom track: relative profile only".into());
     }
+    let barotropic = BarotropicReferences::new(
+        &cast,
+        &profiles.mask,
+        &deltas,
+        &cfg.inversion,
+        &profiles.inversion.combined,
+    );
+    log.push(constraint_log(d, &barotropic));
     let bottom_track_profile = bottom_track_profile(
         &cast,
         &profiles.mask,
@@ -863,8 +940,33 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         bottom_track_profile,
         clock,
         up_down_offset_deg,
+        barotropic,
         log,
     })
+}
+
+/// The residual of each constraint and the barotropic velocity of each
+/// reference, as one log line (m/s and m).
+fn constraint_log(d: &crate::InversionDiagnostics, b: &BarotropicReferences) -> String {
+    let pair = |p: Option<(f64, f64)>, unit: &str| {
+        p.map_or("none".to_string(), |(x, y)| {
+            format!("({x:+.4}, {y:+.4}) {unit}")
+        })
+    };
+    let one =
+        |x: Option<f64>, unit: &str| x.map_or("none".to_string(), |x| format!("{x:.4} {unit}"));
+    format!(
+        "constraints: navigation displacement residual (east, north) {}; bottom-track residual mean (u, v) {}, rms {}; smoothness residual rms {}; down - up cast mean (u, v) {}, rms {}; barotropic velocity (u, v): final {}, navigation only {}, bottom track only {}",
+        pair(d.barotropic_residual_m, "m"),
+        pair(d.bottom_track_residual_mean_m_s, "m/s"),
+        one(d.bottom_track_residual_rms_m_s, "m/s"),
+        one(d.smoothness_residual_rms_m_s, "m/s"),
+        pair(d.down_up_mean_m_s, "m/s"),
+        one(d.down_up_rms_m_s, "m/s"),
+        pair(Some(b.final_m_s), "m/s"),
+        pair(b.navigation_only_m_s, "m/s"),
+        pair(b.bottom_track_only_m_s, "m/s"),
+    )
 }
 
 /// What [`up_compass_from_down`] found.

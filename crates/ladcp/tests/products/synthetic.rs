@@ -195,6 +195,7 @@ pub fn cast(i: usize, n: usize, grid_step_deg: f64) -> CastProduct {
         error_field: Some(error_field),
         before: Some(before),
         after: Some(after),
+        diagnostics: vec![("barotropic_final_u_m_s".into(), 0.1)],
     }
 }
 

@@ -504,3 +504,85 @@ fn navigation_alone_and_bottom_track_alone_agree() {
     eprintln!("AB1705_004: nav-only vs nav+bt rms {d:.4} m/s");
     assert!(d < 0.02, "{d}");
 }
+
+/// Mean magnitude of the vector difference SADCP - LADCP over the cast
+/// (5-minute profiles averaged), upper 400 m, and its mean per component
+/// (east, north), m/s.
+fn sadcp_offset(r: &CastResult) -> (f64, (f64, f64)) {
+    let sadcp = sadcp_mean(r.summary.start_time, r.summary.end_time);
+    let (mut sum, mut su, mut sv, mut nn) = (0.0, 0.0, 0.0, 0);
+    for &(z, u, v) in &sadcp {
+        if z > 400.0 {
+            continue;
+        }
+        if let Some((lu, lv)) = r.final_profile().at(z) {
+            sum += (u - lu).hypot(v - lv);
+            su += u - lu;
+            sv += v - lv;
+            nn += 1;
+        }
+    }
+    assert!(nn >= 20, "{nn} cells compared");
+    let n = nn as f64;
+    (sum / n, (su / n, sv / n))
+}
+
+// Issue 22: TEST_CAST_004 against the cruise's shipboard ADCP (upper 400 m,
+// the SADCP averaged over the cast and not a constraint), with navigation
+// and bottom track, and with bottom track alone. The uplooker on the
+// downlooker's compass removes the depth-independent offset that one
+// constant up/down compass offset left (docs/validation.md, "Real-cast
+// offset"). Tolerances are the issue's goals: a mean offset of at most
+// 0.5 cm/s per component (SADCP 5-minute averages of a 1.3 m/s jet are
+// themselves good to about 1 cm/s, so an offset below that is as far as
+// this comparison can judge), and 2.5 cm/s mean difference with bottom
+// track alone.
+#[test]
+fn test_cast_004_against_its_sadcp_without_offset() {
+    let f = test_cast();
+    let n = nav("TEST_CAST_004/WS1501_nav.csv");
+    let both = run(&f, Some(&n));
+    let bt_only = run(&f, None);
+    let (m_both, (du, dv)) = sadcp_offset(&both);
+    let (m_bt, (bu, bv)) = sadcp_offset(&bt_only);
+    eprintln!(
+        "TEST_CAST_004 SADCP - LADCP: navigation + bottom track mean |dV| {m_both:.4} m/s, mean ({du:+.4}, {dv:+.4}); bottom track only {m_bt:.4} m/s, mean ({bu:+.4}, {bv:+.4})"
+    );
+    assert!(
+        du.abs() <= 0.005 && dv.abs() <= 0.005,
+        "offset ({du}, {dv})"
+    );
+    assert!(m_bt <= 0.025, "bottom track only {m_bt}");
+    // The barotropic velocity of each reference is reported, and the two
+    // references agree within 2.5 cm/s: the navigation's 5-minute fixes
+    // interpolated at the cast's ends (20 m each over 2000 s: 1.4 cm/s) and
+    // a degree of compass error, which turns the bottom-track reference
+    // (1.2 m/s of flow: 2 cm/s) but not the navigation's, in quadrature.
+    let b = both.barotropic;
+    let (nu, nv) = b.navigation_only_m_s.expect("navigation-only barotropic");
+    let (tu, tv) = b
+        .bottom_track_only_m_s
+        .expect("bottom-track-only barotropic");
+    assert!((nu - tu).hypot(nv - tv) < 0.025, "{b:?}");
+    let (fu, fv) = b.final_m_s;
+    let (ou, ov) = bt_only.barotropic.final_m_s;
+    // Bottom track alone is the bottom-track-only re-inversion of the cast
+    // with navigation (same mask): to rounding.
+    assert!(
+        (tu - ou).abs() < 1e-3 && (tv - ov).abs() < 1e-3,
+        "{b:?} {ou} {ov}"
+    );
+    assert!(fu.is_finite() && fv.is_finite());
+}
+
+// The issue's goal with navigation and bottom track, 2.0 cm/s mean |SADCP -
+// LADCP| on TEST_CAST_004, is not met by the processing alone
+// (docs/validation.md, "Real-cast offset").
+#[test]
+#[ignore = "issue 22 goal not met yet: docs/validation.md, Real-cast offset"]
+fn test_cast_004_against_its_sadcp_within_two_cm_s() {
+    let f = test_cast();
+    let n = nav("TEST_CAST_004/WS1501_nav.csv");
+    let (m, _) = sadcp_offset(&run(&f, Some(&n)));
+    assert!(m <= 0.020, "{m}");
+}
