@@ -3,12 +3,14 @@
 //! - `cargo xtask fixtures`: generate the synthetic cruises with known truth.
 //! - `cargo xtask reprocess [CRUISE.toml]`: a cruise end to end.
 //! - `cargo xtask layering`: check the crate-layering invariants.
+//! - `cargo xtask bench-cruise`: the whole-cruise benchmark.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod fixtures;
 mod layering;
 mod realisations;
@@ -54,6 +56,13 @@ enum Command {
     },
     /// Check that crates depend only on the crates ARCHITECTURE.md allows.
     Layering,
+    /// Time `ladcp heading` on a generated 150-cast cruise and `ladcp
+    /// process` of a real cast, as whole processes (docs/benchmarks.md).
+    BenchCruise {
+        /// Runs of the one-cast `process` (the median is reported).
+        #[arg(long, default_value_t = 11)]
+        runs: usize,
+    },
     /// Run a synthetic cruise against its truth and write docs/validation.md.
     Validate {
         /// Scenario: example, north-atlantic, big, field-change, high-latitude,
@@ -116,6 +125,7 @@ fn main() -> Result<()> {
                 None => validate::run(&root, &scenario, out, noise_free, seed, &doc),
             }
         }
+        Command::BenchCruise { runs } => bench::run(&project_root(), runs),
         Command::Layering => {
             let v = layering::violations(&layering::workspace_metadata()?)?;
             if v.is_empty() {
@@ -151,6 +161,7 @@ fn reprocess(
         out: out.clone(),
         casts: Vec::new(),
         force: true,
+        self_contained: false,
     };
     let outcome = if config.sadcp.is_some() {
         heading(

@@ -219,6 +219,30 @@ fn summary_code(outcomes: &[CastOutcome]) -> u8 {
     }
 }
 
+/// Stage times, said on standard error with `-v` (`stage <name>: <s> s`;
+/// `cargo xtask bench-cruise` reads them).
+struct Stages {
+    on: bool,
+    last: std::time::Instant,
+}
+
+impl Stages {
+    fn new(verbosity: Verbosity) -> Self {
+        Stages {
+            on: verbosity == Verbosity::Verbose,
+            last: std::time::Instant::now(),
+        }
+    }
+
+    fn done(&mut self, name: &str) {
+        let now = std::time::Instant::now();
+        if self.on {
+            eprintln!("stage {name}: {:.3} s", (now - self.last).as_secs_f64());
+        }
+        self.last = now;
+    }
+}
+
 /// Whether a command fits the heading correction.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Fit {
@@ -273,8 +297,13 @@ impl Run {
     }
 
     /// Fit the heading correction and reprocess every cast with it.
-    fn fit_and_correct(&self, verbosity: Verbosity) -> Result<(HeadingFit, Vec<CastOutcome>)> {
+    fn fit_and_correct(
+        &self,
+        verbosity: Verbosity,
+        stages: &mut Stages,
+    ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
         let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
+        stages.done("fit");
         let after = process_streaming(
             &self.cruise,
             &self.inputs,
@@ -282,6 +311,7 @@ impl Run {
             "correct",
             verbosity,
         );
+        stages.done("corrected pass");
         Ok((fit, after))
     }
 }
@@ -290,11 +320,15 @@ impl Run {
 pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let (cruise, dir) = load(args, false)?;
     let out = Layout::new(dir.path());
+    let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::No)?;
+    stages.done("read and process");
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
     write_cast_tables(&out, &run.cruise, &run.before)?;
     let product = cruise_product(&run.cruise, &run.before, None);
+    stages.done("tables");
     write_products(&out, &run.cruise, &product)?;
+    stages.done("netcdf and figures");
     finish(dir, "process", &run.before)?;
     let ok = run.before.iter().filter(|o| o.result.is_ok()).count();
     let mut lines = vec![format!(
@@ -316,19 +350,24 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
         cruise.heading.model = m;
     }
     let out = Layout::new(dir.path());
+    let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::Required)?;
-    let (fit, after) = run.fit_and_correct(verbosity)?;
+    stages.done("read and process");
+    let (fit, after) = run.fit_and_correct(verbosity, &mut stages)?;
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
     write_cast_tables(&out, &run.cruise, &after)?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
     let table = write_heading(&out, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
+    stages.done("tables");
     write_products(&out, &run.cruise, &product)?;
+    stages.done("netcdf and figures");
     report::write_report(
         &out.report(),
         &product,
         report_figures(&run.cruise, &args.cruise, "../figures"),
     )?;
+    stages.done("report");
     finish(dir, "heading", &after)?;
     let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
     let mut lines = vec![
@@ -365,8 +404,9 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let (cruise, dir) = load(args, false)?;
     let run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
+    let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {
-        let (fit, after) = run.fit_and_correct(verbosity)?;
+        let (fit, after) = run.fit_and_correct(verbosity, &mut stages)?;
         let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
         cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)))
     } else {

@@ -1,0 +1,166 @@
+//! `cargo xtask bench-cruise`: the whole-cruise benchmark of
+//! `docs/benchmarks.md`. It generates the `big` scenario (150 casts of
+//! 800-2500 m) with `ladcp-sim` once, builds the release `ladcp` binary,
+//! and runs it as a user would, as whole processes:
+//!
+//! - `ladcp heading` on the big cruise with every default product, `-v` so
+//!   that it says its stage times;
+//! - `ladcp process` of the real cast AB1705_004 (`fixtures/AB1705`), the
+//!   median of several runs.
+//!
+//! Peak resident memory is the child's `VmHWM`, polled from `/proc` until
+//! it exits (Linux only; "n/a" elsewhere). Results go to standard output
+//! as a Markdown table.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+
+/// One whole-process run: wall time, peak memory, standard error.
+struct Measured {
+    wall_s: f64,
+    vm_hwm_kb: Option<u64>,
+    stderr: String,
+}
+
+fn vm_hwm_kb(pid: u32) -> Option<u64> {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()?
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()
+}
+
+fn measure(bin: &Path, args: &[&str]) -> Result<Measured> {
+    let t0 = Instant::now();
+    let mut child = Command::new(bin)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .with_context(|| format!("running {}", bin.display()))?;
+    let mut stderr_pipe = child.stderr.take().context("stderr")?;
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = std::io::Read::read_to_string(&mut stderr_pipe, &mut s);
+        s
+    });
+    let pid = child.id();
+    let mut peak = None;
+    let status = loop {
+        if let Some(kb) = vm_hwm_kb(pid) {
+            peak = Some(kb);
+        }
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let wall_s = t0.elapsed().as_secs_f64();
+    let stderr = reader.join().unwrap_or_default();
+    if !status.success() {
+        bail!("{} {}: {status}\n{stderr}", bin.display(), args.join(" "));
+    }
+    Ok(Measured {
+        wall_s,
+        vm_hwm_kb: peak,
+        stderr,
+    })
+}
+
+fn mb(kb: Option<u64>) -> String {
+    kb.map_or("n/a".into(), |k| format!("{:.0} MB", k as f64 / 1024.0))
+}
+
+/// Run the benchmark; `runs` repetitions of the one-cast `process`.
+pub fn run(root: &Path, runs: usize) -> Result<()> {
+    let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
+        .args([
+            "build",
+            "--release",
+            "--quiet",
+            "-p",
+            "ladcp",
+            "--bin",
+            "ladcp",
+        ])
+        .current_dir(root)
+        .status()?;
+    if !status.success() {
+        bail!("cargo build --release -p ladcp failed");
+    }
+    let bin = root.join("target/release/ladcp");
+    let dir = root.join("target/bench-cruise");
+    let cruise = dir.join("big/cruise.toml");
+    if !cruise.is_file() {
+        println!(
+            "generating the big cruise into {}",
+            dir.join("big").display()
+        );
+        let seed = ladcp_sim::Scenario::DEFAULT_SEED;
+        crate::validate::generate("big", false, seed, seed, &dir.join("big"))?;
+    }
+    let casts = ladcp::config::Cruise::load(&cruise)?.casts.len();
+    let out = dir.join("heading");
+    let heading = measure(
+        &bin,
+        &[
+            "heading",
+            cruise.to_str().context("path")?,
+            "--out",
+            out.to_str().context("path")?,
+            "--force",
+            "-v",
+        ],
+    )?;
+    let ab = root.join("fixtures/AB1705/cruise.toml");
+    let mut walls = Vec::new();
+    let mut ab_peak = None;
+    for k in 0..runs.max(1) {
+        let out = dir.join(format!("ab1705-{k}"));
+        let m = measure(
+            &bin,
+            &[
+                "process",
+                ab.to_str().context("path")?,
+                "--out",
+                out.to_str().context("path")?,
+                "--force",
+                "-q",
+            ],
+        )?;
+        walls.push(m.wall_s);
+        ab_peak = ab_peak.max(m.vm_hwm_kb);
+    }
+    walls.sort_by(f64::total_cmp);
+    let median = walls[walls.len() / 2];
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    println!("\n## Whole-cruise benchmark ({cores} cores)\n");
+    println!("| run | wall | peak memory (VmHWM) |");
+    println!("| --- | --- | --- |");
+    println!(
+        "| `ladcp heading`, big cruise ({casts} casts), default products | {:.2} s | {} |",
+        heading.wall_s,
+        mb(heading.vm_hwm_kb)
+    );
+    println!(
+        "| `ladcp process` AB1705_004, median of {} | {median:.3} s | {} |",
+        walls.len(),
+        mb(ab_peak)
+    );
+    println!("\nStages of `ladcp heading` (its `-v` output):\n");
+    println!("| stage | s |");
+    println!("| --- | --- |");
+    for line in heading.stderr.lines() {
+        if let Some((name, secs)) = line.strip_prefix("stage ").and_then(|l| l.split_once(": ")) {
+            println!("| {name} | {} |", secs.trim_end_matches(" s"));
+        }
+    }
+    Ok(())
+}
