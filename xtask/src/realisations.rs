@@ -23,8 +23,8 @@ use ladcp::pipeline::{
 };
 
 use crate::validate::{
-    BAR_AB_DEG, MODELS, ab_error, generate, name, process_perfect, read_truth, truth_by_cast,
-    write_section,
+    BAR_AB_DEG, MODELS, ab_error, generate, name, process_perfect, read_truth, rms_vs_truth,
+    truth_by_cast, write_section,
 };
 
 /// Per model and group, over the realisations.
@@ -38,6 +38,24 @@ struct Tally {
     z: Vec<f64>,
     /// Per realisation: mean |LADCP - SADCP| over the perfect headings'.
     ratio: Vec<f64>,
+    /// Per realisation: the profiles' RMS against the true ocean over the
+    /// perfect headings' (pooled over the group's casts).
+    profile_ratio: Vec<f64>,
+    /// |(A, B) - truth| (the vector's length) of casts whose true amplitude
+    /// is at least 10 degrees.
+    err_large: Vec<f64>,
+    /// Well-defined casts, and of those within 2 degrees in A and B.
+    defined: usize,
+    defined_within: usize,
+    /// Casts of ordinary heading coverage (neither `LowHeadingCoverage`
+    /// nor `NoComparison` nor `LowFlow`), and of those well-defined.
+    ordinary: usize,
+    ordinary_defined: usize,
+    /// Casts fitted, and of those applied.
+    fitted: usize,
+    applied: usize,
+    /// Per realisation: the model the group's casts carry.
+    chosen: Vec<String>,
 }
 
 fn quantile(v: &mut [f64], q: f64) -> f64 {
@@ -88,19 +106,58 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                 }
             }
             for g in groups {
+                let entry = tally.entry((m, g.to_string())).or_default();
                 let (mut defined, mut worst, mut z) = (0usize, 0.0f64, Vec::new());
+                let mut chosen: Vec<&str> = Vec::new();
+                let (mut sp, mut sa) = (0.0, 0.0);
                 for (k, t) in truth_of.iter().enumerate() {
-                    let Some(a) = fit.applied[k].as_ref().filter(|_| t.row.compass_group == g)
-                    else {
+                    if t.row.compass_group != g {
+                        continue;
+                    }
+                    let rms = |o: &[ladcp::pipeline::CastOutcome]| {
+                        o[k].result
+                            .as_ref()
+                            .ok()
+                            .and_then(|r| rms_vs_truth(r.final_profile(), &t.profile))
+                    };
+                    if let (Some(p), Some(a)) = (rms(&perfect), rms(&after)) {
+                        sp += p * p;
+                        sa += a * a;
+                    }
+                    let Some(a) = fit.applied[k].as_ref() else {
                         continue;
                     };
+                    if !chosen.contains(&a.model.name()) {
+                        chosen.push(a.model.name());
+                    }
                     let (e, over_sigma) = ab_error(a, &t.row);
+                    entry.fitted += 1;
+                    entry.applied += usize::from(a.applied());
+                    if t.row.a_deg.hypot(t.row.b_deg) >= 10.0 {
+                        entry
+                            .err_large
+                            .push((a.a_deg - t.row.a_deg).hypot(a.b_deg - t.row.b_deg));
+                    }
+                    let ordinary = !a.flags.iter().any(|f| {
+                        matches!(
+                            format!("{f:?}").as_str(),
+                            "LowHeadingCoverage" | "NoComparison" | "LowFlow"
+                        )
+                    });
+                    entry.ordinary += usize::from(ordinary);
                     if a.flags.is_empty() {
                         defined += 1;
                         worst = worst.max(e);
+                        entry.defined += 1;
+                        entry.defined_within += usize::from(e <= BAR_AB_DEG);
+                        entry.ordinary_defined += usize::from(ordinary);
                     }
                     z.extend(over_sigma);
                 }
+                if sp > 0.0 {
+                    entry.profile_ratio.push((sa / sp).sqrt());
+                }
+                entry.chosen.push(chosen.join("+"));
                 let ratio = cmp
                     .table2
                     .iter()
@@ -120,7 +177,6 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                             f.strength_nt, f.alpha_deg
                         ),
                     });
-                let entry = tally.entry((m, g.to_string())).or_default();
                 if defined > 0 {
                     entry.with_defined += 1;
                     entry.met += usize::from(worst <= BAR_AB_DEG);
@@ -144,8 +200,8 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
         eprintln!("noise seed {noise_seed} of {n} done");
     }
     let mut summary = String::from(
-        "| model | group | realisations with well-defined casts | of those, all within 2 deg | error / sigma: median, 90th percentile (casts) | mean \\|LADCP - SADCP\\| / perfect: min, median, max |\n\
-         | --- | --- | --- | --- | --- | --- |\n",
+        "| model | group | chosen | median \\|(A, B) - truth\\| (deg), amplitude >= 10 (casts) | error / sigma: median, 90th percentile (casts) | well-defined casts within 2 deg | well-defined of ordinary coverage | applied of fitted | mean \\|LADCP - SADCP\\| / perfect: min, median, max | profile RMS / perfect: median, max |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     for ((m, g), t) in &mut tally {
         let (z50, z90) = (quantile(&mut t.z, 0.5), quantile(&mut t.z, 0.9));
@@ -154,13 +210,33 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
             quantile(&mut t.ratio, 0.5),
             quantile(&mut t.ratio, 1.0),
         );
+        let (p50, p1) = (
+            quantile(&mut t.profile_ratio, 0.5),
+            quantile(&mut t.profile_ratio, 1.0),
+        );
+        let mut chosen: BTreeMap<&str, usize> = BTreeMap::new();
+        for c in &t.chosen {
+            *chosen.entry(c).or_default() += 1;
+        }
+        let chosen: Vec<String> = chosen.iter().map(|(c, k)| format!("{c} {k}")).collect();
+        let pct = |a: usize, b: usize| {
+            if b == 0 {
+                "-".to_string()
+            } else {
+                format!("{a} of {b} ({:.0} %)", 100.0 * a as f64 / b as f64)
+            }
+        };
         let _ = writeln!(
             summary,
-            "| {} | {g} | {} of {n} | {} | {z50:.2}, {z90:.2} ({}) | {r0:.3}, {r50:.3}, {r1:.3} |",
+            "| {} | {g} | {} | {:.2} ({}) | {z50:.2}, {z90:.2} ({}) | {} | {} | {} | {r0:.3}, {r50:.3}, {r1:.3} | {p50:.3}, {p1:.3} |",
             name(MODELS[*m]),
-            t.with_defined,
-            t.met,
+            chosen.join(", "),
+            quantile(&mut t.err_large, 0.5),
+            t.err_large.len(),
             t.z.len(),
+            pct(t.defined_within, t.defined),
+            pct(t.ordinary_defined, t.ordinary),
+            pct(t.applied, t.fitted),
         );
     }
     let body = format!(

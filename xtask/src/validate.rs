@@ -31,7 +31,8 @@ const BAR_MEAN_DIFF_RATIO: f64 = 0.10;
 const BAR_INVERSE_RMS_M_S: f64 = 0.02;
 const BAR_SHEAR_RMS_M_S: f64 = 0.03;
 
-pub(crate) const MODELS: [HeadingModel; 3] = [
+pub(crate) const MODELS: [HeadingModel; 4] = [
+    HeadingModel::Auto,
     HeadingModel::Sinusoid,
     HeadingModel::Exact,
     HeadingModel::Field,
@@ -63,7 +64,7 @@ pub(crate) struct Truth {
     pub(crate) row: TruthRow,
     pub(crate) model: CompassModel,
     /// The true ocean on its 1 m grid: depth, u, v.
-    profile: Vec<(f64, f64, f64)>,
+    pub(crate) profile: Vec<(f64, f64, f64)>,
 }
 
 pub(crate) fn read_truth(dir: &Path) -> Result<(f64, Vec<Truth>)> {
@@ -147,7 +148,7 @@ pub(crate) fn process_perfect(
 
 /// RMS per component of the profile minus the truth averaged over each of
 /// its cells, m/s, over the water column the profile covers.
-fn rms_vs_truth(p: &Profile, truth: &[(f64, f64, f64)]) -> Option<f64> {
+pub(crate) fn rms_vs_truth(p: &Profile, truth: &[(f64, f64, f64)]) -> Option<f64> {
     let dz = match p.depth_m[..] {
         [a, b, ..] => b - a,
         _ => return None,
@@ -199,11 +200,7 @@ impl ModelRun {
 }
 
 pub(crate) fn name(m: HeadingModel) -> &'static str {
-    match m {
-        HeadingModel::Sinusoid => "sinusoid",
-        HeadingModel::Exact => "exact",
-        HeadingModel::Field => "field",
-    }
+    m.name()
 }
 
 fn f(x: Option<f64>, digits: usize) -> String {
@@ -324,9 +321,9 @@ pub fn run(
     }
 
     // Profiles and clock offsets.
-    let mut prof = String::from(
-        "| cast | group | clock offset error (s) | inverse RMS perfect | shear RMS perfect | inverse RMS uncorrected | shear RMS uncorrected | inverse RMS sinusoid | inverse RMS exact | inverse RMS field |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    let mut prof = table_head(
+        "| cast | group | clock offset error (s) | inverse RMS perfect | shear RMS perfect | inverse RMS uncorrected | shear RMS uncorrected",
+        &["inverse RMS {}"],
     );
     let (mut max_clock, mut max_inv, mut max_shear) = (0.0f64, 0.0f64, 0.0f64);
     // Per compass group with a compass error: sums of squared RMS,
@@ -373,7 +370,7 @@ pub fn run(
         }
         let _ = writeln!(
             prof,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
             cruise.casts[k].id,
             t.row.compass_group,
             f(clock, 2),
@@ -381,9 +378,10 @@ pub fn run(
             f(ps, 4),
             f(ui, 4),
             f(rms(&before, true), 4),
-            f(rms(&runs[0].after, false), 4),
-            f(rms(&runs[1].after, false), 4),
-            f(rms(&runs[2].after, false), 4),
+            runs.iter()
+                .map(|r| f(rms(&r.after, false), 4))
+                .collect::<Vec<_>>()
+                .join(" | "),
         );
     }
     let all_processed = n_prof == n;
@@ -421,14 +419,14 @@ pub fn run(
     }
 
     // (A, B) recovery.
-    let mut ab = String::from(
-        "| cast | group | truth A | truth B | sinusoid A | sinusoid B | sinusoid sigma A, B | search flags | exact A | exact B | exact sigma A, B | exact flags | field A | field B | field sigma A, B | field flags |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    let mut ab = table_head(
+        "| cast | group | truth A | truth B",
+        &["{} A", "{} B", "{} sigma A, B", "{} flags, applied"],
     );
     // Per model: max |error| over well-defined and over flagged casts, and
     // counts; the errors over their sigmas (max over A and B).
-    let mut worst = [[(0.0f64, 0usize); 2]; 3];
-    let mut z: [Vec<f64>; 3] = Default::default();
+    let mut worst = [[(0.0f64, 0usize); 2]; MODELS.len()];
+    let mut z: [Vec<f64>; MODELS.len()] = Default::default();
     for (k, t) in truth_of.iter().enumerate() {
         let t = &t.row;
         let mut cells = String::new();
@@ -443,16 +441,24 @@ pub fn run(
                     let flags: Vec<String> = a.flags.iter().map(|f| format!("{f:?}")).collect();
                     let _ = write!(
                         cells,
-                        " {:.2} | {:.2} | {} | {} |",
+                        " {:.2} | {:.2} | {} | {}{} |",
                         a.a_deg,
                         a.b_deg,
                         a.sigma_deg
                             .map_or("-".into(), |s| format!("{:.2}, {:.2}", s.0, s.1)),
+                        if run.model == HeadingModel::Auto {
+                            format!("{} ", a.model)
+                        } else {
+                            String::new()
+                        },
                         flags.join(";"),
                     );
+                    if !a.applied() {
+                        let _ = write!(cells, " (not applied)");
+                    }
                 }
                 None => {
-                    let why = if m == 0 { runs[0].flags(k) } else { None };
+                    let why = run.flags(k);
                     let _ = write!(
                         cells,
                         " - | - | - | {} |",
@@ -514,23 +520,21 @@ pub fn run(
     }
 
     // Per-cast LADCP - SADCP mean |difference|.
-    let mut diff = String::from(
-        "| cast | group | cells | perfect | uncorrected | sinusoid | exact | field |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
-    );
+    let mut diff = table_head("| cast | group | cells | perfect | uncorrected", &["{}"]);
     for (k, t) in truth_of.iter().enumerate() {
         let m = |o: &[CastOutcome]| metrics(o, k).map(|m| m.mean_diff_magnitude_m_s);
         let _ = writeln!(
             diff,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} |",
             cruise.casts[k].id,
             t.row.compass_group,
             metrics(&perfect, k).map_or(0, |m| m.n_compared),
             f(m(&perfect), 4),
             f(m(&before), 4),
-            f(m(&runs[0].after), 4),
-            f(m(&runs[1].after), 4),
-            f(m(&runs[2].after), 4),
+            runs.iter()
+                .map(|r| f(m(&r.after), 4))
+                .collect::<Vec<_>>()
+                .join(" | "),
         );
     }
 
@@ -641,13 +645,8 @@ pub fn run(
     for r in &runs {
         let _ = writeln!(
             timing,
-            "| fit_headings, {} (SADCP windows, cast problems, search{}) | {:.2} |",
+            "| fit_headings, {} (SADCP windows, cast problems, search, model fit) | {:.2} |",
             name(r.model),
-            if r.model == HeadingModel::Sinusoid {
-                ""
-            } else {
-                ", model fit"
-            },
             r.fit_s
         );
         let _ = writeln!(
@@ -705,6 +704,19 @@ pub fn run(
     write_section(&doc, &label, &command, &section)?;
     println!("wrote the {label} section of {}", doc.display());
     Ok(())
+}
+
+/// A Markdown table's head: `fixed` columns, then per model of [`MODELS`]
+/// each of `per_model` with `{}` replaced by the model's name.
+fn table_head(fixed: &str, per_model: &[&str]) -> String {
+    let mut head = fixed.to_string();
+    for m in MODELS {
+        for c in per_model {
+            let _ = write!(head, " | {}", c.replace("{}", name(m)));
+        }
+    }
+    let n = head.matches('|').count();
+    format!("{head} |\n{}|\n", "| --- ".repeat(n))
 }
 
 /// Write the cruise of `scenario` drawn with `seed`, its noise with

@@ -146,6 +146,13 @@ pub fn cast_problem(
         declination_deg: result.summary.declination_deg,
         flow_m_s: relative_flow_m_s(result),
         heading_coverage: heading_coverage(&headings),
+        horizontal_nt: {
+            let s = &result.summary;
+            ladcp_compass::geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
+                .ok()
+                .map(|f| f.horizontal_nt)
+                .filter(|h| h.is_finite() && *h > 0.0)
+        },
         compared: None,
     };
     let Some(sadcp) = sadcp else {

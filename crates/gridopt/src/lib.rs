@@ -29,11 +29,13 @@
 #![deny(missing_docs)]
 
 mod cast;
+mod fit;
 mod models;
 mod response;
 mod search;
 
 pub use cast::{CastProblemError, SadcpObjective, cast_problem, relative_flow_m_s};
+pub use fit::{Apply, Correction, CruiseFit, FitError, GroupFit, Model, UnknownName, Why, fit};
 pub use models::{FieldFit, MAX_R, PlanarFit, fit_exact, fit_field};
 pub use response::{
     DEFAULT_MAX_HARMONIC, HarmonicResponse, ResponseError, RotationSeries, SINUSOID_MAX_HARMONIC,

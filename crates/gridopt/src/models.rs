@@ -34,7 +34,12 @@ const FIELD_SCAN: (usize, usize) = (12, 24);
 /// r = 0.3, 56 at r = 0.85) rather than for all the response has, which
 /// makes it several times cheaper; its own tail check still decides, and
 /// the full number is tried where that check fails.
-fn planar_series(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<RotationSeries> {
+pub(crate) fn planar_series(
+    r: f64,
+    alpha_deg: f64,
+    max_harmonic: usize,
+    tol: f64,
+) -> Option<RotationSeries> {
     let p = Planar::new(r, alpha_deg).ok()?;
     let q = (1.0 - (1.0 - r * r).max(0.0).sqrt()) / r;
     let needed = if q > 0.0 && q < 1.0 {
@@ -103,6 +108,11 @@ pub struct PlanarFit {
     /// gives one (the field model: the group's field uncertainty carried to
     /// this cast).
     pub sigma_deg: Option<(f64, f64)>,
+    /// The cast's criterion, m/s, under the field fitted without it (the
+    /// exact model: its window without it; the field model: its group
+    /// without its block of the jackknife): its out-of-sample misfit.
+    /// `None` without a comparison or where nothing is left to fit.
+    pub held_out_m_s: Option<f64>,
 }
 
 fn first_harmonic_of(p: &Planar) -> (f64, f64) {
@@ -167,18 +177,22 @@ fn fit_planar(
 /// than 3 blocks. It sees errors that neighbouring casts share and the
 /// sandwich, which takes casts as independent, does not (north-atlantic
 /// group B: field 1.8 sandwich sigmas from the truth).
+///
+/// Also returns each block's fit, `(first, end)` of the block in
+/// `compared` with its `(x, alpha)`: the out-of-sample fit of the block's
+/// casts (for 2 casts too, where no covariance is formed).
 fn field_jackknife(
     compared: &[usize],
     (x, alpha_deg): (f64, f64),
     cost: &(impl Fn(&[usize], f64, f64, &mut (Vec<f64>, Vec<f64>)) -> f64 + Sync),
-) -> Option<[f64; 3]> {
+) -> (Option<[f64; 3]>, Vec<HeldOut>) {
     let g = compared.len().min(10);
-    if g < 3 {
-        return None;
+    if g < 2 {
+        return (None, Vec::new());
     }
     let a0 = alpha_deg.to_radians();
     let start = [x * a0.cos(), x * a0.sin()];
-    let fits: Vec<(f64, f64)> = (0..g)
+    let fits: Vec<HeldOut> = (0..g)
         .into_par_iter()
         .map(|b| {
             let (lo, hi) = (b * compared.len() / g, (b + 1) * compared.len() / g);
@@ -195,21 +209,38 @@ fn field_jackknife(
             let xb = c[0].hypot(c[1]).min(MAX_R);
             // The angle as a difference from the full fit's, in (-180, 180].
             let da = (c[1].atan2(c[0]).to_degrees() - alpha_deg + 540.0).rem_euclid(360.0) - 180.0;
-            (xb, alpha_deg + da)
+            HeldOut {
+                casts: compared[lo..hi].to_vec(),
+                x: xb,
+                alpha_deg: alpha_deg + da,
+            }
         })
         .collect();
+    if g < 3 {
+        return (None, fits);
+    }
     let n = g as f64;
     let (mx, ma) = fits
         .iter()
-        .fold((0.0, 0.0), |(p, q), f| (p + f.0 / n, q + f.1 / n));
+        .fold((0.0, 0.0), |(p, q), f| (p + f.x / n, q + f.alpha_deg / n));
     let scale = (n - 1.0) / n;
     let mut c = [0.0; 3];
     for f in &fits {
-        c[0] += scale * (f.0 - mx).powi(2);
-        c[1] += scale * (f.0 - mx) * (f.1 - ma);
-        c[2] += scale * (f.1 - ma).powi(2);
+        c[0] += scale * (f.x - mx).powi(2);
+        c[1] += scale * (f.x - mx) * (f.alpha_deg - ma);
+        c[2] += scale * (f.alpha_deg - ma).powi(2);
     }
-    Some(c)
+    (Some(c), fits)
+}
+
+/// A field fitted without some casts: their out-of-sample field.
+#[derive(Clone, Debug)]
+struct HeldOut {
+    /// The casts left out (indices into the cruise's casts).
+    casts: Vec<usize>,
+    /// Strength over the estimate's `h_ref`, and angle, degrees.
+    x: f64,
+    alpha_deg: f64,
 }
 
 /// One spurious field fitted to some casts of a group: cast `k` has
@@ -228,6 +259,8 @@ struct FieldEstimate {
     cov: Option<[f64; 3]>,
     /// The within-cast correlation the covariance used.
     rho: f64,
+    /// The fits without each block of casts (the jackknife's).
+    held_out: Vec<HeldOut>,
 }
 
 /// Derivative steps of the field's uncertainty: 0.005 in `x` (about 1 % of
@@ -289,7 +322,7 @@ fn estimate_field(
     let rho = rho.unwrap_or_else(|| within_cast_correlation(&meats));
     let sandwich = sandwich_covariance(hessian, &meats, subset.len(), rho)
         .filter(|c| c.iter().all(|v| v.is_finite()));
-    let jack = field_jackknife(subset, (x, alpha_deg), &cost);
+    let (jack, held_out) = field_jackknife(subset, (x, alpha_deg), &cost);
     // The larger of the two, per parameter, keeping the sandwich's
     // correlation between them.
     let cov = match (sandwich, jack) {
@@ -308,6 +341,7 @@ fn estimate_field(
         h_ref,
         cov,
         rho,
+        held_out,
     })
 }
 
@@ -358,6 +392,19 @@ impl FieldEstimate {
         let (a_deg, b_deg) = ab(self.x, alpha).unwrap_or((f64::NAN, f64::NAN));
         let after = planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)
             .and_then(|s| casts[k].compare_series(&s));
+        let held_out_m_s = self
+            .held_out
+            .iter()
+            .find(|h| h.casts.contains(&k))
+            .and_then(|h| {
+                let s = planar_series(
+                    r_at(h.x),
+                    h.alpha_deg,
+                    casts[k].max_harmonic(),
+                    cfg.series_tol,
+                )?;
+                casts[k].cost_series(&s, &mut (Vec::new(), Vec::new()))
+            });
         PlanarFit {
             id: casts[k].id.clone(),
             r,
@@ -366,6 +413,7 @@ impl FieldEstimate {
             b_deg,
             after,
             sigma_deg,
+            held_out_m_s,
         }
     }
 }
@@ -493,6 +541,7 @@ pub fn fit_field(
                 h_ref: 1.0,
                 cov: None,
                 rho: 0.0,
+                held_out: Vec::new(),
             });
             FieldFit {
                 group: g.to_string(),

@@ -84,6 +84,10 @@ pub struct CastProblem {
     /// Fraction of 30-degree heading sectors that hold at least 2 % of the
     /// cast's ensembles (1 = all twelve).
     pub heading_coverage: f64,
+    /// The earth's horizontal field intensity at the cast (IGRF at its
+    /// position and start), nT; `None` where it is not known. The exact
+    /// and field models take `r = S / H` from it.
+    pub horizontal_nt: Option<f64>,
     /// Linear response and criterion; `None` when the cast has no SADCP
     /// comparison (it is flagged, and gets a correction only from its
     /// neighbours or a cruise-wide model).
@@ -190,6 +194,10 @@ pub enum Flag {
     NoContrast,
     /// The minimum lies on the edge of the grid.
     OnGridEdge,
+    /// The field model's casts are inconsistent with one field: its
+    /// leave-one-cast-out misfit is significantly above one field per
+    /// running-mean window's ([`crate::fit`]).
+    InconsistentField,
 }
 
 /// An (A, B) error field over the grid, m/s; row = A index, column = B index.
@@ -253,6 +261,10 @@ pub struct CastResult {
     /// Leave-one-cast-out (jackknife) standard errors of A and B, degrees,
     /// over the casts of the running mean (at least 3).
     pub sigma_jackknife_deg: Option<(f64, f64)>,
+    /// The refined minimum of the window without this cast, degrees: its
+    /// out-of-sample correction (`None` when the window holds no other
+    /// compared cast, or the cast has no comparison).
+    pub held_out_deg: Option<(f64, f64)>,
     /// Effective number of independent compared cells in the window, after
     /// the vertical correlation of the differences ([`effective_cells`]).
     pub effective_cells: f64,
@@ -410,6 +422,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 sigma_sandwich_deg: None,
                 within_cast_correlation: 0.0,
                 sigma_jackknife_deg: None,
+                held_out_deg: None,
                 effective_cells: 0.0,
                 before: cast.compare(0.0, 0.0, cfg.series_tol),
                 after: None,
@@ -468,7 +481,8 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
             if f_uncorrected - f0 < f0 / n_eff.max(1.0).sqrt() {
                 result.flags.push(Flag::NoContrast);
             }
-            let jack = jackknife(
+            let (jack, held_out) = jackknife(
+                j,
                 win,
                 &raw,
                 &sm,
@@ -483,6 +497,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                 &mut buf,
             );
             result.sigma_jackknife_deg = jack;
+            result.held_out_deg = held_out;
             let with_index: Vec<(usize, Meat)> = win
                 .iter()
                 .filter_map(|&k| Some((k, meat(&casts[k], a, b, h, cfg.series_tol)?)))
@@ -558,6 +573,9 @@ pub(crate) fn hessian(
         / (4.0 * ha * hb);
     (f0, [faa, fab, fbb])
 }
+
+/// A value of A and one of B, degrees.
+type Pair = (f64, f64);
 
 /// What the second pass of [`search`] needs of one cast's window.
 struct Pending {
@@ -730,7 +748,9 @@ pub fn within_cast_correlation<'a>(meats: impl IntoIterator<Item = &'a Meat>) ->
 /// of window `win`, whose running mean is `smoothed`: for each cast left
 /// out, the grid minimum of the mean of the other casts' raw fields, refined with
 /// Nelder-Mead on `cost(skip, a, b)`; then `sqrt((m - 1) / m sum (x_i - mean)^2)`
-/// per component. `None` for windows of fewer than 3 casts.
+/// per component (`None` for windows of fewer than 3 casts); and the
+/// minimum without cast `own` (`None` when `own` is not in the window or
+/// the window holds no other cast).
 ///
 /// The curvature estimate ([`uncertainty`]) assumes differences that are
 /// noise independent between (effective) cells. The LADCP profile's own
@@ -741,24 +761,28 @@ pub fn within_cast_correlation<'a>(meats: impl IntoIterator<Item = &'a Meat>) ->
 /// independent between casts show in the spread of the leave-one-out
 /// minima whatever their vertical structure.
 fn jackknife(
+    own: usize,
     win: &[usize],
     raw: &[Option<Field>],
     smoothed: &Field,
     mut cost: impl FnMut(usize, f64, f64, &mut Scratch) -> f64,
     cfg: &SearchConfig,
     buf: &mut Scratch,
-) -> Option<(f64, f64)> {
+) -> (Option<Pair>, Option<Pair>) {
     let m = win.len();
-    if m < 3 {
-        return None;
+    if m < 2 {
+        return (None, None);
     }
     let (lo, hi) = (cfg.min_deg, cfg.max_deg);
     let axis = &smoothed.axis_deg;
     let mut minima = Vec::with_capacity(m);
     let mut values = vec![0.0; smoothed.values.len()];
+    let mut held_out = None;
     for &skip in win {
         // The others' sum: the window's sum less the cast left out.
-        let left_out = &raw[skip].as_ref()?.values;
+        let Some(left_out) = raw[skip].as_ref().map(|f| &f.values) else {
+            return (None, None);
+        };
         for ((v, s), x) in values.iter_mut().zip(&smoothed.values).zip(left_out) {
             *v = m as f64 * s - x;
         }
@@ -771,14 +795,21 @@ fn jackknife(
         } else {
             start
         };
-        minima.push((x[0].clamp(lo, hi), x[1].clamp(lo, hi)));
+        let x = (x[0].clamp(lo, hi), x[1].clamp(lo, hi));
+        if skip == own {
+            held_out = Some(x);
+        }
+        minima.push(x);
+    }
+    if m < 3 {
+        return (None, held_out);
     }
     let mean = |f: fn(&(f64, f64)) -> f64| minima.iter().map(f).sum::<f64>() / m as f64;
     let (ma, mb) = (mean(|x| x.0), mean(|x| x.1));
     let scale = (m as f64 - 1.0) / m as f64;
     let var_a = scale * minima.iter().map(|x| (x.0 - ma).powi(2)).sum::<f64>();
     let var_b = scale * minima.iter().map(|x| (x.1 - mb).powi(2)).sum::<f64>();
-    Some((var_a.sqrt(), var_b.sqrt()))
+    (Some((var_a.sqrt(), var_b.sqrt())), held_out)
 }
 
 /// 1-sigma uncertainties of A and B, and the ratio of principal curvatures,

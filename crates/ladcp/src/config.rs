@@ -33,12 +33,16 @@ pub struct Cruise {
     pub output: OutputConfig,
 }
 
-/// Which heading-error model `ladcp heading` fits.
+/// Which heading-error model `ladcp heading` fits: the configuration's
+/// names of [`ladcp_gridopt::Model`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum HeadingModel {
-    /// The seed's first-order `A sin H + B cos H`, per cast, on the grid.
+    /// Per compass group, the model of lowest leave-one-cast-out misfit;
+    /// the field model only where the casts are consistent with one field.
     #[default]
+    Auto,
+    /// The seed's first-order `A sin H + B cos H`, per cast, on the grid.
     Sinusoid,
     /// The exact 2-D spurious-field model `(r, alpha)`, per cast.
     Exact,
@@ -47,13 +51,19 @@ pub enum HeadingModel {
 }
 
 impl HeadingModel {
+    /// The model in `ladcp-gridopt`.
+    pub fn model(self) -> ladcp_gridopt::Model {
+        match self {
+            HeadingModel::Auto => ladcp_gridopt::Model::Auto,
+            HeadingModel::Sinusoid => ladcp_gridopt::Model::Sinusoid,
+            HeadingModel::Exact => ladcp_gridopt::Model::Exact,
+            HeadingModel::Field => ladcp_gridopt::Model::Field,
+        }
+    }
+
     /// The name used in `cruise.toml`, on the command line and in `heading.csv`.
     pub fn name(self) -> &'static str {
-        match self {
-            HeadingModel::Sinusoid => "sinusoid",
-            HeadingModel::Exact => "exact",
-            HeadingModel::Field => "field",
-        }
+        self.model().name()
     }
 }
 
@@ -61,8 +71,12 @@ impl HeadingModel {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HeadingConfig {
-    /// The model. Default `sinusoid`.
+    /// The model. Default `auto`.
     pub model: HeadingModel,
+    /// Which fitted corrections are applied: `supported` (default: those
+    /// from at least a running-mean window of compared casts that beat
+    /// their own noise), `always` or `never`.
+    pub apply: ladcp_gridopt::Apply,
     /// SADCP window at the start and at the end of the cast, minutes. Default 20.
     pub window_minutes: f64,
     /// Warn when the SADCP positions are farther from the cast, km. Default 5.
@@ -78,7 +92,8 @@ pub struct HeadingConfig {
 impl Default for HeadingConfig {
     fn default() -> Self {
         HeadingConfig {
-            model: HeadingModel::Sinusoid,
+            model: HeadingModel::Auto,
+            apply: ladcp_gridopt::Apply::Supported,
             window_minutes: 20.0,
             max_distance_km: 5.0,
             min_depth_m: None,

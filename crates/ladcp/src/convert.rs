@@ -213,6 +213,16 @@ pub fn cruise_product(
                     after: ma.map_or(Comparison::NONE, comparison),
                     dip_pole_distance_km: dip,
                     flags: app.flags.iter().map(|f| format!("{f:?}")).collect(),
+                    decision: format!(
+                        "{} {} ({})",
+                        app.model,
+                        if app.applied() {
+                            "applied"
+                        } else {
+                            "not applied"
+                        },
+                        app.why
+                    ),
                 });
             }
         }

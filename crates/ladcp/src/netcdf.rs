@@ -892,6 +892,19 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
             "instrument-configuration group of the heading fit",
         )],
     )?;
+    let decisions: Vec<&str> = results
+        .iter()
+        .map(|h| h.map_or("", |h| h.decision.as_str()))
+        .collect();
+    nc.strings(
+        "heading_correction",
+        "cast",
+        &decisions,
+        &[(
+            "long_name",
+            "heading correction's model, whether it was applied, and why",
+        )],
+    )?;
     let col = |f: &dyn Fn(&crate::products::HeadingResult) -> f64| -> Vec<f64> {
         results.iter().map(|h| h.map_or(f64::NAN, f)).collect()
     };

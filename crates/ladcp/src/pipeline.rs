@@ -10,10 +10,9 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::{Context, Result};
-use ladcp_compass::{HeadingCorrection, NoCorrection, Planar, Sinusoid, geomagnetic_field};
+use ladcp_compass::{HeadingCorrection, NoCorrection, Sinusoid};
 use ladcp_gridopt::{
-    CastProblem, CastResult as SearchResult, FieldFit, Flag, cast_problem, fit_exact, fit_field,
-    search, windows,
+    CastProblem, CastResult as SearchResult, Correction, FieldFit, GroupFit, cast_problem,
 };
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, CruiseStats, Metrics, SadcpData, WindowOptions,
@@ -526,52 +525,24 @@ pub struct HeadingFit {
     pub search: Vec<SearchResult>,
     /// Index into the cruise's casts of each search result.
     pub cast_index: Vec<usize>,
-    /// The correction applied to each cast of the cruise (None: not fitted).
+    /// The fitted correction of each cast of the cruise (None: not
+    /// fitted), with whether it is applied and why
+    /// ([`ladcp_gridopt::Correction::why`]).
     pub applied: Vec<Option<Applied>>,
     /// SADCP windows per cruise cast, or why there are none.
     pub windows: Vec<Result<CastSadcp, String>>,
-    /// The model used.
+    /// The model asked for (`auto`: each group's choice is in `groups`).
     pub model: HeadingModel,
-    /// The fitted field of each group (field model only).
+    /// Per compass group: the model chosen, the models' out-of-sample
+    /// misfits, the field test and the notes for the log.
+    pub groups: Vec<GroupFit>,
+    /// The fitted field of each group where the field model was fitted.
     pub field: Vec<FieldFit>,
 }
 
-/// A correction applied to one cast.
-#[derive(Clone, Debug)]
-pub struct Applied {
-    /// First-harmonic A, degrees.
-    pub a_deg: f64,
-    /// First-harmonic B, degrees.
-    pub b_deg: f64,
-    /// The exact 2-D model, when one was fitted.
-    pub planar: Option<Planar>,
-    /// 1-sigma uncertainty of A and B, degrees. The sinusoid: the search's
-    /// at the cast's smoothed minimum; the exact model: the uncertainty of
-    /// its window's field carried to the cast; the field model: its
-    /// group's field uncertainty carried to the cast.
-    pub sigma_deg: Option<(f64, f64)>,
-    /// Why not to trust it; empty when well defined. The sinusoid: the
-    /// search's flags. The exact model: the search's flags on the data
-    /// (`NoComparison`, `LowHeadingCoverage`, `LowFlow`, `NoContrast`), and
-    /// `FlatField` when its own sigma exceeds `max_sigma_deg`. The field
-    /// model: `NoComparison` when the cast inherits its group's field
-    /// without a comparison of its own, `FlatField` when the field leaves A
-    /// or B less certain than `max_sigma_deg`.
-    pub flags: Vec<Flag>,
-}
-
-impl Applied {
-    /// The correction as the processing applies it.
-    pub fn correction(&self) -> Box<dyn HeadingCorrection> {
-        match self.planar {
-            Some(p) => Box::new(p),
-            None => Box::new(Sinusoid {
-                a_deg: self.a_deg,
-                b_deg: self.b_deg,
-            }),
-        }
-    }
-}
+/// A fitted correction of one cast (`ladcp-gridopt`'s): its model, (A, B),
+/// sigma, flags and whether it is applied.
+pub type Applied = Correction;
 
 /// Fit the heading correction on processed casts.
 pub fn fit_headings(
@@ -623,10 +594,7 @@ pub fn fit_headings(
     // One problem per processed cast, built in parallel (the linear response
     // is the costly part). A cast whose comparison cannot be set up takes part
     // without one (flagged), and the reason replaces its windows.
-    let max_harmonic = match h.model {
-        HeadingModel::Sinusoid => ladcp_gridopt::SINUSOID_MAX_HARMONIC,
-        _ => ladcp_gridopt::DEFAULT_MAX_HARMONIC,
-    };
+    let max_harmonic = h.model.model().max_harmonic();
     let built: Vec<(usize, CastProblem, Option<String>)> = outcomes
         .par_iter()
         .enumerate()
@@ -663,139 +631,19 @@ pub fn fit_headings(
         cast_index.push(k);
         problems.push(p);
     }
-    let results = search(&problems, &h.search);
-    // The earth's horizontal intensity at each problem's cast (IGRF at its
-    // position and start), or why it cannot be had.
-    let horizontal_nt = || -> Vec<Result<f64, String>> {
-        cast_index
-            .iter()
-            .map(|&k| {
-                let id = &outcomes[k].config.id;
-                let r = outcomes[k]
-                    .result
-                    .as_ref()
-                    .map_err(|_| format!("cast {id}: not processed"))?;
-                let s = &r.summary;
-                geomagnetic_field(s.lat_deg, s.lon_deg, 0.0, s.start_time.decimal_year())
-                    .map(|f| f.horizontal_nt)
-                    .map_err(|e| {
-                        format!(
-                            "cast {id} ({:.3}, {:.3}) at {}: {e}",
-                            s.lat_deg, s.lon_deg, s.start_time
-                        )
-                    })
-            })
-            .collect()
-    };
-    // A model's own sigma that leaves A or B less certain than the target.
-    let flat =
-        |sigma: Option<(f64, f64)>| sigma.is_none_or(|s| s.0.max(s.1) > h.search.max_sigma_deg);
+    let fit = ladcp_gridopt::fit(&problems, h.model.model(), h.apply, &h.search)?;
     let mut applied: Vec<Option<Applied>> = vec![None; outcomes.len()];
-    let mut field = Vec::new();
-    match h.model {
-        HeadingModel::Sinusoid => {
-            for (res, &k) in results.iter().zip(&cast_index) {
-                if res.smoothed.is_some() {
-                    applied[k] = Some(Applied {
-                        a_deg: res.a_deg,
-                        b_deg: res.b_deg,
-                        planar: None,
-                        sigma_deg: res.sigma_deg,
-                        flags: res.flags.clone(),
-                    });
-                }
-            }
-        }
-        HeadingModel::Exact => {
-            let wins = windows(&problems, h.search.window);
-            let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
-            let rho: Vec<f64> = results.iter().map(|r| r.within_cast_correlation).collect();
-            // Without the earth's field at a cast, its window holds one r.
-            let horizontal: Vec<f64> = horizontal_nt()
-                .into_iter()
-                .map(|h| h.unwrap_or(f64::NAN))
-                .collect();
-            let fits = fit_exact(&problems, &wins, &horizontal, &start, &rho, &h.search);
-            for ((fit, &k), res) in fits.iter().zip(&cast_index).zip(&results) {
-                if let Some(f) = fit {
-                    // The search's flags on the data; the field's shape is
-                    // judged by the model's own uncertainty.
-                    let mut flags: Vec<Flag> = res
-                        .flags
-                        .iter()
-                        .copied()
-                        .filter(|f| {
-                            !matches!(f, Flag::FlatField | Flag::ValleyField | Flag::OnGridEdge)
-                        })
-                        .collect();
-                    if flat(f.sigma_deg) {
-                        flags.push(Flag::FlatField);
-                    }
-                    applied[k] = Some(Applied {
-                        a_deg: f.a_deg,
-                        b_deg: f.b_deg,
-                        planar: Planar::new(f.r, f.alpha_deg).ok(),
-                        sigma_deg: f.sigma_deg,
-                        flags,
-                    });
-                }
-            }
-        }
-        HeadingModel::Field => {
-            let horizontal = horizontal_nt()
-                .into_iter()
-                .collect::<Result<Vec<f64>, String>>()
-                .map_err(|e| {
-                    anyhow::anyhow!(
-                        "the field model needs the earth's field (IGRF-14) at every cast: {e}"
-                    )
-                })?;
-            // Start from the median sinusoid amplitude of the searched casts
-            // and the phase of the best-determined one (the fit scans
-            // around it).
-            let searched = || results.iter().filter(|r| r.sigma_deg.is_some());
-            let mut amps: Vec<f64> = searched()
-                .map(|r| r.a_deg.hypot(r.b_deg).to_radians())
-                .collect();
-            amps.sort_by(f64::total_cmp);
-            let size = |r: &&SearchResult| r.sigma_deg.map_or(f64::INFINITY, |s| s.0.max(s.1));
-            let phase = searched()
-                .min_by(|x, y| size(x).total_cmp(&size(y)))
-                .map_or(0.0, |r| r.b_deg.atan2(r.a_deg).to_degrees());
-            let start = (
-                amps.get(amps.len() / 2).copied().unwrap_or(0.2).min(0.9),
-                phase,
-            );
-            for g in fit_field(&problems, &horizontal, start, &h.search) {
-                for fit in &g.casts {
-                    if let Some(j) = problems.iter().position(|p| p.id == fit.id) {
-                        let mut flags = Vec::new();
-                        if problems[j].compared.is_none() {
-                            flags.push(Flag::NoComparison);
-                        }
-                        if flat(fit.sigma_deg) {
-                            flags.push(Flag::FlatField);
-                        }
-                        applied[cast_index[j]] = Some(Applied {
-                            a_deg: fit.a_deg,
-                            b_deg: fit.b_deg,
-                            planar: Planar::new(fit.r, fit.alpha_deg).ok(),
-                            sigma_deg: fit.sigma_deg,
-                            flags,
-                        });
-                    }
-                }
-                field.push(g);
-            }
-        }
+    for (c, &k) in fit.casts.into_iter().zip(&cast_index) {
+        applied[k] = c;
     }
     Ok(HeadingFit {
-        search: results,
+        search: fit.search,
         cast_index,
         applied,
         windows: windows_per_cast,
         model: h.model,
-        field,
+        field: fit.groups.iter().filter_map(|g| g.field.clone()).collect(),
+        groups: fit.groups,
     })
 }
 
@@ -856,7 +704,9 @@ pub fn comparisons(
     let mut groups: Vec<String> = Vec::new();
     let mut pooled: Vec<(String, Metrics, Metrics)> = Vec::new();
     for (k, o) in before.iter().enumerate() {
-        if let (Some(Some(_)), (Some(b), Some(a))) = (fit.applied.get(k), casts[k]) {
+        if let (Some(Some(c)), (Some(b), Some(a))) = (fit.applied.get(k), casts[k])
+            && c.applied()
+        {
             let g = group_of(o);
             if !groups.contains(&g) {
                 groups.push(g.clone());
@@ -894,8 +744,14 @@ pub fn write_heading(
 ) -> Result<String> {
     std::fs::create_dir_all(out.join("fields"))?;
     let mut csv = String::from(
-        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags\n",
+        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why\n",
     );
+    let mut heading_log = String::new();
+    for g in &fit.groups {
+        for note in &g.notes {
+            let _ = writeln!(heading_log, "{note}");
+        }
+    }
     for (k, o) in before.iter().enumerate() {
         let Some(app) = &fit.applied[k] else { continue };
         let s = Sinusoid {
@@ -910,9 +766,27 @@ pub fn write_heading(
         let (sa, sb) = app
             .sigma_deg
             .map_or((None, None), |(a, b)| (Some(a), Some(b)));
+        let decision = format!(
+            "heading: {} correction A {:.2}, B {:.2} degrees {} ({})",
+            app.model,
+            app.a_deg,
+            app.b_deg,
+            if app.applied() {
+                "applied"
+            } else {
+                "recorded, not applied"
+            },
+            app.why
+        );
+        let _ = writeln!(heading_log, "cast {}: {decision}", o.config.id);
+        // The cast's log (written with the cast tables) gets the decision.
+        let log = out.join("logs").join(format!("{}.log", o.config.id));
+        if let Ok(text) = std::fs::read_to_string(&log) {
+            write_bytes_atomic(&log, format!("{text}{decision}\n").as_bytes())?;
+        }
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             o.config.id,
             num(app.a_deg),
             num(app.b_deg),
@@ -922,10 +796,12 @@ pub fn write_heading(
             opt(ma.map(|m| m.mean_diff_magnitude_m_s)),
             ma.map_or(0, |m| m.n_compared),
             csv_field(&group),
-            fit.model.name(),
+            app.model.name(),
             opt(sa),
             opt(sb),
             flags.join(";"),
+            app.applied(),
+            csv_field(&app.why.to_string()),
         );
         if let Some(r) = res {
             for (name, f) in [("raw", &r.raw), ("smoothed", &r.smoothed)] {
@@ -951,6 +827,11 @@ pub fn write_heading(
         }
     }
     write_bytes_atomic(&out.join("heading.csv"), csv.as_bytes())?;
+    std::fs::create_dir_all(out.join("logs"))?;
+    write_bytes_atomic(
+        &out.join("logs").join("heading.log"),
+        heading_log.as_bytes(),
+    )?;
     // Table 2: SADCP - LADCP pooled over the compared cells, per group and all.
     let mut table = String::from(
         "group,when,n_casts,n_cells,mean_du_m_s,mean_dv_m_s,mean_magnitude_m_s,rms_du_m_s,rms_dv_m_s\n",
@@ -991,13 +872,13 @@ pub fn write_heading(
     Ok(text)
 }
 
-/// The correction of each cast for the final reprocessing: the fitted one,
-/// or none.
+/// The correction of each cast for the final reprocessing: the fitted one
+/// where it is applied, or none.
 pub fn corrections(fit: &HeadingFit) -> impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync + '_ {
     move |k| {
-        fit.applied[k].as_ref().map_or_else(
+        fit.applied[k].as_ref().filter(|a| a.applied()).map_or_else(
             || Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
-            |a| a.correction(),
+            |a| a.heading_correction(),
         )
     }
 }

@@ -328,6 +328,12 @@ pub struct HeadingResult {
     pub dip_pole_distance_km: f64,
     /// Why the minimum is doubtful (empty when well defined).
     pub flags: Vec<String>,
+    /// Whether the correction was applied, and why (not): `applied
+    /// (supported by the data)`, `not applied (does not beat its own
+    /// noise)`, ... (`docs/heading.md`, the apply rule). When not applied,
+    /// `a_deg` and `b_deg` are the fitted correction and the profiles are
+    /// uncorrected.
+    pub decision: String,
 }
 
 /// LADCP-SADCP difference statistics over a set of casts (the seed's

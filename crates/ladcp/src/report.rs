@@ -171,7 +171,7 @@ const CAST_HEAD: [&str; 9] = [
     "notes",
 ];
 
-const HEADING_HEAD: [&str; 16] = [
+const HEADING_HEAD: [&str; 17] = [
     "cast",
     "group",
     "A (°)",
@@ -188,6 +188,7 @@ const HEADING_HEAD: [&str; 16] = [
     "n after",
     "dip-pole distance (km)",
     "flags",
+    "correction",
 ];
 
 fn heading_row(h: &HeadingResult) -> Vec<String> {
@@ -211,6 +212,7 @@ fn heading_row(h: &HeadingResult) -> Vec<String> {
             "<span class=\"flag\">{}</span>",
             escape(&h.flags.join("; "))
         ),
+        escape(&h.decision),
     ]
 }
 

@@ -17,8 +17,8 @@ mod real;
 
 use ladcp_compass::Planar;
 use ladcp_gridopt::{
-    CastProblem, Comparison, Flag, HarmonicResponse, Objective, SearchConfig, fit_exact, fit_field,
-    heading_coverage, search, windows,
+    Apply, CastProblem, Comparison, Flag, HarmonicResponse, Model, Objective, SearchConfig, Why,
+    fit_exact, fit_field, heading_coverage, search, windows,
 };
 
 const N_CELLS: usize = 40;
@@ -133,6 +133,7 @@ fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
         declination_deg: t.declination_deg,
         flow_m_s: (flow2 / n as f64).sqrt(),
         heading_coverage: heading_coverage(&t.headings),
+        horizontal_nt: None,
         compared: Some((resp, Box::new(Sadcp { u, v }))),
     }
 }
@@ -520,4 +521,116 @@ fn field_uncertainty_covers_its_error() {
     let rms = (z2.iter().sum::<f64>() / z2.len() as f64).sqrt();
     eprintln!("field: RMS error / sigma = {rms:.3}");
     assert!((0.5..2.0).contains(&rms), "RMS error / sigma = {rms}");
+}
+
+/// Ten casts of one group, the package wandering, each SADCP off by one
+/// random 1 cm/s vector; the compass error of cast `k` from `field(k)`
+/// (strength nT, angle), with the earth's horizontal field 20000 nT
+/// everywhere.
+fn field_cruise(field: impl Fn(usize) -> (f64, f64), seed: u64) -> Vec<CastProblem> {
+    let h_nt = 20000.0;
+    let toys: Vec<Toy> = (0..10)
+        .map(|k| {
+            let (s, alpha) = field(k);
+            let p = Planar::new(s / h_nt, alpha).unwrap();
+            Toy {
+                id: Box::leak(format!("{k:03}").into_boxed_str()),
+                group: "g",
+                delta_true: Box::new(move |hm| p.correction_deg(hm)),
+                declination_deg: 0.0,
+                headings: wandering(N_CELLS * PER_CELL, 53.0 * k as f64),
+                speed: 0.4,
+                ocean: (0.2, -0.1),
+            }
+        })
+        .collect();
+    let mut state = seed;
+    let mut casts = offset_by_one_vector(&toys, &mut state, |k| seed * 100 + k as u64);
+    for c in &mut casts {
+        c.horizontal_nt = Some(h_nt);
+    }
+    casts
+}
+
+#[test]
+fn auto_keeps_one_field_where_it_holds_and_rejects_it_where_it_changes() {
+    let cfg = SearchConfig::default();
+    // One field of 8000 nT at 70 degrees (r = 0.4) for every cast: the
+    // casts are consistent with it, and the truth is within reach of the
+    // field model, so `auto` must not reject it.
+    let constant = field_cruise(|_| (8000.0, 70.0), 3);
+    let fit = ladcp_gridopt::fit(&constant, Model::Auto, Apply::Supported, &cfg).unwrap();
+    assert_eq!(fit.groups.len(), 1);
+    let g = &fit.groups[0];
+    assert_eq!(g.one_field, Some(true), "{:?}", g.notes);
+    assert_eq!(g.held_out_m_s.len(), 3, "{:?}", g.held_out_m_s);
+    // A battery swap after cast 5: 8000 nT at 70 degrees, then 12000 nT at
+    // 200 degrees. One field fits neither half (its (A, B) is 10 degrees
+    // and more off on every cast): the held-out test must reject it, and
+    // `auto` must choose a per-window model.
+    let swapped = field_cruise(
+        |k| {
+            if k < 5 {
+                (8000.0, 70.0)
+            } else {
+                (12000.0, 200.0)
+            }
+        },
+        3,
+    );
+    let fit = ladcp_gridopt::fit(&swapped, Model::Auto, Apply::Supported, &cfg).unwrap();
+    let g = &fit.groups[0];
+    assert_eq!(g.one_field, Some(false), "{:?}", g.notes);
+    assert_ne!(g.model, Model::Field);
+    assert!(
+        g.notes
+            .iter()
+            .any(|n| n.contains("inconsistent with one field"))
+    );
+    // Asked for by name, the field model is flagged and not applied.
+    let fit = ladcp_gridopt::fit(&swapped, Model::Field, Apply::Supported, &cfg).unwrap();
+    for c in fit.casts.iter().flatten() {
+        assert!(c.flags.contains(&Flag::InconsistentField), "{}", c.id);
+        assert_eq!(c.why, Why::InconsistentField, "{}", c.id);
+        assert!(!c.applied());
+    }
+}
+
+#[test]
+fn the_apply_rule_records_what_the_data_do_not_support() {
+    let cfg = SearchConfig::default();
+    // No compass error at all: whatever the fit finds is noise, and it
+    // must not beat its own noise (the criterion's improvement from fitting
+    // two parameters to noise is of order f0 / n_eff, the threshold
+    // f0 / sqrt(n_eff)).
+    let clean = field_cruise(|_| (0.0, 0.0), 5);
+    let fit = ladcp_gridopt::fit(&clean, Model::Sinusoid, Apply::Supported, &cfg).unwrap();
+    for c in fit.casts.iter().flatten() {
+        assert_eq!(c.why, Why::NoContrast, "{}: {:?}", c.id, c.flags);
+    }
+    // A real error of r = 0.4 is supported on every cast ...
+    let real = field_cruise(|_| (8000.0, 70.0), 5);
+    let fit = ladcp_gridopt::fit(&real, Model::Sinusoid, Apply::Supported, &cfg).unwrap();
+    assert!(fit.casts.iter().flatten().all(|c| c.applied()));
+    // ... but not from three casts, fewer than the running-mean window of 5,
+    let few: Vec<CastProblem> = field_cruise(|_| (8000.0, 70.0), 5)
+        .into_iter()
+        .take(3)
+        .collect();
+    let fit = ladcp_gridopt::fit(&few, Model::Sinusoid, Apply::Supported, &cfg).unwrap();
+    for c in fit.casts.iter().flatten() {
+        assert_eq!(c.why, Why::FewCasts { n: 3, window: 5 });
+    }
+    // unless asked for; and `never` applies nothing.
+    let fit = ladcp_gridopt::fit(&few, Model::Sinusoid, Apply::Always, &cfg).unwrap();
+    assert!(fit.casts.iter().flatten().all(|c| c.applied()));
+    let fit = ladcp_gridopt::fit(&real, Model::Sinusoid, Apply::Never, &cfg).unwrap();
+    assert!(fit.casts.iter().flatten().all(|c| !c.applied()));
+    // The field model needs the earth's field at every cast.
+    let mut unknown = real;
+    unknown[4].horizontal_nt = None;
+    let Err(e) = ladcp_gridopt::fit(&unknown, Model::Field, Apply::Supported, &cfg) else {
+        panic!("a field fitted without the earth's field at cast 004");
+    };
+    assert!(e.to_string().contains("cast 004"), "{e}");
 }

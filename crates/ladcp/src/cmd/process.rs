@@ -38,7 +38,7 @@ pub struct HeadingArgs {
     /// The cruise, output and cast selection.
     #[command(flatten)]
     pub cruise: CruiseArgs,
-    /// The model to fit (default: `[heading] model` of the cruise file, else sinusoid).
+    /// The model to fit (default: `[heading] model` of the cruise file, else auto).
     #[arg(long, value_enum)]
     pub model: Option<HeadingModel>,
 }
@@ -200,10 +200,11 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
     write_products(out, &run.cruise, &product)?;
     report::write_report(&out.join("report"), &product)?;
-    let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
+    let fitted = fit.applied.iter().flatten().count();
+    let applied = fit.applied.iter().flatten().filter(|a| a.applied()).count();
     let mut lines = vec![
         format!(
-            "{} casts, {fitted} with a {} heading correction; products in {}",
+            "{} casts, {fitted} with a {} heading correction fitted, {applied} applied; products in {}",
             after.len(),
             fit.model.name(),
             out.display()
@@ -211,6 +212,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
         String::new(),
         table,
     ];
+    lines.extend(fit.groups.iter().flat_map(|g| g.notes.iter().cloned()));
     for g in &fit.field {
         lines.push(format!(
             "group {}: spurious field {:.0} nT at {:.1} degrees{}",

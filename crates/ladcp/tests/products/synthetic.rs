@@ -257,6 +257,7 @@ pub fn cruise(n: usize, grid_step_deg: f64) -> CruiseProduct {
                 } else {
                     Vec::new()
                 },
+                decision: "sinusoid applied (supported by the data)".to_string(),
             }
         })
         .collect();
