@@ -94,6 +94,11 @@ impl Layout {
         self.root.join("logs").join("inputs.log")
     }
 
+    /// `logs/heading.log`: the heading fit's decisions.
+    pub fn heading_log(&self) -> PathBuf {
+        self.root.join("logs").join("heading.log")
+    }
+
     /// `profiles/<cast>.csv`.
     pub fn profile_csv(&self, cast: &str) -> Result<PathBuf, OutputError> {
         self.path(&["profiles"], cast, ".csv")

@@ -43,7 +43,7 @@ pub struct HeadingArgs {
     /// The cruise, output and cast selection.
     #[command(flatten)]
     pub cruise: CruiseArgs,
-    /// The model to fit (default: `[heading] model` of the cruise file, else sinusoid).
+    /// The model to fit (default: `[heading] model` of the cruise file, else auto).
     #[arg(long, value_enum)]
     pub model: Option<HeadingModel>,
 }
@@ -369,10 +369,11 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     )?;
     stages.done("report");
     finish(dir, "heading", &after)?;
-    let fitted = fit.applied.iter().filter(|a| a.is_some()).count();
+    let fitted = fit.applied.iter().flatten().count();
+    let applied = fit.applied.iter().flatten().filter(|a| a.applied()).count();
     let mut lines = vec![
         format!(
-            "{} casts, {fitted} with a {} heading correction; products in {}",
+            "{} casts, {fitted} with a {} heading correction fitted, {applied} applied; products in {}",
             after.len(),
             fit.model.name(),
             args.cruise.out.display()
@@ -380,6 +381,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
         String::new(),
         table,
     ];
+    lines.extend(fit.groups.iter().flat_map(|g| g.notes.iter().cloned()));
     for g in &fit.field {
         lines.push(format!(
             "group {}: spurious field {:.0} nT at {:.1} degrees{}",
