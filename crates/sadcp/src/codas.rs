@@ -145,7 +145,10 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
                 data.diagnostics.n_flagged_cells += 1;
             } else if missing("depth", z) || missing("u", u[at]) || missing("v", v[at]) {
                 data.diagnostics.n_fill_cells += 1;
-            } else {
+            } else if data
+                .diagnostics
+                .cell_plausible(k, j, [u[at], v[at]], ["u", "v"])
+            {
                 cells.push(SadcpCell {
                     depth_m: z,
                     u_m_s: u[at],
@@ -155,13 +158,19 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
         }
         finish_cells(&mut cells)
             .map_err(|z| bad("depth", format!("profile {k} has depth {z} m twice")))?;
-        let profile = SadcpProfile {
+        let mut profile = SadcpProfile {
             time: end - 0.5 * duration_s,
             lat_deg: position(lat[k], "lat"),
             lon_deg: position(lon[k], "lon"),
             duration_s,
             cells,
         };
+        if !data
+            .diagnostics
+            .profile_plausible(k, &mut profile, ["time", "lat", "lon"])
+        {
+            continue;
+        }
         if let Some(prev) = data.profiles.last()
             && profile.time <= prev.time
         {

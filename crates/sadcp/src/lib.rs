@@ -30,6 +30,14 @@
 //!   Every error names the file and the variable (NetCDF, MATLAB) or the
 //!   line and column (CSV). A damaged CSV row is skipped and named in
 //!   [`ReadDiagnostics::damaged_rows`]; the CSV reader streams.
+//! - Plausibility: a cell whose |u| or |v| exceeds [`MAX_SPEED_M_S`] is
+//!   dropped (the rest of its profile kept), a latitude outside -90..90 or
+//!   longitude outside -180..360 degrees is set missing, and a profile whose
+//!   time is outside [`TIME_RANGE`] (1980 to 2100) is dropped; NetCDF and
+//!   MATLAB name each in [`ReadDiagnostics::implausible`] (profile and cell
+//!   index, variable), the CSV reader skips the row and names it in
+//!   [`ReadDiagnostics::damaged_rows`]. A UTF-8 byte-order mark before the
+//!   CSV header is accepted.
 //! - Writing, for synthetic cruises: [`write_codas_nc`] in exactly the form
 //!   [`read_codas_nc`] reads, and [`write_csv`].
 //! - A cast: [`select_cast`] averages the profiles of the first and the last
@@ -186,6 +194,124 @@ pub struct ReadDiagnostics {
     pub n_no_position_profiles: usize,
     /// Damaged rows skipped, with their lines (CSV only).
     pub damaged_rows: Vec<CsvRowDiagnostic>,
+    /// Values outside their plausible range, with their profile and cell
+    /// indexes and variable (NetCDF and MATLAB; the CSV reader names such
+    /// rows in `damaged_rows`), in file order: a cell's velocity drops the
+    /// cell, a position is set missing, a time drops the profile.
+    pub implausible: Vec<Implausible>,
+}
+
+/// The largest plausible |u| or |v| of an SADCP cell, m/s: faster than the
+/// strongest ocean currents (the Gulf Stream and Agulhas reach about 2.5).
+pub const MAX_SPEED_M_S: f64 = 5.0;
+
+/// The times an SADCP profile can carry (UTC, half-open): 1980-01-01 to
+/// 2100-01-01, as the CTD and navigation readers of `ladcp-shear`.
+pub const TIME_RANGE: (UtcTime, UtcTime) = (UtcTime(315_532_800.0), UtcTime(4_102_444_800.0));
+
+/// A value of a NetCDF or MATLAB SADCP file outside its plausible range,
+/// left out by the reader.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Implausible {
+    /// 0-based index of the profile along the file's time dimension.
+    pub profile: usize,
+    /// 0-based index of the depth cell, for a cell's value.
+    pub cell: Option<usize>,
+    /// The file's variable (`u`, `adp.lat`, ...).
+    pub variable: &'static str,
+    /// The value found (for a time, seconds since 1970 UTC).
+    pub value: f64,
+    /// The range allowed, inclusive.
+    pub range: (f64, f64),
+}
+
+impl std::fmt::Display for Implausible {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "profile {}", self.profile)?;
+        if let Some(j) = self.cell {
+            write!(f, ", cell {j}")?;
+        }
+        write!(f, ": variable `{}`: ", self.variable)?;
+        let is_time = self.range == (TIME_RANGE.0.0, TIME_RANGE.1.0);
+        let dropped = match self.cell {
+            Some(_) => "cell dropped",
+            None if is_time => "profile dropped",
+            None => "position set missing",
+        };
+        if is_time {
+            let (a, b) = TIME_RANGE;
+            write!(f, "time {} outside {a} to {b}", UtcTime(self.value))?;
+        } else {
+            let (a, b) = self.range;
+            write!(f, "{} outside the plausible range {a} to {b}", self.value)?;
+        }
+        write!(f, " ({dropped})")
+    }
+}
+
+impl ReadDiagnostics {
+    /// Whether a cell's `u` and `v` (variables `names`) are within
+    /// [`MAX_SPEED_M_S`]; each one beyond is recorded.
+    fn cell_plausible(
+        &mut self,
+        k: usize,
+        j: usize,
+        uv: [f64; 2],
+        names: [&'static str; 2],
+    ) -> bool {
+        let mut ok = true;
+        for (value, variable) in uv.into_iter().zip(names) {
+            if value.abs() > MAX_SPEED_M_S {
+                ok = false;
+                self.implausible.push(Implausible {
+                    profile: k,
+                    cell: Some(j),
+                    variable,
+                    value,
+                    range: (-MAX_SPEED_M_S, MAX_SPEED_M_S),
+                });
+            }
+        }
+        ok
+    }
+
+    /// Whether profile `k`'s time (variable `names[0]`) is in
+    /// [`TIME_RANGE`] (recorded if not); a latitude (`names[1]`) outside
+    /// -90..90 or longitude (`names[2]`) outside -180..360 degrees is
+    /// recorded and set missing.
+    fn profile_plausible(
+        &mut self,
+        k: usize,
+        p: &mut SadcpProfile,
+        names: [&'static str; 3],
+    ) -> bool {
+        if !(p.time.0 >= TIME_RANGE.0.0 && p.time.0 < TIME_RANGE.1.0) {
+            self.implausible.push(Implausible {
+                profile: k,
+                cell: None,
+                variable: names[0],
+                value: p.time.0,
+                range: (TIME_RANGE.0.0, TIME_RANGE.1.0),
+            });
+            return false;
+        }
+        for (x, variable, range) in [
+            (&mut p.lat_deg, names[1], (-90.0, 90.0)),
+            (&mut p.lon_deg, names[2], (-180.0, 360.0)),
+        ] {
+            if x.is_finite() && !(range.0..=range.1).contains(x) {
+                self.implausible.push(Implausible {
+                    profile: k,
+                    cell: None,
+                    variable,
+                    value: *x,
+                    range,
+                });
+                *x = f64::NAN;
+            }
+        }
+        true
+    }
 }
 
 /// SADCP profiles of a cruise, in increasing time, and what reading left out.

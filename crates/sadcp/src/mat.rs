@@ -191,25 +191,34 @@ fn adp_profiles(adp: &Value, name: &str) -> Result<SadcpData, ReadError> {
             let at = k * n_cell + j;
             let z = depth[if depth.len() == n_cell { j } else { at }];
             let (uu, vv) = (u[at] * scale, v[at] * scale);
-            if z.is_finite() && uu.is_finite() && vv.is_finite() {
+            if !(z.is_finite() && uu.is_finite() && vv.is_finite()) {
+                data.diagnostics.n_fill_cells += 1;
+            } else if data
+                .diagnostics
+                .cell_plausible(k, j, [uu, vv], ["adp.u", "adp.v"])
+            {
                 cells.push(SadcpCell {
                     depth_m: z,
                     u_m_s: uu,
                     v_m_s: vv,
                 });
-            } else {
-                data.diagnostics.n_fill_cells += 1;
             }
         }
         finish_cells(&mut cells)
             .map_err(|z| bad("adp.depth", format!("profile {k} has depth {z} m twice")))?;
-        let profile = SadcpProfile {
+        let mut profile = SadcpProfile {
             time: UtcTime::from_days_since_year_start(year, tday[k]) - 0.5 * duration_s,
             lat_deg: if lat[k].is_finite() { lat[k] } else { f64::NAN },
             lon_deg: if lon[k].is_finite() { lon[k] } else { f64::NAN },
             duration_s,
             cells,
         };
+        if !data
+            .diagnostics
+            .profile_plausible(k, &mut profile, ["adp.tday", "adp.lat", "adp.lon"])
+        {
+            continue;
+        }
         if let Some(prev) = data.profiles.last()
             && profile.time <= prev.time
         {

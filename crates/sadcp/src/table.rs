@@ -4,7 +4,8 @@ use std::fmt;
 use std::io::{BufRead, BufReader, Read, Write};
 
 use crate::{
-    DEFAULT_DURATION_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime, finish_diagnostics,
+    DEFAULT_DURATION_S, MAX_SPEED_M_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime,
+    finish_diagnostics,
 };
 
 /// The columns of the long form, in the order [`write_csv`] writes them.
@@ -61,6 +62,20 @@ pub enum CsvRowDefect {
         /// The depth, m.
         depth_m: f64,
     },
+    /// A velocity beyond [`MAX_SPEED_M_S`](crate::MAX_SPEED_M_S).
+    OutOfRange {
+        /// Column name (`u_m_s` or `v_m_s`).
+        column: &'static str,
+        /// The value found.
+        value: f64,
+        /// The range allowed, inclusive.
+        range: (f64, f64),
+    },
+    /// The row's time is outside [`TIME_RANGE`](crate::TIME_RANGE) (1980 to 2100).
+    TimeOutOfRange {
+        /// The time found.
+        time: UtcTime,
+    },
     /// A single row whose time neither belongs to the profile around it
     /// nor lies between the profiles before and after it.
     OutOfOrder {
@@ -77,7 +92,20 @@ impl fmt::Display for CsvRowDiagnostic {
                 write!(f, "{found} fields, expected {expected}")?
             }
             CsvRowDefect::BadValue { column, text } => {
-                write!(f, "column `{column}`: bad value '{text}'")?
+                write!(f, "column `{column}`: bad value '{}'", Excerpt(text))?
+            }
+            CsvRowDefect::OutOfRange {
+                column,
+                value,
+                range,
+            } => write!(
+                f,
+                "column `{column}`: {value} outside the plausible range {} to {}",
+                range.0, range.1
+            )?,
+            CsvRowDefect::TimeOutOfRange { time } => {
+                let (a, b) = crate::TIME_RANGE;
+                write!(f, "time {time} outside {a} to {b}")?
             }
             CsvRowDefect::DiffersInProfile {
                 column,
@@ -96,6 +124,31 @@ impl fmt::Display for CsvRowDiagnostic {
             )?,
         }
         f.write_str(" (row skipped)")
+    }
+}
+
+/// The longest excerpt of file content a diagnostic quotes, characters.
+const EXCERPT_CHARS: usize = 48;
+
+/// File content quoted in a message: control characters escaped (`\u{1b}`,
+/// `\n`; bytes that are not UTF-8 are already U+FFFD from the lossy
+/// decoding) and at most [`EXCERPT_CHARS`] characters (then `...`), so
+/// that no diagnostic prints raw binary or terminal control bytes.
+struct Excerpt<'a>(&'a str);
+
+impl fmt::Display for Excerpt<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, c) in self.0.chars().enumerate() {
+            if i == EXCERPT_CHARS {
+                return f.write_str("...");
+            }
+            if c.is_control() {
+                write!(f, "{}", c.escape_default())?;
+            } else {
+                write!(f, "{c}")?;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -149,6 +202,10 @@ fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect>
     let [time_i, lat_i, lon_i, depth_i, u_i, v_i] = cols.index;
     let time_text = fields.get(time_i).copied().unwrap_or("");
     let time = UtcTime::parse_iso8601(time_text).map_err(|_| bad("time", time_text))?;
+    let (t0, t1) = crate::TIME_RANGE;
+    if !(time.0 >= t0.0 && time.0 < t1.0) {
+        return Err(CsvRowDefect::TimeOutOfRange { time });
+    }
     let lat_deg = number(lat_i, "lat")?.unwrap_or(f64::NAN);
     if lat_deg.abs() > 90.0 {
         return Err(bad("lat", fields.get(lat_i).copied().unwrap_or("")));
@@ -169,11 +226,23 @@ fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect>
         number(u_i, "u_m_s")?,
         number(v_i, "v_m_s")?,
     ) {
-        (Some(depth_m), Some(u_m_s), Some(v_m_s)) => Some(SadcpCell {
-            depth_m,
-            u_m_s,
-            v_m_s,
-        }),
+        (Some(depth_m), Some(u_m_s), Some(v_m_s)) => {
+            for (value, column) in [(u_m_s, "u_m_s"), (v_m_s, "v_m_s")] {
+                if value.abs() > MAX_SPEED_M_S {
+                    let range = (-MAX_SPEED_M_S, MAX_SPEED_M_S);
+                    return Err(CsvRowDefect::OutOfRange {
+                        column,
+                        value,
+                        range,
+                    });
+                }
+            }
+            Some(SadcpCell {
+                depth_m,
+                u_m_s,
+                v_m_s,
+            })
+        }
         _ => None,
     };
     Ok(Row {
@@ -301,7 +370,9 @@ impl Profiles<'_> {
 /// A damaged row is skipped and reported in
 /// [`ReadDiagnostics::damaged_rows`](crate::ReadDiagnostics) with its line
 /// (and column): another field count than the header's, a bad time or
-/// number, a latitude beyond 90 or longitude outside -180..360 degrees, a
+/// number, a time outside [`TIME_RANGE`](crate::TIME_RANGE), a `u` or `v`
+/// beyond [`MAX_SPEED_M_S`] (a fill cell is not checked), a latitude
+/// beyond 90 or longitude outside -180..360 degrees, a
 /// duration not positive, a position or duration other than the rest of
 /// its profile's (the value most of its rows share), a depth twice in a
 /// profile (both rows), or a single row whose time belongs neither to the

@@ -9,6 +9,14 @@
 //! (the file's `# bad_flag`, an empty field or `NaN`). Errors that make the
 //! file unusable ([`CtdError`]) name the file, the line and the column.
 //!
+//! Plausibility: a scan whose time is outside [`TIME_RANGE`] (1980 to 2100)
+//! or whose pressure is outside [`PRESSURE_RANGE_DBAR`] (-5 to 12 000 dbar)
+//! is dropped ([`CtdDefect::TimeOutOfRange`], [`CtdDefect::OutOfRange`]); a
+//! per-scan latitude outside -90..90 or longitude outside -180..360 degrees
+//! is set missing (the scan kept). A UTF-8 byte-order mark at the start is
+//! removed; file content quoted in a diagnostic has its control characters
+//! escaped and is cut after 48 characters.
+//!
 //! Reading streams: [`read_ctd_from`] takes one line at a time from its
 //! reader, so memory holds the parsed scans, not the text; the `&[u8]`
 //! functions are the same parsers over a byte slice. Lines end at `\n`
@@ -116,6 +124,22 @@ pub enum CtdDefect {
         /// This scan's time.
         time: UtcTime,
     },
+    /// A value outside its physically possible range ([`PRESSURE_RANGE_DBAR`],
+    /// latitude -90..90, longitude -180..360 degrees): for pressure the scan
+    /// is dropped, for a position the value is set missing.
+    OutOfRange {
+        /// Column name.
+        column: String,
+        /// The value found.
+        value: f64,
+        /// The range allowed, inclusive.
+        range: (f64, f64),
+    },
+    /// The scan's time lies outside [`TIME_RANGE`] (1980 to 2100 UTC).
+    TimeOutOfRange {
+        /// The time found.
+        time: UtcTime,
+    },
     /// `# nvalues` disagrees with the number of data lines found.
     ScanCount {
         /// `# nvalues` in the header.
@@ -133,8 +157,22 @@ impl fmt::Display for CtdDiagnostic {
                 write!(f, "{found} fields, expected {expected}")?
             }
             CtdDefect::BadNumber { column, text } => {
-                write!(f, "column {column}: bad value '{text}'")?
+                write!(f, "column {column}: bad value '{}'", Excerpt(text))?
             }
+            CtdDefect::OutOfRange {
+                column,
+                value,
+                range,
+            } => write!(
+                f,
+                "column {column}: {value} outside the possible range {} to {}",
+                range.0, range.1
+            )?,
+            CtdDefect::TimeOutOfRange { time } => write!(
+                f,
+                "time {time} outside {} to {}",
+                TIME_RANGE.0, TIME_RANGE.1
+            )?,
             CtdDefect::MissingValue { column } => write!(f, "column {column}: missing value")?,
             CtdDefect::TimeNotIncreasing { previous, time } => {
                 write!(f, "time {time} is not after {previous}")?
@@ -242,11 +280,56 @@ fn io_error(name: &str, source: io::Error) -> CtdError {
     }
 }
 
+/// The possible CTD pressures, dbar: a little below the surface (sensor
+/// offset, a package on deck) to below the deepest trench.
+pub const PRESSURE_RANGE_DBAR: (f64, f64) = (-5.0, 12_000.0);
+
+/// The times a field record of this project can carry (UTC, half-open):
+/// from 1980-01-01 (before GPS and the ADCPs read here) to 2100-01-01.
+/// A time outside is a damaged field, however it parsed.
+pub const TIME_RANGE: (UtcTime, UtcTime) = (UtcTime(315_532_800.0), UtcTime(4_102_444_800.0));
+
+/// Whether `t` lies in [`TIME_RANGE`].
+pub(crate) fn time_plausible(t: UtcTime) -> bool {
+    t.0 >= TIME_RANGE.0.0 && t.0 < TIME_RANGE.1.0
+}
+
+/// The longest excerpt of file content a diagnostic quotes, characters.
+const EXCERPT_CHARS: usize = 48;
+
+/// File content quoted in a message: control characters escaped (`\u{1b}`,
+/// `\n`), bytes that are not UTF-8 already replaced by the lossy decoding
+/// (U+FFFD), and at most [`EXCERPT_CHARS`] characters (then `...`), so
+/// that no diagnostic prints raw binary or terminal control bytes.
+pub(crate) struct Excerpt<'a>(pub &'a str);
+
+impl fmt::Display for Excerpt<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, c) in self.0.chars().enumerate() {
+            if i == EXCERPT_CHARS {
+                return f.write_str("...");
+            }
+            if c.is_control() {
+                write!(f, "{}", c.escape_default())?;
+            } else {
+                write!(f, "{c}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// [`Excerpt`] of bytes, decoded lossily.
+fn excerpt(bytes: &[u8]) -> String {
+    Excerpt(&String::from_utf8_lossy(bytes)).to_string()
+}
+
 /// The lines of a reader, read one at a time into one buffer, with their
 /// 1-based numbers: split at `\n`, a final `\r` removed, exactly as
 /// `bytes.split(|&b| b == b'\n')` splits the whole input (so an input
 /// ending in `\n` has a last, empty line). Lines looked at ahead of time
-/// ([`Lines::peek`]) are kept until they are read.
+/// ([`Lines::peek`]) are kept until they are read. A UTF-8 byte-order mark
+/// at the start of the input is removed.
 pub(crate) struct Lines<R> {
     reader: R,
     line: Vec<u8>,
@@ -254,6 +337,9 @@ pub(crate) struct Lines<R> {
     number: usize,
     /// Whether a line may follow (the last one read ended in `\n`).
     more: bool,
+    /// Whether no line has been read yet (a UTF-8 byte-order mark before
+    /// the first is removed).
+    first: bool,
 }
 
 impl<R: BufRead> Lines<R> {
@@ -264,6 +350,7 @@ impl<R: BufRead> Lines<R> {
             ahead: Default::default(),
             number: 0,
             more: true,
+            first: true,
         }
     }
 
@@ -281,6 +368,9 @@ impl<R: BufRead> Lines<R> {
         }
         if out.last() == Some(&b'\r') {
             out.pop();
+        }
+        if std::mem::take(&mut self.first) && out.starts_with(b"\xEF\xBB\xBF") {
+            out.drain(..3);
         }
         Ok(true)
     }
@@ -395,6 +485,8 @@ fn header_value_str(line: &[u8]) -> String {
 /// Builds a series scan by scan, enforcing increasing time.
 struct Builder {
     series: CtdSeries,
+    /// The file's names of the pressure, latitude and longitude columns.
+    names: [String; 3],
 }
 
 /// One scan's values: time, pressure, then the optional ones (NaN if missing).
@@ -405,9 +497,15 @@ struct Scan {
 }
 
 impl Builder {
-    fn new(present: [bool; 4], header_position: Option<(f64, f64)>, time_column: &str) -> Self {
+    fn new(
+        present: [bool; 4],
+        header_position: Option<(f64, f64)>,
+        time_column: &str,
+        names: [&str; 3],
+    ) -> Self {
         let col = |p: bool| p.then(Vec::new);
         Builder {
+            names: names.map(str::to_string),
             series: CtdSeries {
                 time: Vec::new(),
                 pressure_dbar: Vec::new(),
@@ -430,7 +528,36 @@ impl Builder {
         });
     }
 
-    fn push(&mut self, line: usize, scan: Scan) {
+    /// Add a scan: dropped (with its diagnostic) when its time is outside
+    /// [`TIME_RANGE`] or not after the last kept scan's, or its pressure
+    /// outside [`PRESSURE_RANGE_DBAR`]; a latitude or longitude out of
+    /// range is set missing.
+    fn push(&mut self, line: usize, mut scan: Scan) {
+        if !time_plausible(scan.time) {
+            let d = CtdDefect::TimeOutOfRange { time: scan.time };
+            return self.note(line, true, d);
+        }
+        let (lo, hi) = PRESSURE_RANGE_DBAR;
+        if !(lo..=hi).contains(&scan.pressure_dbar) {
+            let d = CtdDefect::OutOfRange {
+                column: self.names[0].clone(),
+                value: scan.pressure_dbar,
+                range: PRESSURE_RANGE_DBAR,
+            };
+            return self.note(line, true, d);
+        }
+        for (k, range) in [(2, (-90.0, 90.0)), (3, (-180.0, 360.0))] {
+            let v = scan.optional[k];
+            if !v.is_nan() && !(range.0..=range.1).contains(&v) {
+                let d = CtdDefect::OutOfRange {
+                    column: self.names[k - 1].clone(),
+                    value: v,
+                    range,
+                };
+                self.note(line, false, d);
+                scan.optional[k] = f64::NAN;
+            }
+        }
         let s = &mut self.series;
         if let Some(&previous) = s.time.last()
             && scan.time.0 <= previous.0
@@ -523,7 +650,7 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
             let (Some(eq), Some(idx)) = (eq, idx) else {
                 return Err(bad_header(
                     no,
-                    format!("malformed column name '{}'", lossy(line)),
+                    format!("malformed column name '{}'", excerpt(line)),
                 ));
             };
             let def = &rest[eq + 1..];
@@ -611,8 +738,9 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
                         name: name.to_string(),
                         column: time_name.clone(),
                     })?;
-            parse_sbe_time(text)
-                .ok_or_else(|| bad_header(*no, format!("bad start time '{}'", text.trim())))?
+            parse_sbe_time(text).ok_or_else(|| {
+                bad_header(*no, format!("bad start time '{}'", Excerpt(text.trim())))
+            })?
         }
         _ => UtcTime(0.0),
     };
@@ -628,17 +756,27 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
         (Some((lno, lat)), Some((ono, lon))) => {
             let lat = parse_sbe_position(&lat)
                 .filter(|v| v.abs() <= 90.0)
-                .ok_or_else(|| bad_header(lno, format!("bad NMEA latitude '{}'", lat.trim())))?;
+                .ok_or_else(|| {
+                    bad_header(lno, format!("bad NMEA latitude '{}'", Excerpt(lat.trim())))
+                })?;
             let lon = parse_sbe_position(&lon)
                 .filter(|v| v.abs() <= 180.0)
-                .ok_or_else(|| bad_header(ono, format!("bad NMEA longitude '{}'", lon.trim())))?;
+                .ok_or_else(|| {
+                    bad_header(ono, format!("bad NMEA longitude '{}'", Excerpt(lon.trim())))
+                })?;
             Some((lat, lon))
         }
         _ => None,
     };
     let is_bad = |v: f64| bad_flag.is_some_and(|b| (v - b).abs() <= 1e-6 * b.abs()) || v.is_nan();
 
-    let mut b = Builder::new(optional.map(|o| o.is_some()), header_position, &time_name);
+    let names3 = [names[pressure_idx].as_str(), "latitude", "longitude"];
+    let mut b = Builder::new(
+        optional.map(|o| o.is_some()),
+        header_position,
+        &time_name,
+        names3,
+    );
     let mut data_lines = 0;
     'scan: while let Some((no, line)) = lines.next_line().map_err(io)? {
         let fields: Vec<&[u8]> = line
@@ -822,7 +960,12 @@ fn ctd_csv<R: BufRead>(lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
         .column("pressure_dbar")
         .ok_or_else(|| missing("pressure_dbar"))?;
     let optional = ["temperature_degC", "salinity_psu", "lat", "lon"].map(|c| table.column(c));
-    let mut b = Builder::new(optional.map(|o| o.is_some()), None, "time");
+    let mut b = Builder::new(
+        optional.map(|o| o.is_some()),
+        None,
+        "time",
+        ["pressure_dbar", "lat", "lon"],
+    );
     let mut fields = Vec::new();
     'row: while let Some(no) = table.next_row(&mut fields).map_err(|e| io_error(name, e))? {
         if fields.len() == 1 && fields[0].is_empty() {

@@ -7,8 +7,9 @@
 //! [`NavSeries::merged_duplicates`] (an RMC and a GGA of the same second are
 //! the usual case), one elsewhere is dropped with
 //! [`NavDefect::ConflictingDuplicate`]. Every record that is not used gets a
-//! [`NavDiagnostic`] with its 1-based line; NMEA sentences other than GGA and
-//! RMC are ignored.
+//! [`NavDiagnostic`] with its 1-based line (and so does a kept fix after a
+//! jump in the track, [`NavDefect::Jump`]); NMEA sentences other than GGA
+//! and RMC are ignored.
 //!
 //! Reading streams ([`read_nav_from`], one line at a time: memory holds
 //! the parsed fixes and diagnostics, not the text), and
@@ -25,6 +26,29 @@
 //! midnight rollover), more than 12 h after it on the previous day. A GGA
 //! before any RMC is dropped ([`NavDefect::GgaBeforeRmc`]).
 //!
+//! # Plausibility
+//!
+//! A fix is dropped with a diagnostic when its latitude is outside -90..90
+//! or its longitude outside -180..360 degrees (longitudes are then wrapped
+//! to [-180, 180)), its time outside 1980..2100 ([`crate::ctd::TIME_RANGE`],
+//! [`NavDefect::TimeOutOfRange`]) or more than [`MAX_DAYS_FROM_MEDIAN`] days
+//! from the median time of the file's fixes ([`NavDefect::FarFromMedian`]).
+//!
+//! **Speed between fixes.** After sorting and merging, consecutive fixes
+//! `a` (the last kept) and `b` agree when their distance is at most
+//! [`MAX_SHIP_SPEED_M_S`] times their time apart plus
+//! [`FIX_NOISE_ALLOWANCE_M`]. When `b` disagrees with `a`:
+//! - if `a` is the first kept fix and disagrees with the fix `c` after `b`
+//!   too, while `b` and `c` agree, `a` is the outlier and dropped
+//!   ([`NavDefect::TooFast`]);
+//! - else, if one of the next 3 fixes (`SPEED_LOOKAHEAD`) agrees with `a`,
+//!   the track comes back: `b` is an outlier and dropped, so a single
+//!   outlier between two consistent fixes is the only fix lost;
+//! - else, if `b` agrees with none of the next fixes, `b` is dropped;
+//! - else the track jumps between two parts that each agree with
+//!   themselves: which is wrong cannot be told, `b` is kept and the jump
+//!   reported ([`NavDefect::Jump`], the one diagnostic of a kept fix).
+//!
 //! # Geometry
 //!
 //! Displacements use a local tangent plane with the WGS84 radii of
@@ -39,11 +63,29 @@ use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
 
-use crate::ctd::{CsvHeaderError, CsvTable, CtdSeries, Lines, csv_number};
+use crate::ctd::{CsvHeaderError, CsvTable, CtdSeries, Excerpt, Lines, csv_number, time_plausible};
 
 /// The default largest gap between fixes across which [`NavSeries::interpolate`]
 /// interpolates, seconds: two 5-minute fixes apart.
 pub const DEFAULT_MAX_GAP_S: f64 = 600.0;
+
+/// The largest plausible ship speed between two fixes, m/s (about 19.4
+/// knots; research vessels steam at 10-14 knots).
+pub const MAX_SHIP_SPEED_M_S: f64 = 10.0;
+
+/// The distance allowed on top of [`MAX_SHIP_SPEED_M_S`] times the time
+/// between two fixes, m: the noise of two GPS fixes (a few metres each;
+/// 1 Hz fixes of a ship at rest would otherwise imply several m/s).
+pub const FIX_NOISE_ALLOWANCE_M: f64 = 30.0;
+
+/// The largest distance of a fix's time from the median time of the
+/// file's fixes, days: a navigation file of one cruise spans weeks; a
+/// two-digit NMEA year or a damaged date lands years away.
+pub const MAX_DAYS_FROM_MEDIAN: f64 = 366.0;
+
+/// Fixes compared ahead when a fix implies a too high speed: up to this
+/// many consecutive outliers are recognised as an excursion from the track.
+const SPEED_LOOKAHEAD: usize = 3;
 
 /// WGS84 semi-major axis, m.
 const WGS84_A_M: f64 = 6_378_137.0;
@@ -120,6 +162,38 @@ pub enum NavDefect {
     },
     /// A non-blank line that is not an NMEA sentence.
     NotNmea,
+    /// The fix's time lies outside [`crate::ctd::TIME_RANGE`] (1980 to 2100).
+    TimeOutOfRange {
+        /// The time found.
+        time: UtcTime,
+    },
+    /// The fix's time lies more than [`MAX_DAYS_FROM_MEDIAN`] days from
+    /// the median time of the file's fixes (a damaged date).
+    FarFromMedian {
+        /// The time found.
+        time: UtcTime,
+        /// The median time of the fixes.
+        median: UtcTime,
+    },
+    /// The fix implies a speed above [`MAX_SHIP_SPEED_M_S`] (plus the fix
+    /// noise allowance) from the kept fix before it, and is the outlier
+    /// (see [`NavSeries`]): dropped.
+    TooFast {
+        /// The implied speed, m/s.
+        speed_m_s: f64,
+        /// The line of the kept fix it was compared with.
+        other_line: usize,
+    },
+    /// The one defect that does not drop its fix: it implies a speed above
+    /// [`MAX_SHIP_SPEED_M_S`] from the kept fix before it, but the fixes
+    /// after it agree with it and not with those before, so which side is
+    /// wrong cannot be told: kept, and reported.
+    Jump {
+        /// The implied speed, m/s.
+        speed_m_s: f64,
+        /// The line of the kept fix before the jump.
+        other_line: usize,
+    },
 }
 
 impl fmt::Display for NavDiagnostic {
@@ -127,11 +201,39 @@ impl fmt::Display for NavDiagnostic {
         write!(f, "line {}: ", self.line)?;
         match &self.defect {
             NavDefect::BadChecksum { computed, found } => {
-                write!(f, "checksum {found} does not match {computed:02X}")
+                write!(
+                    f,
+                    "checksum {} does not match {computed:02X}",
+                    Excerpt(found)
+                )
             }
             NavDefect::GgaBeforeRmc => f.write_str("GGA before any RMC (no date)"),
             NavDefect::NoFix => f.write_str("no fix"),
-            NavDefect::BadField { field, text } => write!(f, "{field}: bad value '{text}'"),
+            NavDefect::BadField { field, text } => {
+                write!(f, "{field}: bad value '{}'", Excerpt(text))
+            }
+            NavDefect::TimeOutOfRange { time } => {
+                let (a, b) = crate::ctd::TIME_RANGE;
+                write!(f, "time {time} outside {a} to {b}")
+            }
+            NavDefect::FarFromMedian { time, median } => write!(
+                f,
+                "time {time} more than {MAX_DAYS_FROM_MEDIAN} days from the file's median time {median}"
+            ),
+            NavDefect::TooFast {
+                speed_m_s,
+                other_line,
+            } => write!(
+                f,
+                "fix implies {speed_m_s:.1} m/s from the fix of line {other_line} (more than {MAX_SHIP_SPEED_M_S} m/s): dropped"
+            ),
+            NavDefect::Jump {
+                speed_m_s,
+                other_line,
+            } => write!(
+                f,
+                "fix implies {speed_m_s:.1} m/s from the fix of line {other_line} (more than {MAX_SHIP_SPEED_M_S} m/s), and the fixes on both sides agree among themselves: kept, a jump in the track"
+            ),
             NavDefect::FieldCount { found, expected } => {
                 write!(f, "{found} fields, expected {expected}")
             }
@@ -264,7 +366,9 @@ impl Collector {
     }
 
     fn fix(&mut self, line: usize, time: UtcTime, lat: f64, lon: f64) {
-        if !(-90.0..=90.0).contains(&lat) {
+        if !time_plausible(time) {
+            self.note(line, NavDefect::TimeOutOfRange { time });
+        } else if !(-90.0..=90.0).contains(&lat) {
             let text = lat.to_string();
             self.note(line, NavDefect::BadField { field: "lat", text });
         } else if !lon.is_finite() || lon.abs() > 360.0 {
@@ -282,6 +386,19 @@ impl Collector {
 
     fn finish(mut self, name: &str) -> Result<NavSeries, NavError> {
         self.fixes.sort_by(|a, b| a.0.0.total_cmp(&b.0.0));
+        if let Some(&(median, ..)) = self.fixes.get(self.fixes.len() / 2) {
+            let span_s = MAX_DAYS_FROM_MEDIAN * ladcp_units::SECONDS_PER_DAY;
+            let diagnostics = &mut self.diagnostics;
+            self.fixes.retain(|&(time, _, _, line)| {
+                let near = (time - median).abs() <= span_s;
+                if !near {
+                    let defect = NavDefect::FarFromMedian { time, median };
+                    diagnostics.push(NavDiagnostic { line, defect });
+                }
+                near
+            });
+        }
+        let mut lines = Vec::with_capacity(self.fixes.len());
         let mut s = NavSeries {
             time: Vec::with_capacity(self.fixes.len()),
             lat_deg: Vec::with_capacity(self.fixes.len()),
@@ -308,7 +425,9 @@ impl Collector {
             s.time.push(t);
             s.lat_deg.push(lat);
             s.lon_deg.push(lon);
+            lines.push(line);
         }
+        s.drop_too_fast(&lines, &mut self.diagnostics);
         self.diagnostics.sort_by_key(|d| d.line);
         s.diagnostics = self.diagnostics;
         // Fixes that were all outside the spans asked for are no defect of
@@ -634,6 +753,86 @@ fn nmea<R: BufRead>(
 }
 
 impl NavSeries {
+    /// Distance between fixes `a` and `b` on the local tangent plane, m,
+    /// and whether it is within [`MAX_SHIP_SPEED_M_S`] times their time
+    /// apart plus [`FIX_NOISE_ALLOWANCE_M`].
+    fn jump_m(&self, a: usize, b: usize) -> (f64, bool) {
+        let lat_mid = 0.5 * (self.lat_deg[a] + self.lat_deg[b]);
+        let (m_r, n_r) = wgs84_radii_m(lat_mid);
+        let dx = dlon_deg(self.lon_deg[a], self.lon_deg[b]).to_radians()
+            * n_r
+            * lat_mid.to_radians().cos();
+        let dy = (self.lat_deg[b] - self.lat_deg[a]).to_radians() * m_r;
+        let d = dx.hypot(dy);
+        let dt = (self.time[b] - self.time[a]).abs();
+        (d, d <= MAX_SHIP_SPEED_M_S * dt + FIX_NOISE_ALLOWANCE_M)
+    }
+
+    /// Drop the fixes that imply a ship speed above [`MAX_SHIP_SPEED_M_S`]
+    /// (see the module documentation, "Speed between fixes"); `lines` are
+    /// the fixes' lines, for the diagnostics.
+    fn drop_too_fast(&mut self, lines: &[usize], diagnostics: &mut Vec<NavDiagnostic>) {
+        let n = self.time.len();
+        let mut keep = vec![true; n];
+        let (mut last, mut n_kept) = (None::<usize>, 0usize);
+        let speed = |s: &Self, a: usize, b: usize| s.jump_m(a, b).0 / (s.time[b] - s.time[a]).abs();
+        for i in 0..n {
+            let Some(a) = last else {
+                (last, n_kept) = (Some(i), 1);
+                continue;
+            };
+            if self.jump_m(a, i).1 {
+                (last, n_kept) = (Some(i), n_kept + 1);
+                continue;
+            }
+            let ahead = i + 1..(i + 1 + SPEED_LOOKAHEAD).min(n);
+            let note = |d: &mut Vec<NavDiagnostic>, at: usize, other: usize, jump: bool| {
+                let (speed_m_s, other_line) = (speed(self, other, at), lines[other]);
+                let defect = if jump {
+                    NavDefect::Jump {
+                        speed_m_s,
+                        other_line,
+                    }
+                } else {
+                    NavDefect::TooFast {
+                        speed_m_s,
+                        other_line,
+                    }
+                };
+                d.push(NavDiagnostic {
+                    line: lines[at],
+                    defect,
+                });
+            };
+            if n_kept == 1 && i + 1 < n && self.jump_m(i, i + 1).1 && !self.jump_m(a, i + 1).1 {
+                // The first fix disagrees with the two after it, which agree.
+                note(diagnostics, a, i, false);
+                keep[a] = false;
+                last = Some(i);
+            } else if ahead.clone().any(|j| self.jump_m(a, j).1) {
+                // The track comes back to `a`: `i` is (part of) an excursion.
+                note(diagnostics, i, a, false);
+                keep[i] = false;
+            } else if !ahead.clone().any(|j| self.jump_m(i, j).1) {
+                // `i` agrees with nothing around it.
+                note(diagnostics, i, a, false);
+                keep[i] = false;
+            } else {
+                note(diagnostics, i, a, true);
+                (last, n_kept) = (Some(i), n_kept + 1);
+            }
+        }
+        if keep.iter().all(|&k| k) {
+            return;
+        }
+        let mut k = keep.iter();
+        self.time.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        self.lat_deg.retain(|_| *k.next().unwrap_or(&true));
+        let mut k = keep.iter();
+        self.lon_deg.retain(|_| *k.next().unwrap_or(&true));
+    }
+
     /// The CTD's per-scan positions as navigation (on the CTD's clock);
     /// scans without a position are dropped with a diagnostic naming the
     /// 1-based scan number.
@@ -893,11 +1092,11 @@ $GPGGA,1235
             2015-01-13T06:05:00Z,,26.9,a\n\
             2015-01-13T06:10:00Z,-79.5\n\
             2015-01-13T06:15:00Z,-79.5,96.0,a\n\
-            2015-01-13T06:03:00Z,-79.5,26.95,a\n\
-            2015-01-13T06:03:00Z,-79.6,26.95,a\n";
+            2015-01-13T06:03:00Z,-79.5,26.901,a\n\
+            2015-01-13T06:03:00Z,-79.6,26.901,a\n";
         let nav = read_nav(text.as_bytes(), "n.csv").unwrap();
         assert_eq!(nav.time.len(), 2);
-        assert_eq!(nav.lat_deg, [26.9, 26.95]); // sorted by time
+        assert_eq!(nav.lat_deg, [26.9, 26.901]); // sorted by time
         let lines: Vec<usize> = nav.diagnostics.iter().map(|d| d.line).collect();
         assert_eq!(lines, [4, 5, 6, 8]);
         assert!(matches!(

@@ -4,6 +4,7 @@
 mod compare;
 mod formats;
 mod fuzz;
+mod plausible;
 mod real;
 mod select;
 mod sim;

@@ -4,6 +4,7 @@ mod faults;
 mod fuzz;
 #[path = "../inputs/mod.rs"]
 mod inputs;
+mod plausible;
 mod profiles;
 mod real;
 mod response;
