@@ -250,6 +250,14 @@ impl std::fmt::Display for Implausible {
 }
 
 impl ReadDiagnostics {
+    /// Every defect named by line or index, as text: the damaged CSV rows,
+    /// then the implausible values of a NetCDF or MATLAB file (a reader
+    /// gives one kind or the other), each in file order.
+    pub fn defects(&self) -> impl Iterator<Item = String> + '_ {
+        let rows = self.damaged_rows.iter().map(ToString::to_string);
+        rows.chain(self.implausible.iter().map(ToString::to_string))
+    }
+
     /// Whether a cell's `u` and `v` (variables `names`) are within
     /// [`MAX_SPEED_M_S`]; each one beyond is recorded.
     fn cell_plausible(

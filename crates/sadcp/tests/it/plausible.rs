@@ -81,6 +81,9 @@ fn netcdf_implausible_values_are_named_and_only_they_dropped() {
         (last, None, "time")
     );
     assert!(d[2].to_string().ends_with("(profile dropped)"), "{}", d[2]);
+    let text: Vec<String> = got.diagnostics.defects().collect();
+    assert_eq!(text.len(), 3);
+    assert_eq!(text[0], d[0].to_string());
 
     let mut want = clean.clone();
     want.profiles[3].cells.remove(2);
