@@ -2,6 +2,7 @@
 
 mod cli;
 mod hostile;
+mod injection;
 #[path = "../products/mod.rs"]
 mod products;
 mod reliability;
