@@ -213,7 +213,7 @@ pub fn read_inputs(cruise: &Cruise, sadcp_required: bool) -> Result<CruiseInputs
     {
         None => None,
         Some((p, Ok(data))) => {
-            for d in &data.diagnostics.damaged_rows {
+            for d in data.diagnostics.defects() {
                 defects.push(format!("{}: {d}", p.display()));
             }
             Some(data)
@@ -639,6 +639,12 @@ pub struct HeadingFit {
 /// sigma, flags and whether it is applied.
 pub type Applied = Correction;
 
+/// The fewest good SADCP window cells (start and end together, within the
+/// compared depths) a cast's correction may rest on: one cell pair is one
+/// vector difference, and the mean magnitude of a handful says nothing
+/// about two coefficients against the SADCP's own centimetre noise.
+pub const MIN_SADCP_CELLS: usize = 6;
+
 /// Fit the heading correction on processed casts.
 pub fn fit_headings(
     cruise: &Cruise,
@@ -672,7 +678,21 @@ pub fn fit_headings(
                 )
                 .map_err(|e| e.to_string())
                 .and_then(|w| {
-                    if w.start.cells.is_empty() && w.end.cells.is_empty() {
+                    let top = h.min_depth_m.unwrap_or(f64::NEG_INFINITY);
+                    let in_range = |cells: &[ladcp_sadcp::WindowCell]| {
+                        cells
+                            .iter()
+                            .filter(|c| c.depth_m >= top && c.depth_m <= h.max_depth_m)
+                            .count()
+                    };
+                    let good = in_range(&w.start.cells) + in_range(&w.end.cells);
+                    if good > 0 && good < MIN_SADCP_CELLS {
+                        Err(format!(
+                            "the SADCP windows hold only {good} good cells above {} m \
+                             (at least {MIN_SADCP_CELLS} are needed for a correction)",
+                            h.max_depth_m
+                        ))
+                    } else if w.start.cells.is_empty() && w.end.cells.is_empty() {
                         Err(format!(
                             "the SADCP windows hold {} and {} profiles but no good cell \
                              (all flagged or fill values)",
@@ -798,10 +818,10 @@ pub fn comparisons(
         .collect();
     let mut groups: Vec<String> = Vec::new();
     let mut pooled: Vec<(String, Metrics, Metrics)> = Vec::new();
+    // Every compared cast, as its products are: a correction recorded but
+    // not applied leaves the cast's "after" equal to its "before".
     for (k, o) in before.iter().enumerate() {
-        if let (Some(Some(c)), (Some(b), Some(a))) = (fit.applied.get(k), casts[k])
-            && c.applied()
-        {
+        if let (Some(b), Some(a)) = casts[k] {
             let g = group_of(o);
             if !groups.contains(&g) {
                 groups.push(g.clone());

@@ -512,3 +512,75 @@ fn pd0_inspect_memory_does_not_grow_with_the_file() {
     eprintln!("pd0 inspect VmHWM: 20 MB {small:?} kB, 200 MB {big:?} kB");
     assert!(big[1] - small[1] < 16_384.0, "{small:?} {big:?}");
 }
+
+/// A cast whose SADCP windows hold too few good cells in the compared
+/// depths gets no correction, and the reason names the count: the
+/// example's SADCP with all but the two shallowest cells of each profile
+/// flagged leaves two cells per window: four in all.
+#[test]
+fn too_few_sadcp_cells_give_no_correction_and_say_so() {
+    let dir = scratch("fewcells");
+    let cruise_path = example_copy(&dir, &["001", "002", "003"], false);
+    let nc = std::fs::read(dir.join("sadcp/sadcp.nc")).unwrap();
+    let mut data = ladcp_sadcp::read_codas_nc(&nc, "sadcp.nc").unwrap();
+    for p in &mut data.profiles {
+        p.cells.truncate(2);
+    }
+    let few = ladcp_sadcp::write_codas_nc(&data, 2018, "EXAMPLE", "os150").unwrap();
+    std::fs::write(dir.join("sadcp/sadcp.nc"), few).unwrap();
+    let cruise = Cruise::load(&cruise_path).unwrap();
+    assert_eq!(cruise.heading.max_depth_m, 400.0, "the test's premise");
+    let inputs = read_cruise_inputs(&cruise).unwrap();
+    let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
+    let before = process_streaming(&cruise, &inputs, none, "p", Verbosity::Quiet);
+    let fit = ladcp::pipeline::fit_headings(&cruise, &inputs, &before).unwrap();
+    assert!(
+        fit.applied.iter().flatten().all(|a| !a.applied()),
+        "a correction applied on too few SADCP cells"
+    );
+    for w in &fit.windows {
+        let e = w.as_ref().err().expect("no comparison set up");
+        assert!(
+            e.contains("good cells above 400 m") && e.contains("at least 6"),
+            "{e}"
+        );
+    }
+}
+
+/// SADCP of 50 m/s in every cell: every value is an input defect (named in
+/// `logs/inputs.log`, counted on standard error), none is used, and no
+/// correction is applied (before: a 37-degree correction, exit 0, no word).
+#[test]
+fn absurd_sadcp_speeds_are_dropped_and_named_not_fitted() {
+    let dir = scratch("absurd");
+    let cruise = example_copy(&dir, &["001", "002"], false);
+    let nc = std::fs::read(dir.join("sadcp/sadcp.nc")).unwrap();
+    let mut data = ladcp_sadcp::read_codas_nc(&nc, "sadcp.nc").unwrap();
+    for p in &mut data.profiles {
+        for c in &mut p.cells {
+            c.u_m_s = 50.0;
+        }
+    }
+    let bad = ladcp_sadcp::write_codas_nc(&data, 2018, "EXAMPLE", "os150").unwrap();
+    std::fs::write(dir.join("sadcp/sadcp.nc"), bad).unwrap();
+    let out = dir.join("out");
+    let o = ladcp(&[
+        "heading",
+        cruise.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("input defects"), "{}", stderr(&o));
+    let log = std::fs::read_to_string(out.join("logs/inputs.log")).unwrap();
+    assert!(
+        log.contains("input defect: ") && log.contains("50"),
+        "{log}"
+    );
+    let heading = std::fs::read_to_string(out.join("heading.csv")).unwrap();
+    let rows: Vec<&str> = heading.lines().skip(1).collect();
+    assert!(
+        rows.iter().all(|r| r.contains(",false,")),
+        "a correction applied: {heading}"
+    );
+}
