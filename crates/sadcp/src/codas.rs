@@ -55,7 +55,10 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
     let (base, unit_s) = parse_time_units(&units).ok_or_else(|| {
         bad(
             "time",
-            format!("units '{units}' are not '<days|hours|minutes|seconds> since <date>'"),
+            format!(
+                "units '{}' are not '<days|hours|minutes|seconds> since <date>'",
+                crate::Excerpt(&units)
+            ),
         )
     })?;
     let fills: Vec<(&str, Vec<f64>)> = ["time", "lon", "lat", "depth", "u", "v"]

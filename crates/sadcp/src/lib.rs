@@ -439,6 +439,31 @@ pub fn read_path(path: &Path) -> Result<SadcpData, ReadError> {
     }
 }
 
+/// The longest excerpt of file content a diagnostic quotes, characters.
+const EXCERPT_CHARS: usize = 48;
+
+/// File content quoted in a message: control characters escaped (`\u{1b}`,
+/// `\n`; bytes that are not UTF-8 are already U+FFFD from the lossy
+/// decoding) and at most [`EXCERPT_CHARS`] characters (then `...`), so
+/// that no diagnostic prints raw binary or terminal control bytes.
+pub(crate) struct Excerpt<'a>(pub(crate) &'a str);
+
+impl std::fmt::Display for Excerpt<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, c) in self.0.chars().enumerate() {
+            if i == EXCERPT_CHARS {
+                return f.write_str("...");
+            }
+            if c.is_control() {
+                write!(f, "{}", c.escape_default())?;
+            } else {
+                write!(f, "{c}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Sort cells by depth and refuse duplicate depths (returned on failure, so
 /// that the reader can say where).
 fn finish_cells(cells: &mut [SadcpCell]) -> Result<(), f64> {

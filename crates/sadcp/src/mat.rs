@@ -130,7 +130,10 @@ fn adp_profiles(adp: &Value, name: &str) -> Result<SadcpData, ReadError> {
         .ok_or_else(|| {
             bad(
                 "adp.notes.tday_info",
-                format!("'{tday_info}' does not start with a year"),
+                format!(
+                    "'{}' does not start with a year",
+                    crate::Excerpt(&tday_info)
+                ),
             )
         })?;
     let scale = match note("velocity_units").as_deref() {
@@ -148,7 +151,10 @@ fn adp_profiles(adp: &Value, name: &str) -> Result<SadcpData, ReadError> {
         Some(text) => parse_interval(&text).ok_or_else(|| {
             bad(
                 "adp.notes.average_interval",
-                format!("'{text}' is not '<n> minutes' or '<n> seconds'"),
+                format!(
+                    "'{}' is not '<n> minutes' or '<n> seconds'",
+                    crate::Excerpt(&text)
+                ),
             )
         })?,
     };

@@ -4,8 +4,8 @@ use std::fmt;
 use std::io::{BufRead, BufReader, Read, Write};
 
 use crate::{
-    DEFAULT_DURATION_S, MAX_SPEED_M_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime,
-    finish_diagnostics,
+    DEFAULT_DURATION_S, Excerpt, MAX_SPEED_M_S, ReadError, SadcpCell, SadcpData, SadcpProfile,
+    UtcTime, finish_diagnostics,
 };
 
 /// The columns of the long form, in the order [`write_csv`] writes them.
@@ -124,31 +124,6 @@ impl fmt::Display for CsvRowDiagnostic {
             )?,
         }
         f.write_str(" (row skipped)")
-    }
-}
-
-/// The longest excerpt of file content a diagnostic quotes, characters.
-const EXCERPT_CHARS: usize = 48;
-
-/// File content quoted in a message: control characters escaped (`\u{1b}`,
-/// `\n`; bytes that are not UTF-8 are already U+FFFD from the lossy
-/// decoding) and at most [`EXCERPT_CHARS`] characters (then `...`), so
-/// that no diagnostic prints raw binary or terminal control bytes.
-struct Excerpt<'a>(&'a str);
-
-impl fmt::Display for Excerpt<'_> {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, c) in self.0.chars().enumerate() {
-            if i == EXCERPT_CHARS {
-                return f.write_str("...");
-            }
-            if c.is_control() {
-                write!(f, "{}", c.escape_default())?;
-            } else {
-                write!(f, "{c}")?;
-            }
-        }
-        Ok(())
     }
 }
 

@@ -157,20 +157,27 @@ fn csv_row_with_an_absurd_velocity_is_named_and_skipped() {
     );
 }
 
+/// A row dated 2150, and a row whose `u` carries terminal control bytes:
+/// both named, the control bytes escaped in the message.
 #[test]
-fn csv_times_outside_the_epoch_are_named() {
+fn csv_times_outside_the_epoch_and_control_bytes_are_named() {
     let text = "time,lat,lon,depth_m,u_m_s,v_m_s\n\
         2015-01-13T00:00:00Z,26.9,-79.6,20,0.1,0.2\n\
-        2150-01-13T00:00:00Z,26.9,-79.6,20,0.1,0.2\n";
+        2150-01-13T00:00:00Z,26.9,-79.6,20,0.1,0.2\n\
+        2015-01-13T00:00:00Z,26.9,-79.6,30,\x1b[2J\x07,0.2\n";
     let got = read_csv(text.as_bytes(), "s.csv").unwrap();
     assert_eq!(got.profiles.len(), 1);
     let rows = &got.diagnostics.damaged_rows;
-    assert_eq!(rows.len(), 1);
+    assert_eq!(rows.len(), 2);
     assert_eq!(rows[0].line, 3);
     assert!(matches!(
         rows[0].defect,
         CsvRowDefect::TimeOutOfRange { .. }
     ));
+    assert_eq!(
+        rows[1].to_string(),
+        "line 4: column `u_m_s`: bad value '\\u{1b}[2J\\u{7}' (row skipped)"
+    );
 }
 
 /// The real WS1501 files (NetCDF and MATLAB) pass every check.
