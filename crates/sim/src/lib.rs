@@ -21,7 +21,9 @@
 //!
 //! # Brief overview
 //!
-//! - [`Scenario`] names a cruise (`example`, `north-atlantic`, `big`);
+//! - [`Scenario`] names a cruise (`example`, `north-atlantic`, `big`, and
+//!   issue 16's `field-change`, `high-latitude`, `heading-patterns`,
+//!   `uplooker`);
 //!   [`Cruise::build`] draws all its parameters from a seed with ChaCha8, so
 //!   the same seed gives the same bytes.
 //! - [`Cruise::simulate_cast`] runs one cast: the decoded-form ensembles of
