@@ -159,7 +159,9 @@ fn check(label: &str, relative: bool) {
         ab_deg: (0.0, 0.0),
         own_deg: (0.0, 0.0),
     };
-    let ((a0, b0), misfit0) = fit(&cruise_dir(&format!("{label}-untouched"), zero));
+    let untouched = cruise_dir(&format!("{label}-untouched"), zero);
+    let ((a0, b0), misfit0) = fit(&untouched);
+    let _ = std::fs::remove_dir_all(&untouched);
     let own_deg = if relative { (a0, b0) } else { (0.0, 0.0) };
     let mut residuals = Vec::new();
     for (k, (a, b)) in injections().into_iter().enumerate() {
