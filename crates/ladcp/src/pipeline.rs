@@ -861,7 +861,7 @@ pub fn write_heading(
     let mut csv = String::from(
         "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why\n",
     );
-    let mut heading_log = String::new();
+    let mut heading_log = format!("heading fit, model {}\n", fit.model.name());
     for g in &fit.groups {
         for note in &g.notes {
             let _ = writeln!(heading_log, "{note}");

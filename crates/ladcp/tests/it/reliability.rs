@@ -503,6 +503,9 @@ fn assert_complete(dir: &Path, temporaries_allowed: bool) -> usize {
                     "{}",
                     p.display()
                 ),
+                Some("log") if p.ends_with("logs/heading.log") => {
+                    assert!(bytes.starts_with(b"heading fit, model "), "{}", p.display())
+                }
                 Some("log") => assert!(bytes.starts_with(b"cast "), "{}", p.display()),
                 Some("nc") => {
                     let mut r = netcdf3::FileReader::open(&p).unwrap();
