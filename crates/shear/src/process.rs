@@ -1255,6 +1255,85 @@ mod tests {
         assert!((d - 7.0).abs() < 0.1, "{d}");
     }
 
+    // An uplooker mounted 40 degrees from the downlooker whose compass
+    // deviates from the downlooker's by 3 sin(H) degrees, pinging 0.5 s
+    // after it while the package turns 1.5 degrees per second: on the
+    // downlooker's compass its velocities are the downlooker's frame's to
+    // rounding, up to the constant mean of the deviation (left for the
+    // constant offset), and its heading is the downlooker's at its ping.
+    #[test]
+    fn uplooker_on_the_downlooker_compass_removes_a_heading_dependent_deviation() {
+        let (u0, v0) = (0.3, -0.1);
+        let hd = |t: f64| (10.0 + 1.5 * t).rem_euclid(360.0);
+        let dev = |h: f64| 3.0 * h.to_radians().sin();
+        let setup = HeadSetup {
+            beam_angle_deg: 20.0,
+            cell_m: 8.0,
+            ping_interval_s: Some(1.0),
+        };
+        let head = |heading_deg: f64, rot_deg: f64| {
+            let (c, s) = (rot_deg.to_radians().cos(), rot_deg.to_radians().sin());
+            let (u, v) = rotate(u0, v0, c, s);
+            HeadEnsemble {
+                heading_deg,
+                pitch_deg: 0.0,
+                roll_deg: 0.0,
+                bins: vec![Bin {
+                    range_m: 8.0,
+                    depth_m: 100.0,
+                    u_m_s: u,
+                    v_m_s: v,
+                    w_m_s: 0.0,
+                    err_m_s: 0.0,
+                    correlation: 120,
+                    percent_good: 100,
+                }],
+                bottom_track: None,
+            }
+        };
+        let n = 480;
+        let up_time: Vec<f64> = (0..n).map(|i| i as f64 + 0.5).collect();
+        let ensembles: Vec<Ensemble> = (0..n)
+            .map(|i| {
+                let t = i as f64;
+                let h_up_ping = hd(t + 0.5);
+                Ensemble {
+                    time: UtcTime(t),
+                    depth_m: 100.0,
+                    down: Some(head(hd(t), 0.0)),
+                    up: Some(head(h_up_ping + 40.0 + dev(h_up_ping), dev(h_up_ping))),
+                }
+            })
+            .collect();
+        let mut cast = Cast {
+            down_setup: setup.clone(),
+            up_setup: Some(setup),
+            ensembles,
+            ship_displacement: None,
+            reference: Vec::new(),
+        };
+        let m = up_compass_from_down(&mut cast, &up_time).expect("pairs");
+        // Two whole turns: the deviation averages out of the mean
+        // difference to its value at the ends, a small fraction of a degree.
+        let rest = m.mean_deg - 40.0;
+        assert!(rest.abs() < 0.3, "{}", m.mean_deg);
+        assert!((m.rms_deg - 3.0 / 2f64.sqrt()).abs() < 0.2, "{}", m.rms_deg);
+        let (c, s) = (rest.to_radians().cos(), rest.to_radians().sin());
+        let (eu, ev) = rotate(u0, v0, c, s);
+        // The last ensemble has no downlooker ping after its uplooker ping
+        // and keeps the uplooker's compass.
+        for (i, e) in cast.ensembles.iter().enumerate().take(n - 1) {
+            let h = e.up.as_ref().expect("up");
+            let b = h.bins[0];
+            assert!(
+                (b.u_m_s - eu).abs() < 1e-9 && (b.v_m_s - ev).abs() < 1e-9,
+                "{i}"
+            );
+            let dh = (h.heading_deg - hd(i as f64 + 0.5) + 180.0).rem_euclid(360.0) - 180.0;
+            assert!(dh.abs() < 1e-9, "{i}: {}", h.heading_deg);
+        }
+    }
+
     // The configuration sections parse from TOML with every key defaulted
     // and unknown keys rejected, naming the key.
     #[test]
