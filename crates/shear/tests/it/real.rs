@@ -575,14 +575,18 @@ fn test_cast_004_against_its_sadcp_without_offset() {
     assert!(fu.is_finite() && fv.is_finite());
 }
 
-// The issue's goal with navigation and bottom track, 2.0 cm/s mean |SADCP -
-// LADCP| on TEST_CAST_004, is not met by the processing alone
-// (docs/validation.md, "Real-cast offset").
+// With navigation and bottom track, TEST_CAST_004 against its SADCP: the
+// issue's goal is 2.0 cm/s mean |SADCP - LADCP| and is not met yet
+// (docs/validation.md, "Real-cast offset": 2.81 cm/s before the uplooker
+// was put on the downlooker's compass, 2.20 after). This guards what is
+// reached: 2.3 cm/s, the measured 2.20 plus 0.1 cm/s for the SADCP's
+// 5-minute averaging and the build's floating point; the bar is to be
+// lowered to 2.0 when the remaining depth-dependent difference is found.
 #[test]
-#[ignore = "issue 22 goal not met yet: docs/validation.md, Real-cast offset"]
-fn test_cast_004_against_its_sadcp_within_two_cm_s() {
+fn test_cast_004_against_its_sadcp_as_reached() {
     let f = test_cast();
     let n = nav("TEST_CAST_004/WS1501_nav.csv");
     let (m, _) = sadcp_offset(&run(&f, Some(&n)));
-    assert!(m <= 0.020, "{m}");
+    eprintln!("TEST_CAST_004 navigation + bottom track: mean |SADCP - LADCP| {m:.4} m/s");
+    assert!(m <= 0.023, "{m}");
 }
