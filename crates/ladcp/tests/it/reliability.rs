@@ -33,8 +33,11 @@ fn example_copy(dir: &Path, casts: &[&str], products: bool) -> PathBuf {
     let copy = |rel: &str| std::fs::copy(format!("{EXAMPLE}{rel}"), dir.join(rel)).unwrap();
     copy("nav/nav.csv");
     copy("sadcp/sadcp.nc");
+    // Two or three casts are fewer than the running-mean window, so the
+    // default apply rule would record their corrections without applying
+    // them; `always` keeps every output (Table 2 rows too) in the tests.
     let mut toml = String::from(
-        "[cruise]\nname = \"EXAMPLE\"\n[nav]\npath = \"nav/nav.csv\"\n[sadcp]\npath = \"sadcp/sadcp.nc\"\n",
+        "[cruise]\nname = \"EXAMPLE\"\n[nav]\npath = \"nav/nav.csv\"\n[sadcp]\npath = \"sadcp/sadcp.nc\"\n[heading]\napply = \"always\"\n",
     );
     if !products {
         toml.push_str("[output]\nnetcdf = false\nfigures = false\n");
@@ -500,6 +503,18 @@ fn assert_complete(dir: &Path, temporaries_allowed: bool) -> usize {
                 }
                 Some("log") if p.ends_with("logs/inputs.log") => assert!(
                     bytes.starts_with(b"cruise ") && bytes.ends_with(b" input defects\n"),
+                    "{}",
+                    p.display()
+                ),
+                // The heading fit's log: per group the model chosen, per
+                // cast the decision, each a complete line.
+                Some("log") if p.ends_with("logs/heading.log") => assert!(
+                    bytes.is_empty()
+                        || (bytes.ends_with(b"\n")
+                            && std::str::from_utf8(&bytes)
+                                .unwrap()
+                                .lines()
+                                .all(|l| l.starts_with("cast ") || l.starts_with("group "))),
                     "{}",
                     p.display()
                 ),
