@@ -33,8 +33,11 @@ pub(crate) fn example_copy(dir: &Path, casts: &[&str], products: bool) -> PathBu
     let copy = |rel: &str| std::fs::copy(format!("{EXAMPLE}{rel}"), dir.join(rel)).unwrap();
     copy("nav/nav.csv");
     copy("sadcp/sadcp.nc");
+    // Two or three casts are fewer than the running-mean window, so the
+    // default apply rule would record their corrections without applying
+    // them; `always` keeps every output (Table 2 rows too) in the tests.
     let mut toml = String::from(
-        "[cruise]\nname = \"EXAMPLE\"\n[nav]\npath = \"nav/nav.csv\"\n[sadcp]\npath = \"sadcp/sadcp.nc\"\n",
+        "[cruise]\nname = \"EXAMPLE\"\n[nav]\npath = \"nav/nav.csv\"\n[sadcp]\npath = \"sadcp/sadcp.nc\"\n[heading]\napply = \"always\"\n",
     );
     if !products {
         toml.push_str("[output]\nnetcdf = false\nfigures = false\n");
@@ -503,8 +506,20 @@ fn assert_complete(dir: &Path, temporaries_allowed: bool) -> usize {
                     "{}",
                     p.display()
                 ),
+                // The heading fit's log: its header, then per group the
+                // model chosen and per cast the decision, each a complete line.
                 Some("log") if p.ends_with("logs/heading.log") => {
-                    assert!(bytes.starts_with(b"heading fit, model "), "{}", p.display())
+                    let text = std::str::from_utf8(&bytes).unwrap();
+                    let mut lines = text.lines();
+                    assert!(
+                        text.ends_with('\n')
+                            && lines
+                                .next()
+                                .is_some_and(|l| l.starts_with("heading fit, model "))
+                            && lines.all(|l| l.starts_with("cast ") || l.starts_with("group ")),
+                        "{}",
+                        p.display()
+                    )
                 }
                 Some("log") => assert!(bytes.starts_with(b"cast "), "{}", p.display()),
                 Some("nc") => {
