@@ -539,7 +539,9 @@ fn too_few_sadcp_cells_give_no_correction_and_say_so() {
         "a correction applied on too few SADCP cells"
     );
     for w in &fit.windows {
-        let e = w.as_ref().err().expect("no comparison set up");
+        let Err(e) = w else {
+            panic!("no comparison set up")
+        };
         assert!(
             e.contains("good cells above 400 m") && e.contains("at least 6"),
             "{e}"
