@@ -13,6 +13,10 @@
 //!   other heading-only model.
 //! - [`search`]: the seed's method on a cruise: raw fields, running mean over
 //!   neighbouring casts within groups, refined minimum, uncertainty, flags.
+//! - [`fit()`]: the one heading-model call: a cruise's cast problems and a
+//!   [`Model`] (`auto` chooses per group by leave-one-cast-out misfit) to
+//!   each cast's [`Correction`], its sigma, flags and whether it is
+//!   applied ([`Apply`]).
 //!
 //! # Example
 //!

@@ -196,7 +196,7 @@ pub enum Flag {
     OnGridEdge,
     /// The field model's casts are inconsistent with one field: its
     /// leave-one-cast-out misfit is significantly above one field per
-    /// running-mean window's ([`crate::fit`]).
+    /// running-mean window's ([`crate::fit()`]).
     InconsistentField,
 }
 
