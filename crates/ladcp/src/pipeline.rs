@@ -859,7 +859,7 @@ pub fn write_heading(
 ) -> Result<String> {
     create_dir(&out.folder(&["fields"])?)?;
     let mut csv = String::from(
-        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why\n",
+        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why,fitted_a_deg,fitted_b_deg\n",
     );
     let mut heading_log = format!("heading fit, model {}\n", fit.model.name());
     for g in &fit.groups {
@@ -869,9 +869,17 @@ pub fn write_heading(
     }
     for (k, o) in before.iter().enumerate() {
         let Some(app) = &fit.applied[k] else { continue };
+        // `a_deg`, `b_deg` are the coefficients applied (the interchange
+        // spec): zero for a correction recorded but not applied, whose
+        // fitted values are in `fitted_a_deg`, `fitted_b_deg`.
+        let (a_applied, b_applied) = if app.applied() {
+            (app.a_deg, app.b_deg)
+        } else {
+            (0.0, 0.0)
+        };
         let s = Sinusoid {
-            a_deg: app.a_deg,
-            b_deg: app.b_deg,
+            a_deg: a_applied,
+            b_deg: b_applied,
         };
         let (mb, ma) = cmp.casts[k];
         let j = fit.cast_index.iter().position(|&c| c == k);
@@ -901,10 +909,10 @@ pub fn write_heading(
         }
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&o.config.id),
-            num(app.a_deg),
-            num(app.b_deg),
+            num(a_applied),
+            num(b_applied),
             num(s.amplitude_deg()),
             num(s.phase_deg()),
             opt(mb.map(|m| m.mean_diff_magnitude_m_s)),
@@ -917,6 +925,8 @@ pub fn write_heading(
             flags.join(";"),
             app.applied(),
             csv_field(&app.why.to_string()),
+            num(app.a_deg),
+            num(app.b_deg),
         );
         if let Some(r) = res {
             for (name, f) in [("raw", &r.raw), ("smoothed", &r.smoothed)] {
