@@ -373,7 +373,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let applied = fit.applied.iter().flatten().filter(|a| a.applied()).count();
     let mut lines = vec![
         format!(
-            "{} casts, {fitted} with a {} heading correction fitted, {applied} applied; products in {}",
+            "{} casts, {fitted} with a heading correction fitted (model {}), {applied} applied; products in {}",
             after.len(),
             fit.model.name(),
             args.cruise.out.display()
