@@ -441,7 +441,7 @@ pub fn run(
                     let flags: Vec<String> = a.flags.iter().map(|f| format!("{f:?}")).collect();
                     let _ = write!(
                         cells,
-                        " {:.2} | {:.2} | {} | {}{} |",
+                        " {:.2} | {:.2} | {} | {}{}{} |",
                         a.a_deg,
                         a.b_deg,
                         a.sigma_deg
@@ -452,10 +452,8 @@ pub fn run(
                             String::new()
                         },
                         flags.join(";"),
+                        if a.applied() { "" } else { " (not applied)" },
                     );
-                    if !a.applied() {
-                        let _ = write!(cells, " (not applied)");
-                    }
                 }
                 None => {
                     let why = run.flags(k);
@@ -604,7 +602,8 @@ pub fn run(
         for g in &r.fit.field {
             let _ = writeln!(
                 field,
-                "- field model, group {}: spurious horizontal field {:.0} nT at {:.1} deg, 1-sigma {} (within-cast correlation {:.2})",
+                "- field model ({} run), group {}: spurious horizontal field {:.0} nT at {:.1} deg, 1-sigma {} (within-cast correlation {:.2})",
+                r.model.name(),
                 g.group,
                 g.strength_nt,
                 g.alpha_deg,
