@@ -917,13 +917,13 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
         (
             "coef_a",
             col(&|h| h.a_deg),
-            "heading error coefficient A applied, H_err = A sin(H) + B cos(H)",
+            "heading error coefficient A fitted, H_err = A sin(H) + B cos(H) (applied where heading_correction says so)",
             degree,
         ),
         (
             "coef_b",
             col(&|h| h.b_deg),
-            "heading error coefficient B applied",
+            "heading error coefficient B fitted (applied where heading_correction says so)",
             degree,
         ),
         (
