@@ -89,7 +89,10 @@ pub struct ProcessingConfig {
     /// differ and depend on heading, so one constant offset between them
     /// leaves opposite rotations where the package holds different
     /// headings (TEST_CAST_004: 20 degrees on the down-cast, 200 on the
-    /// up-cast). Default true.
+    /// up-cast). Default false: the heading fit's linear response and the
+    /// corrected pass still treat each head's heading as its own, so with
+    /// this on a fitted correction is inconsistent with the processing
+    /// (docs/validation.md, "Real-cast offset" and the injection test).
     pub up_compass_from_down: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
@@ -108,7 +111,7 @@ impl Default for ProcessingConfig {
             beam_min_percent_good: 1,
             min_pressure_dbar: 3.0,
             up_down_offset: true,
-            up_compass_from_down: true,
+            up_compass_from_down: false,
             nav_max_gap_s: 600.0,
             sound_speed_correction: true,
         }
