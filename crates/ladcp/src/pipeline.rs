@@ -345,9 +345,27 @@ fn outcome(
     }
 }
 
+/// Every cast in parallel, `each` making its outcome, with one progress bar.
+fn for_each_cast(
+    cruise: &Cruise,
+    what: &str,
+    verbosity: Verbosity,
+    each: impl Fn(usize, &CastConfig, &Progress) -> CastOutcome + Sync,
+) -> Vec<CastOutcome> {
+    let progress = Progress::new(what, cruise.casts.len(), verbosity);
+    let out = cruise
+        .casts
+        .par_iter()
+        .enumerate()
+        .map(|(k, cast)| each(k, cast, &progress))
+        .collect();
+    progress.finish();
+    out
+}
+
 /// Read and process every cast (in parallel), each with the correction
-/// `correction(k)` for cast `k`, from files already read ([`read_all`]).
-/// One failing cast does not stop the others.
+/// `correction(k)` for cast `k`, from files already read ([`read_all`]:
+/// one entry per cast). One failing cast does not stop the others.
 pub fn process_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -356,26 +374,17 @@ pub fn process_all(
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    let progress = Progress::new(what, cruise.casts.len(), verbosity);
-    let out: Vec<CastOutcome> = cruise
-        .casts
-        .par_iter()
-        .zip(files)
-        .enumerate()
-        .map(|(k, (cast, files))| {
-            let corr = correction(k);
-            outcome(
-                cruise,
-                cast,
-                files.as_ref(),
-                inputs,
-                corr.as_ref(),
-                &progress,
-            )
-        })
-        .collect();
-    progress.finish();
-    out
+    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
+        let corr = correction(k);
+        outcome(
+            cruise,
+            cast,
+            files[k].as_ref(),
+            inputs,
+            corr.as_ref(),
+            progress,
+        )
+    })
 }
 
 /// As [`process_all`], but each cast's files are read from disk when its
@@ -388,26 +397,18 @@ pub fn process_streaming(
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    let progress = Progress::new(what, cruise.casts.len(), verbosity);
-    let out: Vec<CastOutcome> = cruise
-        .casts
-        .par_iter()
-        .enumerate()
-        .map(|(k, cast)| {
-            let files = read_cast(cast).map_err(|e| format!("{e:#}"));
-            let corr = correction(k);
-            outcome(
-                cruise,
-                cast,
-                files.as_ref(),
-                inputs,
-                corr.as_ref(),
-                &progress,
-            )
-        })
-        .collect();
-    progress.finish();
-    out
+    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
+        let files = read_cast(cast).map_err(|e| format!("{e:#}"));
+        let corr = correction(k);
+        outcome(
+            cruise,
+            cast,
+            files.as_ref(),
+            inputs,
+            corr.as_ref(),
+            progress,
+        )
+    })
 }
 
 /// Process every cast without heading correction. For a heading fit
