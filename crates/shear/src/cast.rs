@@ -70,8 +70,8 @@ pub struct HeadEnsemble {
     /// Measured (compass) heading, degrees clockwise from magnetic north.
     /// In an uplooker ensemble assembled by [`crate::process_cast`] with
     /// `up_compass_from_down`, the downlooker's heading at the uplooker's
-    /// ping time (the compass its velocities are rotated with), plus the
-    /// constant up/down offset removed after it.
+    /// ping time (the compass whose error its velocities carry). The
+    /// constant up/down offset rotates the velocities, never this reading.
     pub heading_deg: f64,
     /// Measured pitch, degrees.
     pub pitch_deg: f64,

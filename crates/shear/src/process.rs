@@ -872,30 +872,20 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
     let mut up_down_offset_deg = None;
     if pc.up_down_offset && cast.up_setup.is_some() {
         let mask = edit(&cast, &cfg.editing);
-        // The correction of the uplooker is evaluated at its shifted
-        // heading: a few fixed-point passes (each changes it by the
-        // correction's slope times the previous step).
-        for _ in 0..4 {
-            let Some(d) = up_down_offset(&cast, &mask, &deltas_of(&cast), &up_time, &cfg.inversion)
-            else {
-                break;
-            };
+        // The offset rotates the uplooker's velocities only: its heading
+        // stays the compass reading whose error they carry, so the heading
+        // correction is still evaluated at that reading and one estimate is
+        // exact (a corrected cast is then the same whatever compass error
+        // the correction removes: `tests/it/injection.rs` in `ladcp`).
+        up_down_offset_deg =
+            up_down_offset(&cast, &mask, &deltas_of(&cast), &up_time, &cfg.inversion);
+        if let Some(d) = up_down_offset_deg {
             let (c, s) = (d.to_radians().cos(), d.to_radians().sin());
-            for e in &mut cast.ensembles {
-                if let Some(h) = &mut e.up {
-                    h.heading_deg = (h.heading_deg + d).rem_euclid(360.0);
-                    for b in &mut h.bins {
-                        (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
-                    }
+            for h in cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
+                for b in &mut h.bins {
+                    (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
                 }
             }
-            let total = up_down_offset_deg.unwrap_or(0.0) + d;
-            up_down_offset_deg = Some(total);
-            if d.abs() < 0.01 {
-                break;
-            }
-        }
-        if let Some(d) = up_down_offset_deg {
             log.push(format!("uplooker compass offset {d:.2} deg removed"));
         }
     }

@@ -94,17 +94,23 @@ fn rewrite(name: &str, injection: Injection) -> Vec<u8> {
 
 /// A cruise folder for the cast with headings injected by `(A, B)`
 /// (`(0, 0)`: re-encoded untouched), its CTD, navigation and SADCP the
-/// shared ones.
-fn cruise_dir(tag: &str, injection: Injection) -> PathBuf {
+/// shared ones; `up_on_down` sets `[processing] up_compass_from_down`
+/// (None: the default).
+fn cruise_dir(tag: &str, injection: Injection, up_on_down: Option<bool>) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ladcp-injection-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for f in [DOWN, UP] {
         std::fs::write(dir.join(f), rewrite(f, injection)).unwrap();
     }
     let data = Path::new(DATA);
+    let processing = match up_on_down {
+        Some(v) => format!("[processing]\nup_compass_from_down = {v}\n\n"),
+        None => String::new(),
+    };
     let toml = format!(
-        "[cruise]\nname = \"WS1501\"\n\n[nav]\npath = \"{}\"\n\n[sadcp]\npath = \"{}\"\n\n\
+        "[cruise]\nname = \"WS1501\"\n\n{}[nav]\npath = \"{}\"\n\n[sadcp]\npath = \"{}\"\n\n\
          [[cast]]\nid = \"004\"\ndown = \"{DOWN}\"\nup = \"{UP}\"\nctd = \"{}\"\n",
+        processing,
         data.join("WS1501_nav.csv").display(),
         data.join("WS1501_sadcp.nc").display(),
         data.join("TEST_CAST_time_004.cnv").display(),
@@ -159,7 +165,7 @@ fn check(label: &str, relative: bool) {
         ab_deg: (0.0, 0.0),
         own_deg: (0.0, 0.0),
     };
-    let untouched = cruise_dir(&format!("{label}-untouched"), zero);
+    let untouched = cruise_dir(&format!("{label}-untouched"), zero, None);
     let ((a0, b0), misfit0) = fit(&untouched);
     let _ = std::fs::remove_dir_all(&untouched);
     let own_deg = if relative { (a0, b0) } else { (0.0, 0.0) };
@@ -168,7 +174,7 @@ fn check(label: &str, relative: bool) {
         // On top of the untouched fit, the cast's whole correction is the
         // sinusoid (A0 + A, B0 + B) of the new headings: injected (A, B).
         let ab_deg = (own_deg.0 + a, own_deg.1 + b);
-        let dir = cruise_dir(&format!("{label}-{k}"), Injection { ab_deg, own_deg });
+        let dir = cruise_dir(&format!("{label}-{k}"), Injection { ab_deg, own_deg }, None);
         let ((fa, fb), misfit) = fit(&dir);
         let r = (fa - a, fb - b);
         eprintln!(
@@ -217,4 +223,85 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
             spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true);
+}
+
+/// The processing side of the injection, with no fit: each injected cast,
+/// corrected by the sinusoid that was injected, comes back to the untouched
+/// cast, for the uplooker on its own compass and on the downlooker's.
+/// What may differ: the stored heading is quantised to 0.01 degree, so the
+/// corrected heading differs from the original by up to 0.005 degree plus
+/// the correction's slope (at most 35 degrees x pi/180 = 0.6) times that,
+/// 0.008 degree: 1.4e-4 rad of a relative velocity below 1 m/s. The bound,
+/// 1 mm/s on every profile cell and 0.1 mm/s on the mean |LADCP - SADCP|,
+/// leaves room for that and fails on any rotation that does not follow the
+/// corrected heading (a 1-degree error moves 0.3 m/s by 5 mm/s).
+#[test]
+fn corrected_by_the_injected_error_a_real_cast_comes_back() {
+    let mut bad = Vec::new();
+    for up_on_down in [false, true] {
+        let mut reference: Option<(Vec<f64>, f64)> = None;
+        let mut windows = None;
+        for (k, ab_deg) in [(0.0, 0.0)].into_iter().chain(injections()).enumerate() {
+            let injection = Injection {
+                ab_deg,
+                own_deg: (0.0, 0.0),
+            };
+            let dir = cruise_dir(
+                &format!("back-{up_on_down}-{k}"),
+                injection,
+                Some(up_on_down),
+            );
+            let cruise = Cruise::load(&dir.join("cruise.toml")).expect("cruise loads");
+            let inputs = read_cruise_inputs(&cruise).expect("inputs");
+            let files = read_all(&cruise);
+            let sinusoid = ladcp_compass::Sinusoid {
+                a_deg: ab_deg.0,
+                b_deg: ab_deg.1,
+            };
+            let after = process_all(
+                &cruise,
+                &inputs,
+                &files,
+                move |_| Box::new(sinusoid) as Box<dyn ladcp_compass::HeadingCorrection>,
+                "correct",
+                Verbosity::Quiet,
+            );
+            let _ = std::fs::remove_dir_all(&dir);
+            let r = after[0].result.as_ref().expect("corrected cast");
+            // The SADCP windows depend only on the cast's times and place.
+            let w = windows.get_or_insert_with(|| {
+                let fit = fit_headings(&cruise, &inputs, &after).expect("fit");
+                fit.windows[0].clone().expect("SADCP windows")
+            });
+            let misfit = compare(r, w, &cruise)
+                .expect("comparison")
+                .mean_diff_magnitude_m_s;
+            let combined = &r.profiles.inversion.combined;
+            let uv: Vec<f64> = combined
+                .u_m_s
+                .iter()
+                .chain(&combined.v_m_s)
+                .copied()
+                .collect();
+            match &reference {
+                None => reference = Some((uv, misfit)),
+                Some((uv0, misfit0)) => {
+                    assert_eq!(uv.len(), uv0.len(), "same cells");
+                    let worst = uv
+                        .iter()
+                        .zip(uv0)
+                        .filter(|(a, b)| a.is_finite() && b.is_finite())
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    if worst > 1e-3 || (misfit - misfit0).abs() > 1e-4 {
+                        bad.push(format!(
+                            "up_compass_from_down {up_on_down}, injected {ab_deg:?}: profile \
+                             differs by up to {worst:.5} m/s, misfit {misfit:.5} vs {misfit0:.5}"
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
