@@ -412,10 +412,16 @@ pub fn process_streaming(
 }
 
 /// Process every cast without heading correction. For a heading fit
-/// (`for_fit`), the up/down compass offset is not estimated in this first
-/// pass: estimated from uncorrected velocities it absorbs part of the
-/// heading error, and the fit would start from rotated uplooker data. The
-/// corrected pass ([`corrections`]) estimates it as configured.
+/// (`for_fit`) with the uplooker on its own compass, the up/down compass
+/// offset is not estimated in this first pass: estimated from uncorrected
+/// velocities it absorbs part of the difference between the two compasses'
+/// errors, and the fit would start from rotated uplooker data. With the
+/// uplooker on the downlooker's compass both heads carry one compass error,
+/// the offset is the mounting left after the heading difference, and the
+/// first pass estimates it as the corrected pass does (without it the fit
+/// would take the mean heading difference, which the compass errors move
+/// by several degrees, as the mounting). The corrected pass
+/// ([`corrections`]) estimates it as configured.
 pub fn process_uncorrected(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -433,11 +439,12 @@ pub fn process_uncorrected(
     )
 }
 
-/// The configuration of the uncorrected pass: for a heading fit, without
-/// the up/down compass offset (see [`process_uncorrected`]).
+/// The configuration of the uncorrected pass: for a heading fit with the
+/// uplooker on its own compass, without the up/down compass offset (see
+/// [`process_uncorrected`]).
 pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     let mut first = cruise.clone();
-    if for_fit {
+    if for_fit && !first.shear.processing.up_compass_from_down {
         first.shear.processing.up_down_offset = false;
     }
     first

@@ -160,12 +160,12 @@ fn injections() -> Vec<(f64, f64)> {
 /// injected (A, B) agrees within 1 degree across the injections (in A and
 /// in B), and the misfit after correction comes back to the untouched
 /// cast's within 5 %.
-fn check(label: &str, relative: bool) {
+fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
     let zero = Injection {
         ab_deg: (0.0, 0.0),
         own_deg: (0.0, 0.0),
     };
-    let untouched = cruise_dir(&format!("{label}-untouched"), zero, None);
+    let untouched = cruise_dir(&format!("{label}-untouched"), zero, up_on_down);
     let ((a0, b0), misfit0) = fit(&untouched);
     let _ = std::fs::remove_dir_all(&untouched);
     let own_deg = if relative { (a0, b0) } else { (0.0, 0.0) };
@@ -174,7 +174,11 @@ fn check(label: &str, relative: bool) {
         // On top of the untouched fit, the cast's whole correction is the
         // sinusoid (A0 + A, B0 + B) of the new headings: injected (A, B).
         let ab_deg = (own_deg.0 + a, own_deg.1 + b);
-        let dir = cruise_dir(&format!("{label}-{k}"), Injection { ab_deg, own_deg }, None);
+        let dir = cruise_dir(
+            &format!("{label}-{k}"),
+            Injection { ab_deg, own_deg },
+            up_on_down,
+        );
         let ((fa, fb), misfit) = fit(&dir);
         let r = (fa - a, fb - b);
         eprintln!(
@@ -211,7 +215,7 @@ fn check(label: &str, relative: bool) {
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
             spreads 5.6 deg in A, 9.3 in B; misfit up to 1.10 x untouched); run with --ignored"]
 fn injected_compass_errors_come_back_on_a_real_cast() {
-    check("plain", false);
+    check("plain", false, None);
 }
 
 /// Injection on top of the untouched cast's own fit, so the injected cast's
@@ -222,7 +226,7 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
             spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
-    check("relative", true);
+    check("relative", true, None);
 }
 
 /// The processing side of the injection, with no fit: each injected cast,
@@ -304,4 +308,15 @@ fn corrected_by_the_injected_error_a_real_cast_comes_back() {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+/// As the test above, with the uplooker on the downlooker's compass
+/// (`up_compass_from_down = true`, not the default). Only the downlooker's
+/// headings then enter the fit, and this cast held two headings (about 20
+/// and 200 degrees), so one combination of (A, B) is poorly determined.
+#[test]
+#[ignore = "issue 16 item 7 with up_compass_from_down, NOT MET (2026-12-17: fitted - injected \
+            spreads 4.6 deg in A, 4.8 in B); run with --ignored"]
+fn injected_sinusoids_with_the_uplooker_on_the_downlooker_compass() {
+    check("up-on-down-relative", true, Some(true));
 }
