@@ -9,7 +9,8 @@
 //! `cargo bench -p ladcp-gridopt --bench candidates`
 
 use ladcp_compass::NoCorrection;
-use ladcp_gridopt::{CastProblem, SINUSOID_MAX_HARMONIC, Scratch, cast_problem};
+use ladcp_gridopt::parts::{SINUSOID_MAX_HARMONIC, Scratch};
+use ladcp_gridopt::{CastProblem, cast_problem};
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, WindowOptions, read_path, select_cast,
 };

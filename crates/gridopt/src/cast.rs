@@ -4,7 +4,7 @@
 use ladcp_sadcp::{CastSadcp, CompareOptions, ComparisonPlan, Metrics};
 use ladcp_shear::{CastResult, InversionConfig, ProfileKind, ResponseSpec, heading_response};
 
-use crate::response::HarmonicResponse;
+use crate::response::{EntryResponse, HarmonicResponse, RotationSeries};
 use crate::search::{CastProblem, Comparison, Objective, heading_coverage};
 
 /// Why a cast could not be set up for the search.
@@ -102,7 +102,7 @@ impl Objective for SadcpObjective {
 
 /// Root-mean-square horizontal speed of the water relative to the package,
 /// m/s, from the downlooker's bin nearest the package in every ensemble.
-pub fn relative_flow_m_s(result: &CastResult) -> f64 {
+pub(crate) fn relative_flow_m_s(result: &CastResult) -> f64 {
     let (sum, n) = result
         .cast
         .ensembles
@@ -121,8 +121,8 @@ pub fn relative_flow_m_s(result: &CastResult) -> f64 {
 }
 
 /// Set up one cast for the search, keeping heading harmonics up to
-/// `max_harmonic` ([`crate::SINUSOID_MAX_HARMONIC`] for the sinusoid,
-/// [`crate::DEFAULT_MAX_HARMONIC`] for the exact and field models). `sadcp` is `None` when the cast has no
+/// `max_harmonic` ([`crate::parts::SINUSOID_MAX_HARMONIC`] for the sinusoid,
+/// [`crate::parts::DEFAULT_MAX_HARMONIC`] for the exact and field models). `sadcp` is `None` when the cast has no
 /// SADCP overlap: it is then part of the search (its neighbours' fields and
 /// the cruise-wide model give it a correction) but flagged.
 pub fn cast_problem(
@@ -206,14 +206,19 @@ pub fn cast_problem(
         }
     }
     let heading_deg: Vec<f64> = resp.entries().iter().map(|e| e.heading_deg).collect();
-    let harmonic =
-        HarmonicResponse::new(&heading_deg, &p, &q, resp.constant(), max_harmonic, false)?;
+    let entries = EntryResponse {
+        heading_deg: &heading_deg,
+        p: &p,
+        q: &q,
+        base: resp.constant(),
+    };
+    let harmonic = HarmonicResponse::new(&entries, max_harmonic, false)?;
     // A comparison without a single compared cell (no LADCP data in the
     // SADCP's depth range) is no comparison: the cast is flagged, never
     // fitted to nothing.
     let mut y = vec![0.0; harmonic.n_out()];
     harmonic.evaluate(
-        &crate::RotationSeries::sinusoid(0.0, 0.0, problem.declination_deg, 1e-15),
+        &RotationSeries::sinusoid(0.0, 0.0, problem.declination_deg, 1e-15),
         &mut y,
     );
     if objective.compare(&y).n_compared > 0 {

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::models::{FieldFit, PlanarFit, fit_exact, fit_field, planar_series};
 use crate::response::{DEFAULT_MAX_HARMONIC, RotationSeries, SINUSOID_MAX_HARMONIC};
-use crate::search::{CastProblem, CastResult, Flag, Scratch, SearchConfig, search, windows};
+use crate::search::{CastProblem, CastSearch, Flag, Scratch, SearchConfig, search, windows};
 
 /// A heading-error model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -232,7 +232,7 @@ pub struct GroupFit {
 /// The heading fit of a cruise.
 pub struct CruiseFit {
     /// The seed's search, per cast problem.
-    pub search: Vec<CastResult>,
+    pub search: Vec<CastSearch>,
     /// Per cast problem, its correction (`None`: nothing fitted).
     pub casts: Vec<Option<Correction>>,
     /// Per group, in cruise order.
@@ -287,7 +287,7 @@ fn flat(sigma: Option<(f64, f64)>, cfg: &SearchConfig) -> bool {
 
 /// The search's flags on the data, without those on its field's shape and
 /// contrast (each model judges those itself).
-fn data_flags(r: &CastResult) -> Vec<Flag> {
+fn data_flags(r: &CastSearch) -> Vec<Flag> {
     r.flags
         .iter()
         .copied()
@@ -302,7 +302,7 @@ fn data_flags(r: &CastResult) -> Vec<Flag> {
 
 fn sinusoid_candidates(
     casts: &[CastProblem],
-    results: &[CastResult],
+    results: &[CastSearch],
     cfg: &SearchConfig,
 ) -> Vec<Option<Candidate>> {
     let mut buf = Scratch::default();
@@ -332,7 +332,7 @@ fn sinusoid_candidates(
 
 fn exact_candidates(
     casts: &[CastProblem],
-    results: &[CastResult],
+    results: &[CastSearch],
     cfg: &SearchConfig,
 ) -> Vec<Option<Candidate>> {
     let wins = windows(casts, cfg.window);
@@ -355,7 +355,7 @@ fn exact_candidates(
 /// best-determined one (the fit scans around it).
 fn field_candidates(
     casts: &[CastProblem],
-    results: &[CastResult],
+    results: &[CastSearch],
     cfg: &SearchConfig,
 ) -> (Vec<Option<Candidate>>, Vec<FieldFit>) {
     let horizontal: Vec<f64> = casts
@@ -367,7 +367,7 @@ fn field_candidates(
         .map(|r| r.a_deg.hypot(r.b_deg).to_radians())
         .collect();
     amps.sort_by(f64::total_cmp);
-    let size = |r: &&CastResult| r.sigma_deg.map_or(f64::INFINITY, |s| s.0.max(s.1));
+    let size = |r: &&CastSearch| r.sigma_deg.map_or(f64::INFINITY, |s| s.0.max(s.1));
     let phase = searched()
         .min_by(|x, y| size(x).total_cmp(&size(y)))
         .map_or(0.0, |r| r.b_deg.atan2(r.a_deg).to_degrees());

@@ -5,27 +5,47 @@
 //!
 //! # Brief overview
 //!
-//! - [`HarmonicResponse`]: a cast's compared profile cells as a linear
-//!   function of the per-ensemble rotations, reduced to heading moments, so
-//!   that any heading-only correction is evaluated without reprocessing.
-//! - [`RotationSeries`]: the Fourier series of `cos(delta(H))` and
+//! The crate root is what a driver needs:
+//!
+//! - [`cast_problem`]: one processed cast and its SADCP windows to a
+//!   [`CastProblem`], the cast's compared cells as a function of any
+//!   heading correction.
+//! - [`fit()`]: the one heading-model call: a cruise's cast problems and a
+//!   [`Model`] (`auto` chooses per group by leave-one-cast-out misfit) to a
+//!   [`CruiseFit`]: each cast's [`Correction`], its sigma, [`Flag`]s and
+//!   whether it is applied ([`Apply`], [`Why`]), per group a [`GroupFit`],
+//!   and the field of the `field` model ([`FieldFit`]).
+//!
+//! The building blocks, for a caller that searches or models one piece at
+//! a time, are in [`parts`]:
+//!
+//! - [`parts::HarmonicResponse`]: a cast's compared profile cells as a
+//!   linear function of the per-ensemble rotations, reduced to heading
+//!   moments, so that any heading-only correction is evaluated without
+//!   reprocessing.
+//! - [`parts::RotationSeries`]: the Fourier series of `cos(delta(H))` and
 //!   `sin(delta(H))`, closed-form (Bessel) for the sinusoid, by DFT for any
 //!   other heading-only model.
-//! - [`search`]: the seed's method on a cruise: raw fields, running mean over
-//!   neighbouring casts within groups, refined minimum, uncertainty, flags.
-//! - [`fit()`]: the one heading-model call: a cruise's cast problems and a
-//!   [`Model`] (`auto` chooses per group by leave-one-cast-out misfit) to
-//!   each cast's [`Correction`], its sigma, flags and whether it is
-//!   applied ([`Apply`]).
+//! - [`parts::search`]: the seed's method on a cruise: raw fields, running
+//!   mean over neighbouring casts within groups, refined minimum,
+//!   uncertainty, flags.
+//! - [`parts::fit_exact`], [`parts::fit_field`]: the exact 2-D model per
+//!   cast and one package field per group.
 //!
 //! # Example
 //!
 //! ```
-//! use ladcp_gridopt::{HarmonicResponse, RotationSeries};
+//! use ladcp_gridopt::parts::{EntryResponse, HarmonicResponse, RotationSeries};
 //!
 //! // Two ensembles at headings 0 and 90 degrees; one output cell, y = u of
 //! // a unit eastward velocity rotated clockwise by delta: u' = cos(delta).
-//! let r = HarmonicResponse::new(&[0.0, 90.0], &[0.5, 0.5], &[0.0, 0.0], &[0.0], 16, false).unwrap();
+//! let entries = EntryResponse {
+//!     heading_deg: &[0.0, 90.0],
+//!     p: &[0.5, 0.5],
+//!     q: &[0.0, 0.0],
+//!     base: &[0.0],
+//! };
+//! let r = HarmonicResponse::new(&entries, 16, false).unwrap();
 //! let mut y = [0.0];
 //! r.evaluate(&RotationSeries::sinusoid(0.0, 0.0, 60.0, 1e-15), &mut y);
 //! assert!((y[0] - 60f64.to_radians().cos()).abs() < 1e-12);
@@ -38,15 +58,22 @@ mod models;
 mod response;
 mod search;
 
-pub use cast::{CastProblemError, SadcpObjective, cast_problem, relative_flow_m_s};
+pub use cast::{CastProblemError, cast_problem};
 pub use fit::{Apply, Correction, CruiseFit, FitError, GroupFit, Model, UnknownName, Why, fit};
-pub use models::{FieldFit, MAX_R, PlanarFit, fit_exact, fit_field};
-pub use response::{
-    DEFAULT_MAX_HARMONIC, HarmonicResponse, ResponseError, RotationSeries, SINUSOID_MAX_HARMONIC,
-    bessel_j_into, bessel_j_upto,
-};
-pub use search::{
-    CastProblem, CastResult, Comparison, Field, Flag, Meat, Objective, Scratch, SearchConfig,
-    effective_cells, heading_coverage, meat, meat_of, nelder_mead, raw_fields, sandwich,
-    sandwich_covariance, search, uncertainty, windows, within_cast_correlation,
-};
+pub use models::FieldFit;
+pub use search::{CastProblem, CastSearch, Flag, SearchConfig};
+
+/// The building blocks of [`fit()`]: the harmonic response of one cast, the
+/// seed's grid search on its own, the per-cast and per-group models, and
+/// the comparison and uncertainty pieces they share.
+pub mod parts {
+    pub use crate::cast::SadcpObjective;
+    pub use crate::models::{MAX_R, PlanarFit, fit_exact, fit_field};
+    pub use crate::response::{
+        DEFAULT_MAX_HARMONIC, EntryResponse, HarmonicResponse, ResponseError, RotationSeries,
+        SINUSOID_MAX_HARMONIC,
+    };
+    pub use crate::search::{
+        Comparison, Field, Objective, Scratch, heading_coverage, search, windows,
+    };
+}

@@ -485,7 +485,7 @@ pub struct FieldFit {
     pub n_casts: usize,
     /// 1-sigma uncertainty of `strength_nt` and `alpha_deg` (sandwich, the
     /// group's casts independent, the cells of one cast correlated as they
-    /// show: [`crate::sandwich`]; or the delete-a-block jackknife where
+    /// show: `sandwich`; or the delete-a-block jackknife where
     /// larger); `None` where the criterion has no positive-definite
     /// curvature (a field not determined by the data).
     pub sigma: Option<(f64, f64)>,

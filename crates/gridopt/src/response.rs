@@ -273,14 +273,15 @@ fn fft_forward(x: &mut [(f64, f64)]) {
 /// The series `J_n(x) = sum_k (-1)^k (x/2)^(2k+n) / (k! (n+k)!)` converges
 /// fast for these arguments with no cancellation worth mentioning (its
 /// largest term is at most `e^(x^2/4)` times the sum, 9.5 at x = 3).
-pub fn bessel_j_upto(x: f64, tol: f64) -> Vec<f64> {
+#[cfg(test)]
+fn bessel_j_upto(x: f64, tol: f64) -> Vec<f64> {
     let mut out = Vec::new();
     bessel_j_into(x, tol, &mut out);
     out
 }
 
-/// [`bessel_j_upto`] into a reused vector.
-pub fn bessel_j_into(x: f64, tol: f64, out: &mut Vec<f64>) {
+/// `J_0(x) .. J_N(x)` into a reused vector (the tests' `bessel_j_upto`).
+pub(crate) fn bessel_j_into(x: f64, tol: f64, out: &mut Vec<f64>) {
     out.clear();
     let half = 0.5 * x.abs();
     let mut lead = 1.0; // (x/2)^n / n!
@@ -305,20 +306,36 @@ pub fn bessel_j_into(x: f64, tol: f64, out: &mut Vec<f64>) {
     }
 }
 
+/// A cast's linear response to per-entry rotations before its reduction to
+/// heading moments: `y(delta) = base + sum_i cos(delta_i) P_i + sin(delta_i)
+/// Q_i` (the module documentation), with one entry per contributing
+/// ensemble and head.
+#[derive(Debug, Clone, Copy)]
+pub struct EntryResponse<'a> {
+    /// Measured heading of each entry, degrees clockwise from north.
+    pub heading_deg: &'a [f64],
+    /// `P_i`, `n_entries x n_out` row-major.
+    pub p: &'a [f64],
+    /// `Q_i`, `n_entries x n_out` row-major.
+    pub q: &'a [f64],
+    /// The constant `c`, `n_out` values.
+    pub base: &'a [f64],
+}
+
 impl HarmonicResponse {
-    /// Reduce a linear response to heading moments up to `n_max`.
-    ///
-    /// `heading_deg[i]` is the measured heading of entry `i`; `p` and `q` are
-    /// `n_entries x n_out` row-major; `base` has `n_out` values. With
+    /// Reduce a linear response to heading moments up to `n_max`. With
     /// `keep_entries`, the entries are kept for [`Self::evaluate_direct`].
     pub fn new(
-        heading_deg: &[f64],
-        p: &[f64],
-        q: &[f64],
-        base: &[f64],
+        response: &EntryResponse<'_>,
         n_max: usize,
         keep_entries: bool,
     ) -> Result<Self, ResponseError> {
+        let EntryResponse {
+            heading_deg,
+            p,
+            q,
+            base,
+        } = *response;
         let n_out = base.len();
         let n_ent = heading_deg.len();
         if p.len() != n_ent * n_out {
@@ -451,6 +468,20 @@ fn axpy2(yc: &mut [f64], ys: &mut [f64], c: f64, s: f64, x: &[f64]) {
 mod tests {
     use super::*;
 
+    fn entries<'a>(
+        heading_deg: &'a [f64],
+        p: &'a [f64],
+        q: &'a [f64],
+        base: &'a [f64],
+    ) -> EntryResponse<'a> {
+        EntryResponse {
+            heading_deg,
+            p,
+            q,
+            base,
+        }
+    }
+
     /// Reference J_n(x) by Bessel's integral `(1/pi) int_0^pi cos(n t - x sin t) dt`,
     /// trapezoid on 2000 points (spectrally accurate: periodic integrand).
     fn bessel_integral(n: usize, x: f64) -> f64 {
@@ -576,7 +607,7 @@ mod tests {
         let p: Vec<f64> = (0..n_ent * n_out).map(|_| rnd() * 0.01).collect();
         let q: Vec<f64> = (0..n_ent * n_out).map(|_| rnd() * 0.01).collect();
         let base: Vec<f64> = (0..n_out).map(|_| rnd()).collect();
-        let r = HarmonicResponse::new(&heading, &p, &q, &base, 32, true).unwrap();
+        let r = HarmonicResponse::new(&entries(&heading, &p, &q, &base), 32, true).unwrap();
         let (a, b, d) = (-45.0, 52.0, -14.0);
         let series = RotationSeries::sinusoid(a, b, d, 1e-15);
         let mut fast = vec![0.0; n_out];
@@ -600,11 +631,12 @@ mod tests {
     #[test]
     fn rejects_bad_shapes() {
         assert_eq!(
-            HarmonicResponse::new(&[0.0], &[1.0], &[1.0, 2.0], &[0.0], 4, false).unwrap_err(),
+            HarmonicResponse::new(&entries(&[0.0], &[1.0], &[1.0, 2.0], &[0.0]), 4, false)
+                .unwrap_err(),
             ResponseError::Shape { what: "q" }
         );
         assert!(matches!(
-            HarmonicResponse::new(&[f64::NAN], &[1.0], &[1.0], &[0.0], 4, false),
+            HarmonicResponse::new(&entries(&[f64::NAN], &[1.0], &[1.0], &[0.0]), 4, false),
             Err(ResponseError::NonFinite {
                 what: "heading_deg",
                 index: 0

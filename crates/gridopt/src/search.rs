@@ -47,7 +47,7 @@ pub trait Objective: Send + Sync {
 /// lag-one autocorrelation of the differences along depth (an AR(1) model;
 /// pooled over both components and all sequences, each sequence's mean
 /// removed), clamped to `[0, 0.95]`. Without sequences: `n`.
-pub fn effective_cells(n: usize, seqs: &[Vec<(f64, f64)>]) -> f64 {
+pub(crate) fn effective_cells(n: usize, seqs: &[Vec<(f64, f64)>]) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
     for seq in seqs.iter().filter(|s| s.len() > 2) {
         let m = seq.len() as f64;
@@ -189,7 +189,7 @@ pub enum Flag {
     /// The smoothed field is a valley: one direction is poorly constrained.
     ValleyField,
     /// The correction improves the smoothed criterion by less than its noise
-    /// (`f0 / sqrt(n_eff)`, the scale of [`uncertainty`]): the data do not
+    /// (`f0 / sqrt(n_eff)`, the scale of `uncertainty`): the data do not
     /// call for it.
     NoContrast,
     /// The minimum lies on the edge of the grid.
@@ -228,7 +228,7 @@ fn grid_argmin(values: &[f64], n: usize) -> (usize, usize, f64) {
 
 /// The search result for one cast.
 #[derive(Clone, Debug, Serialize)]
-pub struct CastResult {
+pub struct CastSearch {
     /// Cast identifier.
     pub id: String,
     /// Group.
@@ -248,11 +248,11 @@ pub struct CastResult {
     /// 1-sigma uncertainty of A and B, degrees: the larger of the
     /// sandwich estimate (`sigma_sandwich_deg`) and the leave-one-cast-out
     /// one (`sigma_jackknife_deg`), per component; the curvature estimate
-    /// ([`uncertainty`]) when the sandwich cannot be formed.
+    /// (`uncertainty`) when the sandwich cannot be formed.
     pub sigma_deg: Option<(f64, f64)>,
     /// Sandwich (M-estimator) standard errors of A and B, degrees, with the
     /// differences of one cast's cells correlated as the group's casts show
-    /// ([`sandwich`], `within_cast_correlation`).
+    /// (`sandwich`, `within_cast_correlation`).
     pub sigma_sandwich_deg: Option<(f64, f64)>,
     /// Mean dot product of the unit difference vectors of two different
     /// cells of one cast, pooled over the group's casts at their minima:
@@ -266,7 +266,7 @@ pub struct CastResult {
     /// compared cast, or the cast has no comparison).
     pub held_out_deg: Option<(f64, f64)>,
     /// Effective number of independent compared cells in the window, after
-    /// the vertical correlation of the differences ([`effective_cells`]).
+    /// the vertical correlation of the differences (`effective_cells`).
     pub effective_cells: f64,
     /// Comparison without correction (declination only).
     pub before: Option<Comparison>,
@@ -276,7 +276,7 @@ pub struct CastResult {
     pub flags: Vec<Flag>,
 }
 
-impl CastResult {
+impl CastSearch {
     /// Whether the minimum is well defined (no flags).
     pub fn well_defined(&self) -> bool {
         self.flags.is_empty()
@@ -312,7 +312,7 @@ impl CastProblem {
 }
 
 /// Every cast's raw error field on the grid, in parallel over casts and rows.
-pub fn raw_fields(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<Option<Field>> {
+pub(crate) fn raw_fields(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<Option<Field>> {
     let axis = cfg.axis();
     let n = axis.len();
     let jobs: Vec<(usize, usize)> = casts
@@ -375,12 +375,12 @@ pub fn windows(casts: &[CastProblem], window: usize) -> Vec<Vec<usize>> {
 
 /// Run the seed's search on a cruise: raw fields, running mean, minimum,
 /// refinement, uncertainty and flags.
-pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
+pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastSearch> {
     let raw = raw_fields(casts, cfg);
     let wins = windows(casts, cfg.window);
     let axis = cfg.axis();
     let n = axis.len();
-    let first: Vec<(CastResult, Option<Pending>)> = (0..casts.len())
+    let first: Vec<(CastSearch, Option<Pending>)> = (0..casts.len())
         .into_par_iter()
         .map(|j| {
             let cast = &casts[j];
@@ -409,7 +409,7 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastResult> {
                     values,
                 }
             });
-            let mut result = CastResult {
+            let mut result = CastSearch {
                 id: cast.id.clone(),
                 group: cast.group.clone(),
                 raw: raw[j].clone(),
@@ -596,7 +596,7 @@ struct Pending {
 /// differences), the gradient of the cast's criterion `mean_k |d_k|` is
 /// `mean_k g_k`, `g_k = D_k^T u_k`.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Meat {
+pub(crate) struct Meat {
     /// Compared cells.
     pub n: f64,
     /// `sum_k g_k g_k^T`: aa, ab, bb.
@@ -611,7 +611,7 @@ pub struct Meat {
 
 /// The [`Meat`] of `cast` at (A, B) = (`a`, `b`), degrees, with derivative
 /// step `h` degrees; `None` without a comparison or compared cells.
-pub fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat> {
+pub(crate) fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat> {
     let (_, obj) = cast.compared.as_ref()?;
     meat_of(
         |a, b| Some(obj.residuals(&cast.corrected_cells(a, b, tol)?).concat()),
@@ -623,7 +623,7 @@ pub fn meat(cast: &CastProblem, a: f64, b: f64, h: f64, tol: f64) -> Option<Meat
 /// The [`Meat`] at parameters `(a, b)` of a cast whose compared cells'
 /// differences at parameters `(p, q)` are `res(p, q)`, with derivative
 /// steps `(ha, hb)`.
-pub fn meat_of(
+pub(crate) fn meat_of(
     res: impl Fn(f64, f64) -> Option<Vec<(f64, f64)>>,
     (a, b): (f64, f64),
     (ha, hb): (f64, f64),
@@ -675,7 +675,7 @@ pub fn meat_of(
 /// `cov = H^-1 V H^-1`, with `H` its Hessian (aa, ab, bb; per degree^2)
 /// and `V` the variance of its gradient,
 /// `n_window^-2 sum_c n_c^-2 [sum_k g_k g_k^T + rho / 2 ((sum_k D_k)^T (sum_k D_k) - sum_k D_k^T D_k)]`
-/// (see [`Meat`]). Casts are independent; within a cast the unit
+/// (see `Meat`). Casts are independent; within a cast the unit
 /// differences of two cells have the mean dot product `rho`, isotropically
 /// (`E[u_k u_l^T] = rho / 2 I`). With `rho = 0` this is the usual
 /// heteroscedasticity-robust sandwich.
@@ -687,7 +687,7 @@ pub fn meat_of(
 /// minimum as one sample, not as `n_c`; counting cells as independent
 /// misses it (`big` cruise: minima 4-5 degrees off with sigmas near 1).
 /// `None` when `H` is not positive definite.
-pub fn sandwich(
+pub(crate) fn sandwich(
     hessian: [f64; 3],
     meats: &[Meat],
     n_window: usize,
@@ -698,7 +698,7 @@ pub fn sandwich(
 }
 
 /// The covariance (aa, ab, bb) of [`sandwich`], in the parameters' units.
-pub fn sandwich_covariance(
+pub(crate) fn sandwich_covariance(
     hessian: [f64; 3],
     meats: &[Meat],
     n_window: usize,
@@ -827,7 +827,13 @@ fn jackknife(
 /// `n_cells` counts independent cells: pass [`effective_cells`], which
 /// discounts the vertical correlation of the differences. `None` when `H` is
 /// not positive definite.
-pub fn uncertainty(faa: f64, fbb: f64, fab: f64, f0: f64, n_cells: f64) -> Option<(f64, f64, f64)> {
+pub(crate) fn uncertainty(
+    faa: f64,
+    fbb: f64,
+    fab: f64,
+    f0: f64,
+    n_cells: f64,
+) -> Option<(f64, f64, f64)> {
     let det = faa * fbb - fab * fab;
     if !(faa > 0.0 && fbb > 0.0 && det > 0.0) {
         return None;
@@ -843,7 +849,7 @@ pub fn uncertainty(faa: f64, fbb: f64, fab: f64, f0: f64, n_cells: f64) -> Optio
 
 /// Nelder-Mead in two dimensions from `x0` with initial simplex size `step`,
 /// until the simplex's spread in value is below `ftol` or `max_iter` steps.
-pub fn nelder_mead(
+pub(crate) fn nelder_mead(
     x0: [f64; 2],
     step: f64,
     ftol: f64,

@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use anyhow::{Context, Result};
 use ladcp_compass::{HeadingCorrection, NoCorrection, Sinusoid};
 use ladcp_gridopt::{
-    CastProblem, CastResult as SearchResult, Correction, FieldFit, GroupFit, cast_problem,
+    CastProblem, CastSearch as SearchResult, Correction, FieldFit, GroupFit, cast_problem,
 };
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, CruiseStats, Metrics, SadcpData, WindowOptions,

@@ -16,10 +16,11 @@
 mod real;
 
 use ladcp_compass::Planar;
-use ladcp_gridopt::{
-    Apply, CastProblem, Comparison, Flag, HarmonicResponse, Model, Objective, SearchConfig, Why,
-    fit_exact, fit_field, heading_coverage, search, windows,
+use ladcp_gridopt::parts::{
+    Comparison, EntryResponse, HarmonicResponse, Objective, fit_exact, fit_field, heading_coverage,
+    search, windows,
 };
+use ladcp_gridopt::{Apply, CastProblem, Flag, Model, SearchConfig, Why};
 
 const N_CELLS: usize = 40;
 const PER_CELL: usize = 20;
@@ -122,7 +123,17 @@ fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
         base[2 * k] += pkg.0 * w;
         base[2 * k + 1] += pkg.1 * w;
     }
-    let resp = HarmonicResponse::new(&t.headings, &p, &q, &base, 256, false).unwrap();
+    let resp = HarmonicResponse::new(
+        &EntryResponse {
+            heading_deg: &t.headings,
+            p: &p,
+            q: &q,
+            base: &base,
+        },
+        256,
+        false,
+    )
+    .unwrap();
     let (u, v): (Vec<f64>, Vec<f64>) = (0..N_CELLS)
         .map(|k| ocean(t, k))
         .map(|(u, v)| (u + bias.0, v + bias.1))

@@ -2,7 +2,8 @@
 //! WS1501 FS04 (TEST_CAST_004) and its cruise's shipboard ADCP.
 
 use ladcp_compass::{NoCorrection, Planar};
-use ladcp_gridopt::{CastProblem, RotationSeries, Scratch, cast_problem};
+use ladcp_gridopt::parts::{RotationSeries, Scratch};
+use ladcp_gridopt::{CastProblem, cast_problem};
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, WindowOptions, read_path, select_cast,
 };
@@ -96,7 +97,7 @@ fn fast_evaluation_equals_naive_reprocess_on_a_real_cast() {
         &Config::default().inversion,
         Some(&sadcp),
         &CompareOptions::default(),
-        ladcp_gridopt::DEFAULT_MAX_HARMONIC,
+        ladcp_gridopt::parts::DEFAULT_MAX_HARMONIC,
     )
     .unwrap();
     let mut scratch = Scratch::default();
