@@ -19,8 +19,8 @@ pub const MAX_R: f64 = 0.95;
 /// the start from the cast's sinusoid result is usually close.
 const EXACT_SCAN: (usize, usize) = (8, 12);
 /// Polar scan of the group field fit: about 0.08 in r (as `S / H_min`),
-/// 15 degrees (finer scans found the same minimum on north-atlantic group
-/// B and cost the `big` cruise's field fit 13 s instead of 5).
+/// 15 degrees (why this resolution: `docs/validation.md`, "Design notes
+/// from validation runs").
 const FIELD_SCAN: (usize, usize) = (12, 24);
 
 /// The heading-correction series of the exact 2-D model, `None` when `r` is
@@ -128,9 +128,9 @@ fn first_harmonic_of(p: &Planar) -> (f64, f64) {
 ///
 /// The criterion of a group of casts has local minima (each vane cast only
 /// constrains the correction at its own heading, a curve in `(r, alpha)`),
-/// and a single local search from a start taken from the sinusoid fit was
-/// seen to stop on the `MAX_R` bound with a total criterion 37 % above the
-/// truth's (north-atlantic group B with instrument noise), hence the scan.
+/// and a single local search from a start taken from the sinusoid fit can
+/// stop on the `MAX_R` bound far above the truth's criterion, hence the
+/// scan (`docs/validation.md`, "Design notes from validation runs").
 fn fit_planar(
     starts: &[(f64, f64)],
     (scan_r, scan_alpha): (usize, usize),
@@ -175,8 +175,8 @@ fn fit_planar(
 /// redone without each block by Nelder-Mead from the full fit, and
 /// `(G - 1) / G sum (theta_g - mean)(theta_g - mean)^T`. `None` for fewer
 /// than 3 blocks. It sees errors that neighbouring casts share and the
-/// sandwich, which takes casts as independent, does not (north-atlantic
-/// group B: field 1.8 sandwich sigmas from the truth).
+/// sandwich, which takes casts as independent, does not
+/// (`docs/validation.md`, "Design notes from validation runs").
 ///
 /// Also returns each block's fit, `(first, end)` of the block in
 /// `compared` with its `(x, alpha)`: the out-of-sample fit of the block's
@@ -424,7 +424,8 @@ impl FieldEstimate {
 /// so that each of its casts has `r_k = S / H_k` (`horizontal_nt[k]`, the
 /// earth's horizontal intensity at cast `k`). The seed's running mean of
 /// one `(A, B)` for five casts is wrong by as much as `r` changes over them
-/// (north-atlantic group B: 1-2 degrees a cast); one field is not. Where a
+/// (`docs/validation.md`, "Design notes from validation runs"); one field
+/// is not. Where a
 /// window's intensities are not all known (not finite, not positive), its
 /// casts share one `r`.
 ///

@@ -138,8 +138,8 @@ pub struct SearchConfig {
     /// velocity error at 0.3 m/s of flow past the package, the accuracy of a
     /// 5-minute shipboard ADCP average. With 1 degree (two sigma), the worse
     /// of A and B misses 2 degrees on about one cast or group in ten by
-    /// chance alone: the field model's north-atlantic group B did on one of
-    /// 11 noise draws with casts under 1 degree (`docs/validation.md`).
+    /// chance alone (`docs/validation.md`, "Design notes from validation
+    /// runs").
     pub max_sigma_deg: f64,
     /// Flag when the ratio of the principal curvatures exceeds this (a valley).
     pub max_curvature_ratio: f64,
@@ -756,8 +756,7 @@ pub fn within_cast_correlation<'a>(meats: impl IntoIterator<Item = &'a Meat>) ->
 /// noise independent between (effective) cells. The LADCP profile's own
 /// error is not: it is smooth over the compared depths, so a few cells'
 /// worth of it can pull the minimum by many times the curvature sigma
-/// (north-atlantic group A, instrument noise only: minima 10-17 degrees
-/// from the truth with curvature sigmas of 0.5-1 degree). Errors
+/// (`docs/validation.md`, "Design notes from validation runs"). Errors
 /// independent between casts show in the spread of the leave-one-out
 /// minima whatever their vertical structure.
 fn jackknife(
