@@ -14,12 +14,12 @@ use ladcp_compass::{HeadingCorrection, NoCorrection, Sinusoid};
 use ladcp_gridopt::{
     CastProblem, CastResult as SearchResult, Correction, FieldFit, GroupFit, cast_problem,
 };
+use ladcp_io::ctd::{CtdSeries, read_ctd_from};
+use ladcp_io::nav::{DEFAULT_MAX_GAP_S, NavSeries, read_nav_within};
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, CruiseStats, Metrics, SadcpData, WindowOptions,
     select_cast,
 };
-use ladcp_shear::ctd::{CtdSeries, read_ctd_from};
-use ladcp_shear::nav::{DEFAULT_MAX_GAP_S, NavSeries, read_nav_within};
 use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, process_cast};
 use ladcp_units::UtcTime;
 use rayon::prelude::*;
@@ -198,7 +198,7 @@ pub fn read_inputs(cruise: &Cruise, sadcp_required: bool) -> Result<CruiseInputs
             let name = p.display().to_string();
             let nav = match nav_spans(cruise) {
                 Some(spans) => read_nav_within(file, &name, &spans)?,
-                None => ladcp_shear::nav::read_nav_from(file, &name)?,
+                None => ladcp_io::nav::read_nav_from(file, &name)?,
             };
             for d in &nav.diagnostics {
                 defects.push(format!("{name}: {d}"));

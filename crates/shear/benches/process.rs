@@ -5,7 +5,8 @@
 //! `cargo bench -p ladcp-shear --bench process`
 
 use ladcp_compass::NoCorrection;
-use ladcp_shear::{CastInputs, Config, ctd::read_ctd, process_cast};
+use ladcp_io::ctd::read_ctd;
+use ladcp_shear::{CastInputs, Config, process_cast};
 
 const DATA: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

@@ -1085,7 +1085,7 @@ mod real_cast {
     /// working pressure sensor) and the median ensemble interval.
     fn check(down: &str, ctd_file: &str) -> (f64, Option<f64>, LagEstimate, f64) {
         let (lt, lw, lp) = ladcp_series(&data(down));
-        let ctd = crate::ctd::read_ctd(&data(ctd_file), ctd_file).unwrap();
+        let ctd = ladcp_io::ctd::read_ctd(&data(ctd_file), ctd_file).unwrap();
         let ct: Vec<f64> = ctd.time.iter().map(|t| t.0).collect();
         let got = estimate_clock_offset(&lt, &lw, &ct, &ctd.pressure_dbar, &LagConfig::default())
             .unwrap();

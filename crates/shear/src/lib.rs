@@ -15,7 +15,7 @@
 //! # Brief overview
 //!
 //! - [`process_cast`]: a cast from its decoded PD0 files, CTD series and
-//!   navigation ([`ctd`], [`nav`], clock offset by [`lag`]) to the summary
+//!   navigation (read by `ladcp-io`; clock offset by [`lag`]) to the summary
 //!   row, the profiles (down, up, combined, shear method, bottom track), the
 //!   editing counts and a log; configured by [`Config`] (the `[processing]`,
 //!   `[editing]` and `[inversion]` sections: [`ProcessingConfig`],
@@ -78,11 +78,9 @@
 #![deny(missing_docs)]
 
 mod cast;
-pub mod ctd;
 mod edit;
 mod invert;
 pub mod lag;
-pub mod nav;
 mod process;
 mod response;
 mod shearmethod;

@@ -55,12 +55,12 @@ use crate::cast::{
     Bin, BottomTrack, Cast, Deltas, Ensemble, HeadEnsemble, HeadSetup, Looking, ReferenceVelocity,
     ShipDisplacement, median, rotate,
 };
-use crate::ctd::CtdSeries;
 use crate::edit::{EditConfig, Mask, edit};
 use crate::invert::{InversionConfig, InversionError, Profile};
 use crate::lag::{ClockOffset, LagConfig, LagError, estimate_clock_offset};
-use crate::nav::NavSeries;
 use crate::{Profiles, process_profiles};
+use ladcp_io::ctd::CtdSeries;
+use ladcp_io::nav::NavSeries;
 
 /// Cast-assembly parameters (the `[processing]` section of `cruise.toml`).
 #[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]

@@ -3,11 +3,11 @@
 
 use ladcp_compass::{NoCorrection, Planar};
 use ladcp_gridopt::{CastProblem, RotationSeries, Scratch, cast_problem};
+use ladcp_io::ctd::read_ctd;
+use ladcp_io::nav::read_nav;
 use ladcp_sadcp::{
     CastSadcp, CompareOptions, ComparisonPlan, WindowOptions, read_path, select_cast,
 };
-use ladcp_shear::ctd::read_ctd;
-use ladcp_shear::nav::read_nav;
 use ladcp_shear::{CastInputs, CastResult, Config, Deltas, invert, process_cast};
 
 const DATA: &str = concat!(

@@ -829,7 +829,7 @@ fn streaming_navigation_memory_does_not_grow_with_length() {
             ladcp_units::UtcTime(NMEA_START_S + 3600.0),
             ladcp_units::UtcTime(NMEA_START_S + 7200.0),
         );
-        let nav = ladcp_shear::nav::read_nav_within(&mut stream, "big.nmea", &[span]).unwrap();
+        let nav = ladcp_io::nav::read_nav_within(&mut stream, "big.nmea", &[span]).unwrap();
         println!(
             "NAVSTREAM {} {} {} {} {} {} {:.1}",
             stream.hwm_at_20_mb,

@@ -4,9 +4,9 @@
 
 use std::fs::File;
 
-use ladcp_shear::ctd::read_ctd_from;
+use ladcp_io::ctd::read_ctd_from;
+use ladcp_io::nav::{NavSeries, read_nav_from};
 use ladcp_shear::lag::{LagConfig, LagMethod, estimate_clock_offset};
-use ladcp_shear::nav::{NavSeries, read_nav_from};
 use ladcp_units::UtcTime;
 
 fn open(path: &str) -> File {

@@ -5,7 +5,7 @@
 //! an ill-conditioned reduced system is `profiles::ill_conditioning_is_an_error`.)
 
 use ladcp_compass::NoCorrection;
-use ladcp_shear::ctd::{CtdSeries, read_ctd};
+use ladcp_io::ctd::{CtdSeries, read_ctd};
 use ladcp_shear::{CastInputs, CastResult, Config, Referencing, process_cast};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/casts/");

@@ -1,10 +1,8 @@
 //! Integration tests of ladcp-shear.
 
 mod faults;
-mod fuzz;
 #[path = "../inputs/mod.rs"]
 mod inputs;
-mod plausible;
 mod profiles;
 mod real;
 mod response;

@@ -3,8 +3,8 @@
 //! CTD's own pressure record, the cruise's shipboard ADCP).
 
 use ladcp_compass::NoCorrection;
-use ladcp_shear::ctd::{CtdSeries, read_ctd};
-use ladcp_shear::nav::{NavSeries, read_nav};
+use ladcp_io::ctd::{CtdSeries, read_ctd};
+use ladcp_io::nav::{NavSeries, read_nav};
 use ladcp_shear::{
     CastError, CastInputs, CastResult, Config, EditConfig, InversionConfig, Looking,
     ProcessingConfig, Profile, ProfileKind, Referencing, ResponseSpec, heading_response, invert,

@@ -4,8 +4,8 @@
 use std::collections::BTreeMap;
 
 use ladcp_compass::{HeadingCorrection, NoCorrection};
-use ladcp_shear::ctd::read_ctd;
-use ladcp_shear::nav::read_nav;
+use ladcp_io::ctd::read_ctd;
+use ladcp_io::nav::read_nav;
 use ladcp_shear::{CastInputs, Config, Profile, process_cast};
 
 struct Truth {

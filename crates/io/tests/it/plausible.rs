@@ -3,8 +3,8 @@
 //! one kept unchanged; a UTF-8 byte-order mark is accepted; quoted file
 //! content never carries control bytes.
 
-use ladcp_shear::ctd::{CtdDefect, read_ctd};
-use ladcp_shear::nav::{NavDefect, read_nav};
+use ladcp_io::ctd::{CtdDefect, read_ctd};
+use ladcp_io::nav::{NavDefect, read_nav};
 use ladcp_units::UtcTime;
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fixtures/example/");

@@ -965,7 +965,25 @@ impl NavSeries {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lag::tests::TestRng;
+
+    /// A seeded splitmix64 stream with Box-Muller normals: the tests' noise,
+    /// independent of any random-number crate.
+    struct TestRng(u64);
+
+    impl TestRng {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        fn normal(&mut self) -> f64 {
+            let u = self.uniform().max(1e-300);
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * self.uniform()).cos()
+        }
+    }
 
     const WS1501_NAV: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),

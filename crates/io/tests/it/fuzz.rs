@@ -14,8 +14,8 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use ladcp_shear::ctd::{CtdSeries, read_ctd};
-use ladcp_shear::nav::{NavSeries, read_nav};
+use ladcp_io::ctd::{CtdSeries, read_ctd};
+use ladcp_io::nav::{NavSeries, read_nav};
 
 const CORPUS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/corpus/");
 const ITERATIONS: usize = 5_000;
@@ -218,10 +218,7 @@ fn ctd_one_line_target(target: &'static str, counter: &Counter) {
                         .diagnostics
                         .iter()
                         .filter(|d| {
-                            matches!(
-                                d.defect,
-                                ladcp_shear::ctd::CtdDefect::TimeNotIncreasing { .. }
-                            )
+                            matches!(d.defect, ladcp_io::ctd::CtdDefect::TimeNotIncreasing { .. })
                         })
                         .count();
                     assert!(lost <= shadowed, "{lost} lost, {shadowed} shadowed");
@@ -436,7 +433,7 @@ fn regression_huge_column_index_is_a_header_error() {
     let text = String::from_utf8_lossy(seed).replacen("# name 1 =", "# name 4000000000001 =", 1);
     let e = read_ctd(text.as_bytes(), name).unwrap_err();
     assert!(
-        matches!(e, ladcp_shear::ctd::CtdError::BadHeader { .. }),
+        matches!(e, ladcp_io::ctd::CtdError::BadHeader { .. }),
         "{e}"
     );
     let line = text
