@@ -10,3 +10,4 @@
 
 pub mod ctd;
 pub mod nav;
+pub mod text;

@@ -30,7 +30,7 @@
 //!
 //! A fix is dropped with a diagnostic when its latitude is outside -90..90
 //! or its longitude outside -180..360 degrees (longitudes are then wrapped
-//! to [-180, 180)), its time outside 1980..2100 ([`crate::ctd::TIME_RANGE`],
+//! to [-180, 180)), its time outside 1980..2100 ([`crate::text::TIME_RANGE`],
 //! [`NavDefect::TimeOutOfRange`]) or more than [`MAX_DAYS_FROM_MEDIAN`] days
 //! from the median time of the file's fixes ([`NavDefect::FarFromMedian`]).
 //!
@@ -63,7 +63,8 @@ use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
 
-use crate::ctd::{CsvHeaderError, CsvTable, CtdSeries, Excerpt, Lines, csv_number, time_plausible};
+use crate::ctd::CtdSeries;
+use crate::text::{CsvHeaderError, CsvTable, Excerpt, Lines, csv_number, time_plausible};
 
 /// The default largest gap between fixes across which [`NavSeries::interpolate`]
 /// interpolates, seconds: two 5-minute fixes apart.
@@ -162,7 +163,7 @@ pub enum NavDefect {
     },
     /// A non-blank line that is not an NMEA sentence.
     NotNmea,
-    /// The fix's time lies outside [`crate::ctd::TIME_RANGE`] (1980 to 2100).
+    /// The fix's time lies outside [`crate::text::TIME_RANGE`] (1980 to 2100).
     TimeOutOfRange {
         /// The time found.
         time: UtcTime,
@@ -213,7 +214,7 @@ impl fmt::Display for NavDiagnostic {
                 write!(f, "{field}: bad value '{}'", Excerpt(text))
             }
             NavDefect::TimeOutOfRange { time } => {
-                let (a, b) = crate::ctd::TIME_RANGE;
+                let (a, b) = crate::text::TIME_RANGE;
                 write!(f, "time {time} outside {a} to {b}")
             }
             NavDefect::FarFromMedian { time, median } => write!(
@@ -1140,7 +1141,7 @@ $GPGGA,1235
             (iso("1994-03-23T12:35:00Z"), iso("1994-03-23T12:35:19Z")),
             (iso("1994-03-23T13:00:00Z"), iso("1994-03-23T12:00:00Z")), // reversed: none
         ];
-        let reader = crate::ctd::tests::Trickle(NMEA.as_bytes(), 5);
+        let reader = crate::text::tests::Trickle(NMEA.as_bytes(), 5);
         let nav = read_nav_within(reader, "track.nmea", &spans).unwrap();
         assert_eq!(nav.time, whole.time[..2]);
         assert_eq!(nav.lat_deg, whole.lat_deg[..2]);

@@ -57,7 +57,7 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
             "time",
             format!(
                 "units '{}' are not '<days|hours|minutes|seconds> since <date>'",
-                crate::Excerpt(&units)
+                ladcp_io::text::Excerpt(&units)
             ),
         )
     })?;

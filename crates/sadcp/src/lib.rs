@@ -206,8 +206,8 @@ pub struct ReadDiagnostics {
 pub const MAX_SPEED_M_S: f64 = 5.0;
 
 /// The times an SADCP profile can carry (UTC, half-open): 1980-01-01 to
-/// 2100-01-01, as the CTD and navigation readers of `ladcp-shear`.
-pub const TIME_RANGE: (UtcTime, UtcTime) = (UtcTime(315_532_800.0), UtcTime(4_102_444_800.0));
+/// 2100-01-01, the one range of every reader (`ladcp_io::text`).
+pub use ladcp_io::text::TIME_RANGE;
 
 /// A value of a NetCDF or MATLAB SADCP file outside its plausible range,
 /// left out by the reader.
@@ -436,31 +436,6 @@ pub fn read_path(path: &Path) -> Result<SadcpData, ReadError> {
         Some("mat") => read_mat(&std::fs::read(path).map_err(io)?, &name),
         Some("csv") => read_csv(std::fs::File::open(path).map_err(io)?, &name),
         _ => Err(ReadError::UnknownFormat { file: name }),
-    }
-}
-
-/// The longest excerpt of file content a diagnostic quotes, characters.
-const EXCERPT_CHARS: usize = 48;
-
-/// File content quoted in a message: control characters escaped (`\u{1b}`,
-/// `\n`; bytes that are not UTF-8 are already U+FFFD from the lossy
-/// decoding) and at most [`EXCERPT_CHARS`] characters (then `...`), so
-/// that no diagnostic prints raw binary or terminal control bytes.
-pub(crate) struct Excerpt<'a>(pub(crate) &'a str);
-
-impl std::fmt::Display for Excerpt<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        for (i, c) in self.0.chars().enumerate() {
-            if i == EXCERPT_CHARS {
-                return f.write_str("...");
-            }
-            if c.is_control() {
-                write!(f, "{}", c.escape_default())?;
-            } else {
-                write!(f, "{c}")?;
-            }
-        }
-        Ok(())
     }
 }
 

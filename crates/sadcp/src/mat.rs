@@ -132,7 +132,7 @@ fn adp_profiles(adp: &Value, name: &str) -> Result<SadcpData, ReadError> {
                 "adp.notes.tday_info",
                 format!(
                     "'{}' does not start with a year",
-                    crate::Excerpt(&tday_info)
+                    ladcp_io::text::Excerpt(&tday_info)
                 ),
             )
         })?;
@@ -153,7 +153,7 @@ fn adp_profiles(adp: &Value, name: &str) -> Result<SadcpData, ReadError> {
                 "adp.notes.average_interval",
                 format!(
                     "'{}' is not '<n> minutes' or '<n> seconds'",
-                    crate::Excerpt(&text)
+                    ladcp_io::text::Excerpt(&text)
                 ),
             )
         })?,

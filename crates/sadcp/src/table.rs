@@ -1,11 +1,13 @@
 //! The SADCP CSV long form: one row per profile and depth cell.
 
 use std::fmt;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufReader, Read, Write};
+
+use ladcp_io::text::{CsvHeaderError, CsvTable, Excerpt, Lines, csv_number};
 
 use crate::{
-    DEFAULT_DURATION_S, Excerpt, MAX_SPEED_M_S, ReadError, SadcpCell, SadcpData, SadcpProfile,
-    UtcTime, finish_diagnostics,
+    DEFAULT_DURATION_S, MAX_SPEED_M_S, ReadError, SadcpCell, SadcpData, SadcpProfile, UtcTime,
+    finish_diagnostics,
 };
 
 /// The columns of the long form, in the order [`write_csv`] writes them.
@@ -144,16 +146,8 @@ struct Columns {
     n: usize,
 }
 
-fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect> {
-    let fields: Vec<&str> = text
-        .split(',')
-        .map(|f| {
-            let f = f.trim();
-            f.strip_prefix('"')
-                .and_then(|f| f.strip_suffix('"'))
-                .unwrap_or(f)
-        })
-        .collect();
+fn parse_row(line: u64, fields: &[String], cols: &Columns) -> Result<Row, CsvRowDefect> {
+    let field = |col: usize| fields.get(col).map(String::as_str).unwrap_or("");
     if fields.len() != cols.n {
         return Err(CsvRowDefect::FieldCount {
             found: fields.len(),
@@ -165,17 +159,12 @@ fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect>
         text: text.to_string(),
     };
     let number = |col: usize, column: &'static str| -> Result<Option<f64>, CsvRowDefect> {
-        let t = fields.get(col).copied().unwrap_or("");
-        if t.is_empty() || t.eq_ignore_ascii_case("nan") {
-            return Ok(None);
-        }
-        match t.parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(Some(x)),
-            _ => Err(bad(column, t)),
-        }
+        csv_number(field(col))
+            .transpose()
+            .map_err(|()| bad(column, field(col)))
     };
     let [time_i, lat_i, lon_i, depth_i, u_i, v_i] = cols.index;
-    let time_text = fields.get(time_i).copied().unwrap_or("");
+    let time_text = field(time_i);
     let time = UtcTime::parse_iso8601(time_text).map_err(|_| bad("time", time_text))?;
     let (t0, t1) = crate::TIME_RANGE;
     if !(time.0 >= t0.0 && time.0 < t1.0) {
@@ -183,15 +172,15 @@ fn parse_row(line: u64, text: &str, cols: &Columns) -> Result<Row, CsvRowDefect>
     }
     let lat_deg = number(lat_i, "lat")?.unwrap_or(f64::NAN);
     if lat_deg.abs() > 90.0 {
-        return Err(bad("lat", fields.get(lat_i).copied().unwrap_or("")));
+        return Err(bad("lat", field(lat_i)));
     }
     let lon_deg = number(lon_i, "lon")?.unwrap_or(f64::NAN);
     if !(-180.0..=360.0).contains(&lon_deg) && !lon_deg.is_nan() {
-        return Err(bad("lon", fields.get(lon_i).copied().unwrap_or("")));
+        return Err(bad("lon", field(lon_i)));
     }
     let duration_s = match cols.duration {
         Some(col) => match number(col, "duration_s")? {
-            Some(d) if d <= 0.0 => return Err(bad("duration_s", fields[col])),
+            Some(d) if d <= 0.0 => return Err(bad("duration_s", field(col))),
             d => d.unwrap_or(DEFAULT_DURATION_S),
         },
         None => DEFAULT_DURATION_S,
@@ -357,53 +346,34 @@ impl Profiles<'_> {
 /// column, and a profile of two or more rows whose time is not after the
 /// previous profile's (rows not sorted by time, or a profile's rows apart).
 pub fn read_csv<R: Read>(reader: R, name: &str) -> Result<SadcpData, ReadError> {
-    let mut reader = BufReader::new(reader);
     let io = |source| ReadError::Io {
         file: name.to_string(),
         source,
     };
-    let line_error = |line: u64, reason: String| ReadError::CsvLine {
+    let line_error = |line: usize, reason: String| ReadError::CsvLine {
         file: name.to_string(),
-        line,
+        line: line as u64,
         reason,
     };
-    let mut buf = Vec::new();
-    let mut line: u64 = 0;
-    // The next line into `buf` without its line break; `false` at the end.
-    let mut next = |buf: &mut Vec<u8>, line: &mut u64| -> Result<bool, ReadError> {
-        buf.clear();
-        if reader.read_until(b'\n', buf).map_err(io)? == 0 {
-            return Ok(false);
-        }
-        *line += 1;
-        while buf.last().is_some_and(|&b| b == b'\n' || b == b'\r') {
-            buf.pop();
-        }
-        Ok(true)
-    };
-    let header: Vec<String> = loop {
-        if !next(&mut buf, &mut line)? {
-            return Err(line_error(line.max(1), "no header line".into()));
-        }
-        let text = buf.strip_prefix("\u{feff}".as_bytes()).unwrap_or(&buf);
-        let t = text.trim_ascii();
-        if t.is_empty() || t.starts_with(b"#") {
-            continue;
-        }
-        let text = std::str::from_utf8(text)
-            .map_err(|_| line_error(line, "the header is not UTF-8".into()))?;
-        break text.split(',').map(|h| h.trim().to_string()).collect();
-    };
-    let find = |col: &str| header.iter().position(|h| h == col);
+    let mut table = CsvTable::new(Lines::new(BufReader::new(reader))).map_err(|e| match e {
+        CsvHeaderError::Io(e) => io(e),
+        CsvHeaderError::NotUtf8(no) => line_error(no, "the header is not UTF-8".into()),
+    })?;
+    if table.header_line == 0 {
+        let last = table.lines_read().max(1);
+        return Err(line_error(last, "no header line".into()));
+    }
+    let header_line = table.header_line;
     let mut index = [0usize; 6];
     for (slot, col) in index.iter_mut().zip(COLUMNS) {
-        *slot = find(col)
-            .ok_or_else(|| line_error(line, format!("no column `{col}` in the header")))?;
+        *slot = table
+            .column(col)
+            .ok_or_else(|| line_error(header_line, format!("no column `{col}` in the header")))?;
     }
     let cols = Columns {
         index,
-        duration: find("duration_s"),
-        n: header.len(),
+        duration: table.column("duration_s"),
+        n: table.columns.len(),
     };
 
     let mut out = Profiles {
@@ -414,11 +384,13 @@ pub fn read_csv<R: Read>(reader: R, name: &str) -> Result<SadcpData, ReadError> 
     // parts of one profile is damaged, which only the row after it shows.
     let mut previous: Option<Vec<Row>> = None;
     let mut current: Vec<Row> = Vec::new();
-    while next(&mut buf, &mut line)? {
-        if buf.trim_ascii().is_empty() {
+    let mut fields = Vec::new();
+    while let Some(no) = table.next_row(&mut fields).map_err(io)? {
+        let line = no as u64;
+        if fields.len() == 1 && fields[0].is_empty() {
             continue;
         }
-        let row = match parse_row(line, &String::from_utf8_lossy(&buf), &cols) {
+        let row = match parse_row(line, &fields, &cols) {
             Ok(row) => row,
             Err(defect) => {
                 out.skip(line, defect);
