@@ -8,7 +8,7 @@ use serde_json::Value;
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("ladcp-units", &[]),
     ("ladcp-rdi", &[]),
-    ("ladcp-compass", &[]),
+    ("ladcp-compass", &["ladcp-units"]),
     ("ladcp-io", &["ladcp-units"]),
     ("ladcp-sadcp", &["ladcp-units", "ladcp-io"]),
     (

@@ -3,6 +3,9 @@
 
 use std::sync::OnceLock;
 
+pub use ladcp_units::geo::EARTH_RADIUS_KM;
+use ladcp_units::geo::{WGS84_A_M, WGS84_F};
+
 use crate::CompassError;
 
 /// The official IGRF-14 coefficient table (IAGA V-MOD, released November
@@ -11,15 +14,11 @@ const TABLE: &str = include_str!("../data/igrf14coeffs.txt");
 
 /// Highest degree of the main field.
 const N_MAX: usize = 13;
-/// IGRF reference radius, km.
-const REFERENCE_RADIUS_KM: f64 = 6371.2;
+/// IGRF reference radius, km: the sphere of every great-circle distance
+/// of the project ([`EARTH_RADIUS_KM`]) is IGRF's.
+const REFERENCE_RADIUS_KM: f64 = EARTH_RADIUS_KM;
 /// WGS84 semi-major axis, km.
-const WGS84_A_KM: f64 = 6378.137;
-/// WGS84 flattening.
-const WGS84_F: f64 = 1.0 / 298.257_223_563;
-/// Radius of the sphere used for great-circle distances, km (the IGRF
-/// reference radius).
-pub const EARTH_RADIUS_KM: f64 = REFERENCE_RADIUS_KM;
+const WGS84_A_KM: f64 = WGS84_A_M / 1000.0;
 
 /// First and last decimal year the model covers.
 pub const IGRF_YEARS: (f64, f64) = (1900.0, 2030.0);
@@ -310,12 +309,7 @@ pub struct GeoPoint {
 /// Great-circle distance (haversine) on a sphere of radius
 /// [`EARTH_RADIUS_KM`], km, between two points given in degrees.
 pub fn great_circle_distance_km(a: GeoPoint, b: GeoPoint) -> f64 {
-    let (la, lb) = (a.lat_deg.to_radians(), b.lat_deg.to_radians());
-    let dlat = lb - la;
-    let dlon = (b.lon_deg - a.lon_deg).to_radians();
-    let s = (dlat / 2.0).sin().powi(2) + la.cos() * lb.cos() * (dlon / 2.0).sin().powi(2);
-    // atan2 keeps full precision up to antipodal points, where asin does not.
-    2.0 * EARTH_RADIUS_KM * s.sqrt().atan2((1.0 - s).max(0.0).sqrt())
+    ladcp_units::geo::great_circle_distance_km(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg)
 }
 
 /// The north magnetic dip pole at a decimal year: the point at the

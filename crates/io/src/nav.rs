@@ -62,6 +62,7 @@ use std::fmt;
 use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
+use ladcp_units::geo::wgs84_radii_m;
 
 use crate::ctd::CtdSeries;
 use crate::text::{CsvHeaderError, CsvTable, Excerpt, Lines, csv_number, time_plausible};
@@ -87,11 +88,6 @@ pub const MAX_DAYS_FROM_MEDIAN: f64 = 366.0;
 /// Fixes compared ahead when a fix implies a too high speed: up to this
 /// many consecutive outliers are recognised as an excursion from the track.
 const SPEED_LOOKAHEAD: usize = 3;
-
-/// WGS84 semi-major axis, m.
-const WGS84_A_M: f64 = 6_378_137.0;
-/// WGS84 first eccentricity squared.
-const WGS84_E2: f64 = 6.694_379_990_14e-3;
 
 /// Ship positions sorted by time.
 #[derive(Clone, Debug, PartialEq)]
@@ -329,16 +325,6 @@ pub struct ShipVelocity {
     pub fix_noise_north_m: f64,
     /// Fixes used for the noise estimate.
     pub n_fixes: usize,
-}
-
-/// Local radii of curvature (meridional M, prime vertical N), m.
-fn wgs84_radii_m(lat_deg: f64) -> (f64, f64) {
-    let s = lat_deg.to_radians().sin();
-    let w = 1.0 - WGS84_E2 * s * s;
-    (
-        WGS84_A_M * (1.0 - WGS84_E2) / (w * w.sqrt()),
-        WGS84_A_M / w.sqrt(),
-    )
 }
 
 /// Longitude difference `b - a` in (-180, 180].

@@ -66,7 +66,7 @@
 //!   the window's cells are the union of both grids, each cell with its own
 //!   count: nothing is interpolated or invented at this stage.
 //! - **Position check.** The largest great-circle distance (spherical Earth,
-//!   radius 6371 km) between the cast position and any selected profile
+//!   `ladcp_units::geo::EARTH_RADIUS_KM`, IGRF's 6371.2 km) between the cast position and any selected profile
 //!   position; past `max_distance_km` (default 5 km) a [`PositionWarning`]
 //!   with that distance is returned.
 //! - **Common depths.** The comparison uses the LADCP grid. Its depths in

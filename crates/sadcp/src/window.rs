@@ -2,10 +2,9 @@
 
 use std::collections::BTreeMap;
 
-use crate::{SadcpData, SadcpProfile, UtcTime};
+use ladcp_units::geo::great_circle_distance_km as distance_km;
 
-/// Mean Earth radius for great-circle distances, km.
-const EARTH_RADIUS_KM: f64 = 6371.0;
+use crate::{SadcpData, SadcpProfile, UtcTime};
 
 /// How [`select_cast`] picks and checks SADCP profiles.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -224,21 +223,6 @@ fn interval(p: &SadcpProfile) -> (UtcTime, UtcTime) {
     (p.time - 0.5 * p.duration_s, p.time + 0.5 * p.duration_s)
 }
 
-/// Great-circle distance (haversine, spherical Earth), km; NaN if any input is.
-fn distance_km(lat1_deg: f64, lon1_deg: f64, lat2_deg: f64, lon2_deg: f64) -> f64 {
-    if ![lat1_deg, lon1_deg, lat2_deg, lon2_deg]
-        .iter()
-        .all(|x| x.is_finite())
-    {
-        return f64::NAN;
-    }
-    let (p1, p2) = (lat1_deg.to_radians(), lat2_deg.to_radians());
-    let dp = p2 - p1;
-    let dl = (lon2_deg - lon1_deg).to_radians();
-    let h = (0.5 * dp).sin().powi(2) + p1.cos() * p2.cos() * (0.5 * dl).sin().powi(2);
-    2.0 * EARTH_RADIUS_KM * h.sqrt().min(1.0).asin()
-}
-
 /// Running mean and sum of squared deviations (Welford) of `u` and `v`.
 #[derive(Default)]
 struct Accumulator {
@@ -287,21 +271,5 @@ fn average(profiles: &[&SadcpProfile], (from, to): (UtcTime, UtcTime)) -> SadcpW
                 n: a.n,
             })
             .collect(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn distance_of_one_degree_of_latitude_is_the_arc() {
-        // 1 degree of a great circle on a 6371 km sphere: 6371 * pi / 180 km.
-        let d = distance_km(26.0, -79.0, 27.0, -79.0);
-        assert!((d - 6371.0 * std::f64::consts::PI / 180.0).abs() < 1e-9);
-        // Along a parallel at 60 N the small-distance limit is cos(60) times that.
-        let d = distance_km(60.0, 0.0, 60.0, 0.01);
-        let expected = 6371.0 * 0.01_f64.to_radians() * 0.5;
-        assert!((d - expected).abs() / expected < 1e-6);
     }
 }

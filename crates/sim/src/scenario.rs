@@ -573,14 +573,10 @@ pub(crate) fn field(
         .map_err(|e| SimError::Parameter(format!("geomagnetic field: {e}")))
 }
 
+/// A `(fraction, value)` table at `f`, the end values held beyond it.
 fn interpolate(table: &[(f64, f64)], f: f64) -> f64 {
-    for w in table.windows(2) {
-        let ((f0, v0), (f1, v1)) = (w[0], w[1]);
-        if f <= f1 {
-            return v0 + (v1 - v0) * ((f - f0) / (f1 - f0)).clamp(0.0, 1.0);
-        }
-    }
-    table.last().map_or(0.0, |p| p.1)
+    let (x, y): (Vec<f64>, Vec<f64>) = table.iter().copied().unzip();
+    ladcp_units::interp::linear_clamped(&x, &y, f).unwrap_or(0.0)
 }
 
 fn group_of(scenario: Scenario, i: usize, n: usize) -> usize {

@@ -16,8 +16,12 @@
 //! - Decimal years ([`UtcTime::decimal_year`]) are what the geomagnetic
 //!   reference field takes.
 //!
-//! The crate has no dependencies, so that every other workspace crate but the
-//! two leaves `ladcp-rdi` and `ladcp-compass` may use it.
+//! - [`geo`]: the figure of the Earth, named once (the sphere of every
+//!   great-circle distance, the WGS-84 ellipsoid); [`interp`]: linear
+//!   interpolation in a table.
+//!
+//! The crate has no dependencies, so that every other workspace crate but
+//! the leaf `ladcp-rdi` may use it.
 //!
 //! # Example
 //!
@@ -34,6 +38,9 @@
 
 use std::fmt;
 use std::ops::{Add, Sub};
+
+pub mod geo;
+pub mod interp;
 
 /// Seconds in one day.
 pub const SECONDS_PER_DAY: f64 = 86_400.0;

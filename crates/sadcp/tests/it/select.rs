@@ -169,7 +169,8 @@ fn a_depth_grid_that_changes_inside_a_window_gives_the_union_of_cells() {
 #[test]
 fn a_ship_far_from_the_cast_is_warned_about_with_the_distance() {
     let mut d = ticking();
-    // 0.1 degree north of the cast: 6371 km * 0.1 * pi / 180 = 11.12 km.
+    // 0.1 degree north of the cast: R * 0.1 * pi / 180 = 11.12 km on the
+    // sphere of every great-circle distance (IGRF's R = 6371.2 km).
     for p in &mut d.profiles {
         p.lat_deg += 0.1;
     }
@@ -184,7 +185,7 @@ fn a_ship_far_from_the_cast_is_warned_about_with_the_distance() {
     )
     .unwrap();
     let w = cast.position_warning.unwrap();
-    let expected_km = 6371.0 * 0.1_f64.to_radians();
+    let expected_km = ladcp_units::geo::EARTH_RADIUS_KM * 0.1_f64.to_radians();
     // f64 rounding of the degree offsets only.
     assert!(
         (w.distance_km - expected_km).abs() < 1e-6,
