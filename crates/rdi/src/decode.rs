@@ -9,6 +9,7 @@ use crate::ensemble::{
     BottomTrack, CellBeam, Ensemble, FixedLeader, SurfaceLayer, VariableLeader, VerticalBeam,
     VerticalRange,
 };
+use crate::ids;
 
 /// Longest fixed or variable leader accepted (real ones are 42..=66 bytes);
 /// longer "leaders" come from corrupt records whose checksum matches by chance.
@@ -407,7 +408,7 @@ fn known_source(id: u8) -> bool {
 }
 
 fn is_ensemble_source(id: u8) -> bool {
-    matches!(id, 0x7F | 0xE0 | 0xA0..=0xA7)
+    matches!(id, ids::HEADER | 0xE0 | 0xA0..=0xA7)
 }
 
 fn le16(data: &[u8], at: usize) -> Option<u16> {
@@ -419,8 +420,11 @@ fn probe(data: &[u8], eof: bool) -> Probe {
     let Some(&first) = data.first() else {
         return Probe::NeedMore;
     };
-    if first != 0x7F {
-        let n = data.iter().position(|&b| b == 0x7F).unwrap_or(data.len());
+    if first != ids::HEADER {
+        let n = data
+            .iter()
+            .position(|&b| b == ids::HEADER)
+            .unwrap_or(data.len());
         return Probe::Skip(Cause::Junk, n);
     }
     let source = data.get(1).copied();
@@ -609,7 +613,7 @@ impl<'a> Fields<'a> {
 fn parse_fixed(b: &[u8]) -> FixedLeader {
     let mut f = Fields::new(b, 0);
     let mut fl = FixedLeader {
-        second_profile: f.u16() == 0x0001,
+        second_profile: f.u16() == ids::FIXED_LEADER_2,
         fw_version: f.u8(),
         fw_revision: f.u8(),
         system_config: f.u16(),
@@ -663,7 +667,7 @@ fn parse_fixed(b: &[u8]) -> FixedLeader {
 fn parse_variable(b: &[u8]) -> VariableLeader {
     let mut f = Fields::new(b, 0);
     let mut vl = VariableLeader {
-        second_profile: f.u16() == 0x0081,
+        second_profile: f.u16() == ids::VARIABLE_LEADER_2,
         number_lsb: f.u16(),
         rtc: f.bytes(),
         number_msb: f.u8(),
@@ -798,8 +802,10 @@ fn parse_ensemble(
         ids.iter()
             .find_map(|&want| (0..n_types).find(|&k| id_of(block(k).1) == want))
     };
-    let fixed_k = find([0x0000, 0x0001]).ok_or(InvalidReason::NoFixedLeader)?;
-    let variable_k = find([0x0080, 0x0081]).ok_or(InvalidReason::NoVariableLeader)?;
+    let fixed_k =
+        find([ids::FIXED_LEADER, ids::FIXED_LEADER_2]).ok_or(InvalidReason::NoFixedLeader)?;
+    let variable_k = find([ids::VARIABLE_LEADER, ids::VARIABLE_LEADER_2])
+        .ok_or(InvalidReason::NoVariableLeader)?;
     let fb = block(fixed_k).1;
     if !(42..=MAX_LEADER_LEN).contains(&fb.len()) {
         return Err(InvalidReason::FixedLeaderLength(fb.len()));
@@ -820,7 +826,8 @@ fn parse_ensemble(
     };
 
     // Leaders of the secondary profiles come first: their arrays need them.
-    let surface_k = find([0x0010, 0x0010]).filter(|&k| block(k).1.len() >= 7);
+    let surface_k =
+        find([ids::SURFACE_LEADER, ids::SURFACE_LEADER]).filter(|&k| block(k).1.len() >= 7);
     if let Some(k) = surface_k {
         let mut f = Fields::new(block(k).1, 2);
         e.surface_layer = Some(SurfaceLayer {
@@ -831,7 +838,7 @@ fn parse_ensemble(
             ..SurfaceLayer::default()
         });
     }
-    let beam5_k = find([0x0F01, 0x0F01]).filter(|&k| block(k).1.len() >= 10);
+    let beam5_k = find([ids::BEAM5_LEADER, ids::BEAM5_LEADER]).filter(|&k| block(k).1.len() >= 10);
     if let Some(k) = beam5_k {
         let mut f = Fields::new(block(k).1, 2);
         e.vertical_beam = Some(VerticalBeam {
@@ -856,25 +863,25 @@ fn parse_ensemble(
         }
         let known = matches!(
             id,
-            0x0000
-                | 0x0080
-                | 0x0100
-                | 0x0200
-                | 0x0300
-                | 0x0400
-                | 0x0500
-                | 0x0600
-                | 0x0010
-                | 0x0110
-                | 0x0210
-                | 0x0310
-                | 0x0410
-                | 0x0F01
-                | 0x0A00
-                | 0x0B00
-                | 0x0C00
-                | 0x0D00
-                | 0x4100
+            ids::FIXED_LEADER
+                | ids::VARIABLE_LEADER
+                | ids::VELOCITY
+                | ids::CORRELATION
+                | ids::ECHO
+                | ids::PERCENT_GOOD
+                | ids::STATUS
+                | ids::BOTTOM_TRACK
+                | ids::SURFACE_LEADER
+                | ids::SURFACE_VELOCITY
+                | ids::SURFACE_CORRELATION
+                | ids::SURFACE_ECHO
+                | ids::SURFACE_PERCENT_GOOD
+                | ids::BEAM5_LEADER
+                | ids::BEAM5_VELOCITY
+                | ids::BEAM5_CORRELATION
+                | ids::BEAM5_ECHO
+                | ids::BEAM5_PERCENT_GOOD
+                | ids::VERTICAL_RANGE
         );
         let mut problem = None;
         if known && !seen.first(id) {
@@ -890,21 +897,21 @@ fn parse_ensemble(
                 Some(c) => Ok(2 + c * size),
             };
             let result: Result<(), BlockProblem> = match id {
-                0x0100 => i16_values(b, cb)
+                ids::VELOCITY => i16_values(b, cb)
                     .map(|v| e.velocity = Some(CellBeam::with(n_cells, n_beams, v)))
                     .ok_or(too_short(2 + 2 * cb)),
-                0x0200 | 0x0300 | 0x0400 | 0x0500 => u8_values(b, cb)
+                ids::CORRELATION | ids::ECHO | ids::PERCENT_GOOD | ids::STATUS => u8_values(b, cb)
                     .map(|v| {
                         let a = Some(CellBeam::with(n_cells, n_beams, v));
                         match id {
-                            0x0200 => e.correlation = a,
-                            0x0300 => e.echo = a,
-                            0x0400 => e.percent_good = a,
+                            ids::CORRELATION => e.correlation = a,
+                            ids::ECHO => e.echo = a,
+                            ids::PERCENT_GOOD => e.percent_good = a,
                             _ => e.status = a,
                         }
                     })
                     .ok_or(too_short(2 + cb)),
-                0x0600 => {
+                ids::BOTTOM_TRACK => {
                     if b.len() >= BT_MIN_LEN {
                         e.bottom_track = Some(parse_bottom_track(b));
                         Ok(())
@@ -912,7 +919,7 @@ fn parse_ensemble(
                         Err(too_short(BT_MIN_LEN))
                     }
                 }
-                0x4100 => {
+                ids::VERTICAL_RANGE => {
                     if b.len() >= 9 {
                         let mut f = Fields::new(b, 2);
                         e.vertical_range = Some(VerticalRange {
@@ -927,38 +934,44 @@ fn parse_ensemble(
                         Err(too_short(9))
                     }
                 }
-                0x0110 | 0x0210 | 0x0310 | 0x0410 => {
-                    let size = if id == 0x0110 { 2 } else { 1 };
+                ids::SURFACE_VELOCITY
+                | ids::SURFACE_CORRELATION
+                | ids::SURFACE_ECHO
+                | ids::SURFACE_PERCENT_GOOD => {
+                    let size = if id == ids::SURFACE_VELOCITY { 2 } else { 1 };
                     need_leader(surface_cells.map(|c| c * n_beams), size).and_then(|needed| {
                         let cells = surface_cells.unwrap_or(0);
                         let s = e.surface_layer.get_or_insert_with(SurfaceLayer::default);
-                        if id == 0x0110 {
+                        if id == ids::SURFACE_VELOCITY {
                             let v = i16_values(b, cells * n_beams).ok_or(too_short(needed))?;
                             s.velocity = Some(CellBeam::with(cells, n_beams, v));
                         } else {
                             let v = u8_values(b, cells * n_beams).ok_or(too_short(needed))?;
                             let a = Some(CellBeam::with(cells, n_beams, v));
                             match id {
-                                0x0210 => s.correlation = a,
-                                0x0310 => s.echo = a,
+                                ids::SURFACE_CORRELATION => s.correlation = a,
+                                ids::SURFACE_ECHO => s.echo = a,
                                 _ => s.percent_good = a,
                             }
                         }
                         Ok(())
                     })
                 }
-                0x0A00 | 0x0B00 | 0x0C00 | 0x0D00 => {
-                    let size = if id == 0x0A00 { 2 } else { 1 };
+                ids::BEAM5_VELOCITY
+                | ids::BEAM5_CORRELATION
+                | ids::BEAM5_ECHO
+                | ids::BEAM5_PERCENT_GOOD => {
+                    let size = if id == ids::BEAM5_VELOCITY { 2 } else { 1 };
                     need_leader(beam5_cells, size).and_then(|needed| {
                         let cells = beam5_cells.unwrap_or(0);
                         let v5 = e.vertical_beam.get_or_insert_with(VerticalBeam::default);
-                        if id == 0x0A00 {
+                        if id == ids::BEAM5_VELOCITY {
                             v5.velocity = Some(i16_values(b, cells).ok_or(too_short(needed))?);
                         } else {
                             let v = Some(u8_values(b, cells).ok_or(too_short(needed))?);
                             match id {
-                                0x0B00 => v5.correlation = v,
-                                0x0C00 => v5.echo = v,
+                                ids::BEAM5_CORRELATION => v5.correlation = v,
+                                ids::BEAM5_ECHO => v5.echo = v,
                                 _ => v5.percent_good = v,
                             }
                         }
@@ -966,7 +979,7 @@ fn parse_ensemble(
                     })
                 }
                 // A 0x0010 / 0x0F01 leader too short to read.
-                _ => Err(too_short(if id == 0x0010 { 7 } else { 10 })),
+                _ => Err(too_short(if id == ids::SURFACE_LEADER { 7 } else { 10 })),
             };
             problem = result.err();
         }

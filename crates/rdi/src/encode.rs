@@ -1,6 +1,7 @@
 //! Writing ensembles as PD0.
 
 use crate::ensemble::{CellBeam, Ensemble};
+use crate::ids;
 
 /// Why an ensemble cannot be written as PD0.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -53,15 +54,15 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
     blocks.push(fixed_leader(e));
     blocks.push(variable_leader(e));
     let arrays = [
-        (0x0300u16, &e.echo),
-        (0x0400, &e.percent_good),
-        (0x0500, &e.status),
+        (ids::ECHO, &e.echo),
+        (ids::PERCENT_GOOD, &e.percent_good),
+        (ids::STATUS, &e.status),
     ];
     if let Some(v) = &e.velocity {
-        blocks.push(i16_block(0x0100, &v.data));
+        blocks.push(i16_block(ids::VELOCITY, &v.data));
     }
     if let Some(c) = &e.correlation {
-        blocks.push(u8_block(0x0200, &c.data));
+        blocks.push(u8_block(ids::CORRELATION, &c.data));
     }
     for (id, a) in arrays {
         if let Some(a) = a {
@@ -69,7 +70,7 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         }
     }
     if let Some(bt) = &e.bottom_track {
-        let mut b = id_bytes(0x0600);
+        let mut b = id_bytes(ids::BOTTOM_TRACK);
         push16(&mut b, bt.pings_per_ensemble);
         push16(&mut b, bt.delay_before_reacquire);
         b.extend([bt.corr_min, bt.eval_amp_min, bt.percent_good_min, bt.mode]);
@@ -105,19 +106,19 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         blocks.push(b);
     }
     if let Some(s) = &e.surface_layer {
-        let mut b = id_bytes(0x0010);
+        let mut b = id_bytes(ids::SURFACE_LEADER);
         b.push(s.n_cells);
         push16(&mut b, s.cell_size_cm);
         push16(&mut b, s.bin1_distance_cm);
         b.extend(&s.extra);
         blocks.push(b);
         if let Some(v) = &s.velocity {
-            blocks.push(i16_block(0x0110, &v.data));
+            blocks.push(i16_block(ids::SURFACE_VELOCITY, &v.data));
         }
         for (id, a) in [
-            (0x0210, &s.correlation),
-            (0x0310, &s.echo),
-            (0x0410, &s.percent_good),
+            (ids::SURFACE_CORRELATION, &s.correlation),
+            (ids::SURFACE_ECHO, &s.echo),
+            (ids::SURFACE_PERCENT_GOOD, &s.percent_good),
         ] {
             if let Some(a) = a {
                 blocks.push(u8_block(id, &a.data));
@@ -125,19 +126,19 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         }
     }
     if let Some(v5) = &e.vertical_beam {
-        let mut b = id_bytes(0x0F01);
+        let mut b = id_bytes(ids::BEAM5_LEADER);
         for x in [v5.n_cells, v5.n_pings, v5.cell_size_cm, v5.bin1_distance_cm] {
             push16(&mut b, x);
         }
         b.extend(&v5.extra);
         blocks.push(b);
         if let Some(v) = &v5.velocity {
-            blocks.push(i16_block(0x0A00, v));
+            blocks.push(i16_block(ids::BEAM5_VELOCITY, v));
         }
         for (id, a) in [
-            (0x0B00, &v5.correlation),
-            (0x0C00, &v5.echo),
-            (0x0D00, &v5.percent_good),
+            (ids::BEAM5_CORRELATION, &v5.correlation),
+            (ids::BEAM5_ECHO, &v5.echo),
+            (ids::BEAM5_PERCENT_GOOD, &v5.percent_good),
         ] {
             if let Some(a) = a {
                 blocks.push(u8_block(id, a));
@@ -145,7 +146,7 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
         }
     }
     if let Some(r) = &e.vertical_range {
-        let mut b = id_bytes(0x4100);
+        let mut b = id_bytes(ids::VERTICAL_RANGE);
         b.extend([r.eval_amp, r.rssi]);
         b.extend(r.range_mm.to_le_bytes());
         b.push(r.status);
@@ -169,7 +170,7 @@ pub fn encode_into(e: &Ensemble, out: &mut Vec<u8>) -> Result<(), EncodeError> {
     }
     let start = out.len();
     out.reserve(nbytes + 2);
-    out.extend([0x7F, e.source_id]);
+    out.extend([ids::HEADER, e.source_id]);
     push16(out, nbytes as u16);
     out.extend([0, n_types as u8]);
     let mut at = header_len;
@@ -213,24 +214,36 @@ fn check_shapes(e: &Ensemble) -> Result<(), EncodeError> {
         })
     }
     let main = (cells, beams);
-    check(0x0100, dims(&e.velocity), main)?;
-    check(0x0200, dims(&e.correlation), main)?;
-    check(0x0300, dims(&e.echo), main)?;
-    check(0x0400, dims(&e.percent_good), main)?;
-    check(0x0500, dims(&e.status), main)?;
+    check(ids::VELOCITY, dims(&e.velocity), main)?;
+    check(ids::CORRELATION, dims(&e.correlation), main)?;
+    check(ids::ECHO, dims(&e.echo), main)?;
+    check(ids::PERCENT_GOOD, dims(&e.percent_good), main)?;
+    check(ids::STATUS, dims(&e.status), main)?;
     if let Some(s) = &e.surface_layer {
         let want = (usize::from(s.n_cells), beams);
-        check(0x0110, dims(&s.velocity), want)?;
-        check(0x0210, dims(&s.correlation), want)?;
-        check(0x0310, dims(&s.echo), want)?;
-        check(0x0410, dims(&s.percent_good), want)?;
+        check(ids::SURFACE_VELOCITY, dims(&s.velocity), want)?;
+        check(ids::SURFACE_CORRELATION, dims(&s.correlation), want)?;
+        check(ids::SURFACE_ECHO, dims(&s.echo), want)?;
+        check(ids::SURFACE_PERCENT_GOOD, dims(&s.percent_good), want)?;
     }
     if let Some(v) = &e.vertical_beam {
         let want = (usize::from(v.n_cells), 1);
-        check(0x0A00, v.velocity.as_ref().map(|x| (x.len(), 1)), want)?;
-        check(0x0B00, v.correlation.as_ref().map(|x| (x.len(), 1)), want)?;
-        check(0x0C00, v.echo.as_ref().map(|x| (x.len(), 1)), want)?;
-        check(0x0D00, v.percent_good.as_ref().map(|x| (x.len(), 1)), want)?;
+        check(
+            ids::BEAM5_VELOCITY,
+            v.velocity.as_ref().map(|x| (x.len(), 1)),
+            want,
+        )?;
+        check(
+            ids::BEAM5_CORRELATION,
+            v.correlation.as_ref().map(|x| (x.len(), 1)),
+            want,
+        )?;
+        check(ids::BEAM5_ECHO, v.echo.as_ref().map(|x| (x.len(), 1)), want)?;
+        check(
+            ids::BEAM5_PERCENT_GOOD,
+            v.percent_good.as_ref().map(|x| (x.len(), 1)),
+            want,
+        )?;
     }
     Ok(())
 }
@@ -259,7 +272,11 @@ fn u8_block(id: u16, data: &[u8]) -> Vec<u8> {
 
 fn fixed_leader(e: &Ensemble) -> Vec<u8> {
     let f = &e.fixed;
-    let mut b = id_bytes(if f.second_profile { 0x0001 } else { 0x0000 });
+    let mut b = id_bytes(if f.second_profile {
+        ids::FIXED_LEADER_2
+    } else {
+        ids::FIXED_LEADER
+    });
     b.extend([
         f.fw_version,
         f.fw_revision,
@@ -314,7 +331,11 @@ fn fixed_leader(e: &Ensemble) -> Vec<u8> {
 
 fn variable_leader(e: &Ensemble) -> Vec<u8> {
     let v = &e.variable;
-    let mut b = id_bytes(if v.second_profile { 0x0081 } else { 0x0080 });
+    let mut b = id_bytes(if v.second_profile {
+        ids::VARIABLE_LEADER_2
+    } else {
+        ids::VARIABLE_LEADER
+    });
     push16(&mut b, v.number_lsb);
     b.extend(v.rtc);
     b.push(v.number_msb);

@@ -73,6 +73,7 @@ mod decode;
 mod encode;
 mod ensemble;
 mod geometry;
+mod ids;
 
 pub use decode::{
     BlockProblem, Decoded, Decoder, DefectCounts, DefectKind, Diagnostic, FileError, InvalidReason,
