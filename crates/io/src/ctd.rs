@@ -476,7 +476,24 @@ pub fn read_cnv(bytes: &[u8], name: &str) -> Result<CtdSeries, CtdError> {
     cnv(Lines::new(bytes), name)
 }
 
-fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdError> {
+/// What a `.cnv` header says, each item with the 1-based line it is on
+/// (for messages).
+struct CnvHeader {
+    /// Column codes by index (`# name N = code: ...`).
+    names: Vec<Option<String>>,
+    nquan: Option<usize>,
+    nvalues: Option<(usize, usize)>,
+    bad_flag: Option<f64>,
+    /// `# start_time`, `* NMEA UTC (Time)`, `* System UTC`.
+    starts: [Option<(usize, String)>; 3],
+    lat_text: Option<(usize, String)>,
+    lon_text: Option<(usize, String)>,
+    /// The line of `*END*`.
+    end_line: usize,
+}
+
+/// The header of a `.cnv` file, read up to and with its `*END*` line.
+fn cnv_header<R: BufRead>(lines: &mut Lines<R>, name: &str) -> Result<CnvHeader, CtdError> {
     let io = |e| io_error(name, e);
     let bad_header = |line, reason: String| CtdError::BadHeader {
         name: name.to_string(),
@@ -567,6 +584,95 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
     let Some(end_line) = end_line else {
         return Err(bad_header(last_header, "no *END* line".into()));
     };
+    Ok(CnvHeader {
+        names,
+        nquan,
+        nvalues,
+        bad_flag,
+        starts,
+        lat_text,
+        lon_text,
+        end_line,
+    })
+}
+
+/// The header's NMEA position (latitude, longitude), if it gives both.
+#[allow(clippy::type_complexity)]
+fn cnv_header_position(
+    lat_text: Option<(usize, String)>,
+    lon_text: Option<(usize, String)>,
+    name: &str,
+) -> Result<Option<(f64, f64)>, CtdError> {
+    let bad_header = |line, reason: String| CtdError::BadHeader {
+        name: name.to_string(),
+        line,
+        reason,
+    };
+    match (lat_text, lon_text) {
+        (Some((lno, lat)), Some((ono, lon))) => {
+            let lat = parse_sbe_position(&lat)
+                .filter(|v| v.abs() <= 90.0)
+                .ok_or_else(|| {
+                    bad_header(lno, format!("bad NMEA latitude '{}'", Excerpt(lat.trim())))
+                })?;
+            let lon = parse_sbe_position(&lon)
+                .filter(|v| v.abs() <= 180.0)
+                .ok_or_else(|| {
+                    bad_header(ono, format!("bad NMEA longitude '{}'", Excerpt(lon.trim())))
+                })?;
+            Ok(Some((lat, lon)))
+        }
+        _ => Ok(None),
+    }
+}
+
+/// The start time a relative time column counts from: the first header
+/// time present (`# start_time`, `* NMEA UTC`, `* System UTC`); unused
+/// (zero) for the absolute columns.
+fn cnv_start_time(
+    kind: TimeKind,
+    starts: &[Option<(usize, String)>; 3],
+    time_name: &str,
+    name: &str,
+) -> Result<UtcTime, CtdError> {
+    Ok(match kind {
+        TimeKind::Elapsed | TimeKind::JulianDay => {
+            let (no, text) =
+                starts
+                    .iter()
+                    .flatten()
+                    .next()
+                    .ok_or_else(|| CtdError::NoStartTime {
+                        name: name.to_string(),
+                        column: time_name.to_string(),
+                    })?;
+            parse_sbe_time(text).ok_or_else(|| CtdError::BadHeader {
+                name: name.to_string(),
+                line: *no,
+                reason: format!("bad start time '{}'", Excerpt(text.trim())),
+            })?
+        }
+        _ => UtcTime(0.0),
+    })
+}
+
+fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdError> {
+    let io = |e| io_error(name, e);
+    let bad_header = |line, reason: String| CtdError::BadHeader {
+        name: name.to_string(),
+        line,
+        reason,
+    };
+    let CnvHeader {
+        names,
+        nquan,
+        nvalues,
+        bad_flag,
+        starts,
+        lat_text,
+        lon_text,
+        end_line,
+    } = cnv_header(&mut lines, name)?;
     let n_cols = nquan.unwrap_or(names.len());
     if names.len() != n_cols || names.iter().any(Option::is_none) {
         return Err(bad_header(
@@ -600,23 +706,7 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
     ];
     let time_name = names[time_idx].clone();
 
-    let start = match kind {
-        TimeKind::Elapsed | TimeKind::JulianDay => {
-            let (no, text) =
-                starts
-                    .iter()
-                    .flatten()
-                    .next()
-                    .ok_or_else(|| CtdError::NoStartTime {
-                        name: name.to_string(),
-                        column: time_name.clone(),
-                    })?;
-            parse_sbe_time(text).ok_or_else(|| {
-                bad_header(*no, format!("bad start time '{}'", Excerpt(text.trim())))
-            })?
-        }
-        _ => UtcTime(0.0),
-    };
+    let start = cnv_start_time(kind, &starts, &time_name, name)?;
     let year_start = UtcTime::from_ymd_hms(start.to_civil().year, 1, 1, 0, 0, 0.0)
         .map_err(|e| bad_header(end_line, e.to_string()))?;
     let to_time = |v: f64| match kind {
@@ -625,22 +715,7 @@ fn cnv<R: BufRead>(mut lines: Lines<R>, name: &str) -> Result<CtdSeries, CtdErro
         TimeKind::Elapsed => start + v,
         TimeKind::JulianDay => year_start + (v - 1.0) * ladcp_units::SECONDS_PER_DAY,
     };
-    let header_position = match (lat_text, lon_text) {
-        (Some((lno, lat)), Some((ono, lon))) => {
-            let lat = parse_sbe_position(&lat)
-                .filter(|v| v.abs() <= 90.0)
-                .ok_or_else(|| {
-                    bad_header(lno, format!("bad NMEA latitude '{}'", Excerpt(lat.trim())))
-                })?;
-            let lon = parse_sbe_position(&lon)
-                .filter(|v| v.abs() <= 180.0)
-                .ok_or_else(|| {
-                    bad_header(ono, format!("bad NMEA longitude '{}'", Excerpt(lon.trim())))
-                })?;
-            Some((lat, lon))
-        }
-        _ => None,
-    };
+    let header_position = cnv_header_position(lat_text, lon_text, name)?;
     let is_bad = |v: f64| bad_flag.is_some_and(|b| (v - b).abs() <= 1e-6 * b.abs()) || v.is_nan();
 
     let names3 = [names[pressure_idx].as_str(), "latitude", "longitude"];
