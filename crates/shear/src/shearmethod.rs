@@ -35,8 +35,43 @@
 //! cell-mean shears (a random walk), plus that of the referencing constant
 //! (not reduced for the bottom track's second reference: an upper bound).
 
-use crate::cast::{Cast, Deltas};
+use crate::cast::{Cast, Deltas, ShipDisplacement};
 use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs, min_count};
+
+/// A cell's mean shear and its variance: du/dz, dv/dz (1/s), and their
+/// variances.
+type CellShear = (f64, f64, f64, f64);
+
+/// A value per cell (or ensemble) for u and v.
+type PerCell = (f64, f64);
+
+/// The shears of the bin pairs accumulated per cell, and the cells with
+/// too few of them (the gaps, and the ends of the profile).
+struct Cells {
+    acc: Vec<Acc>,
+    min_n: usize,
+    gaps: Vec<std::ops::Range<usize>>,
+}
+
+impl Cells {
+    /// Whether cell `k` has enough shears and lies in no gap.
+    fn enough(&self, k: usize) -> bool {
+        self.acc[k].n >= self.min_n && !self.gaps.iter().any(|g| g.contains(&k))
+    }
+}
+
+/// What the referencing reads: the system and its data, per ensemble the
+/// mean of `U_rel(z_j) - u_j` over its bins, the cells' accumulated
+/// variances, and the bottom-track constants (per ensemble, and their mean
+/// with its variance).
+struct Refs<'a> {
+    sys: &'a System,
+    data: &'a Data,
+    mean: &'a [Option<(f64, f64)>],
+    var: &'a [(f64, f64)],
+    bt_refs: &'a [(usize, f64, f64)],
+    bt_c: Option<((f64, f64), (f64, f64))>,
+}
 
 /// The shear-method profile on the inversion's cells.
 pub(crate) fn shear_profile(
@@ -45,6 +80,81 @@ pub(crate) fn shear_profile(
     deltas: &Deltas,
 ) -> Result<(Profile, Referencing), InversionError> {
     let data = Data::new(cast, sys, deltas);
+    let m = sys.m;
+    let cells = accumulate(cast, sys, &data);
+    // Cells with too few shears at the ends of the profile are empty too.
+    let enough = |k: usize| cells.enough(k);
+    if !(0..m).any(enough) {
+        return Err(InversionError::NoData);
+    }
+    let s = cell_shears(cast, sys, &data, &cells);
+    let (urel, var) = integrate(&s, sys.dz_m);
+    let mean = ensemble_means(sys, &data, &urel);
+    let (bt_refs, bt_c) = bottom_track_constants(sys, &data, &mean);
+    let refs = Refs {
+        sys,
+        data: &data,
+        mean: &mean,
+        var: &var,
+        bt_refs: &bt_refs,
+        bt_c,
+    };
+    let mut reference = Referencing::Relative;
+    let mut c = None;
+    // The velocity added to each cell on top of the constant: the
+    // bottom-track bridge (see `navigation_constant`).
+    let mut bridge = vec![(0.0, 0.0); m];
+    if let Some((nav, used_bt, bt_bridge)) = cast
+        .ship_displacement
+        .and_then(|sd| navigation_constant(&refs, sd))
+    {
+        c = Some(nav);
+        reference = Referencing::Navigation {
+            bottom_track: used_bt,
+        };
+        if let Some(b) = bt_bridge {
+            bridge = b;
+        }
+    }
+    let acc = &cells.acc;
+    if c.is_none()
+        && let Some((bt, _)) = bt_c
+    {
+        c = Some(bt);
+        reference = Referencing::BottomTrack;
+    }
+    let (cu, cv) = c.unwrap_or_else(|| {
+        let mu = urel.iter().map(|x| x.0).sum::<f64>() / m as f64;
+        let mv = urel.iter().map(|x| x.1).sum::<f64>() / m as f64;
+        (-mu, -mv)
+    });
+    // The constant's error: the profile's mean error, which the referencing
+    // does not remove.
+    let mean_var = |f: fn(&(f64, f64)) -> f64| var.iter().map(f).sum::<f64>() / m as f64;
+    let (cvu, cvv) = (mean_var(|x| x.0), mean_var(|x| x.1));
+    let mut p = Profile::default();
+    for k in 0..m {
+        if !enough(k) && (k == 0 || k + 1 == m) {
+            continue;
+        }
+        p.depth_m.push(sys.cell_depth_m(k));
+        p.u_m_s.push(urel[k].0 + cu + bridge[k].0);
+        p.v_m_s.push(urel[k].1 + cv + bridge[k].1);
+        p.u_err_m_s.push((var[k].0 + cvu).sqrt());
+        p.v_err_m_s.push((var[k].1 + cvv).sqrt());
+        p.n_samples.push(acc[k].n);
+    }
+    if p.u_m_s.iter().chain(&p.v_m_s).any(|x| !x.is_finite()) {
+        return Err(InversionError::NotFinite {
+            what: "shear profile",
+        });
+    }
+    Ok((p, reference))
+}
+
+/// The vertical shear of every pair of neighbouring kept bins, accumulated
+/// in the cell of its mid-depth (see the module documentation).
+fn accumulate(cast: &Cast, sys: &System, data: &Data) -> Cells {
     let m = sys.m;
     let mut acc = vec![Acc::default(); m];
     // Rows are grouped by ensemble and head, in bin order.
@@ -72,12 +182,15 @@ pub(crate) fn shear_profile(
     let counts: Vec<usize> = acc.iter().map(|a| a.n).collect();
     let min_n = min_count(&counts, sys.gap_min_fraction);
     let gaps = gap_runs(&counts, min_n);
-    let in_gap = |k: usize| gaps.iter().any(|g| g.contains(&k));
-    // Cells with too few shears at the ends of the profile are empty too.
-    let enough = |k: usize| acc[k].n >= min_n && !in_gap(k);
-    if !(0..m).any(enough) {
-        return Err(InversionError::NoData);
-    }
+    Cells { acc, min_n, gaps }
+}
+
+/// The cells' mean shears and variances: measured where a cell has enough
+/// shears, bridged across the gaps straddled by bin pairs, zero elsewhere.
+fn cell_shears(cast: &Cast, sys: &System, data: &Data, cells: &Cells) -> Vec<CellShear> {
+    let m = sys.m;
+    let (acc, gaps) = (&cells.acc, &cells.gaps);
+    let enough = |k: usize| cells.enough(k);
     // Cell means and their variances; zero shear in the empty cells.
     let mut s = vec![(0.0, 0.0, 0.0, 0.0); m];
     for k in (0..m).filter(|&k| enough(k)) {
@@ -94,6 +207,44 @@ pub(crate) fn shear_profile(
     // span overlaps the gap, less the integrated shear of the cells of the
     // span outside it, is that shear times the overlap. Without such pairs
     // the gap is left empty: the velocity is carried across unchanged.
+    let steps = gap_shears(cast, sys, data, cells, &s);
+    let mut bridged = vec![false; m];
+    for (g, step) in gaps.iter().zip(steps) {
+        if let Some(step) = step {
+            for k in g.clone() {
+                s[k] = step;
+                bridged[k] = true;
+            }
+        }
+    }
+    // Other empty cells (the ends of the profile, gaps without straddling
+    // pairs): zero shear, with the larger variance of the cells on either
+    // side.
+    for k in 0..m {
+        if enough(k) || bridged[k] {
+            continue;
+        }
+        let var_at = |c: Option<usize>| c.map_or((0.0, 0.0), |c: usize| (s[c].2, s[c].3));
+        let below = (0..k).rev().find(|&c| enough(c));
+        let above = (k + 1..m).find(|&c| enough(c));
+        let (vb, va) = (var_at(below), var_at(above));
+        s[k] = (0.0, 0.0, vb.0.max(va.0), vb.1.max(va.1));
+    }
+    s
+}
+
+/// The shear of each gap from the bin pairs that straddle it (`None` with
+/// fewer than two such pairs), given the cells' shears `s` outside it.
+fn gap_shears(
+    cast: &Cast,
+    sys: &System,
+    data: &Data,
+    cells: &Cells,
+    s: &[CellShear],
+) -> Vec<Option<CellShear>> {
+    let m = sys.m;
+    let gaps = &cells.gaps;
+    let enough = |k: usize| cells.enough(k);
     let dz = sys.dz_m;
     let top_of = |k: usize| (sys.k0 + k as i64) as f64 * dz;
     let cell_at = |z: f64| ((z / dz).floor() as i64 - sys.k0).clamp(0, m as i64 - 1) as usize;
@@ -104,8 +255,7 @@ pub(crate) fn shear_profile(
             (iu + len * s[k].0, iv + len * s[k].1)
         })
     };
-    let steps: Vec<_> = gaps
-        .iter()
+    gaps.iter()
         .map(|g| {
             let (gtop, gbot) = (top_of(g.start), top_of(g.end));
             let mut step = Acc::default();
@@ -153,30 +303,14 @@ pub(crate) fn shear_profile(
                 (mu, mv, eu * eu, ev * ev)
             })
         })
-        .collect();
-    let mut bridged = vec![false; m];
-    for (g, step) in gaps.iter().zip(steps) {
-        if let Some(step) = step {
-            for k in g.clone() {
-                s[k] = step;
-                bridged[k] = true;
-            }
-        }
-    }
-    // Other empty cells (the ends of the profile, gaps without straddling
-    // pairs): zero shear, with the larger variance of the cells on either
-    // side.
-    for k in 0..m {
-        if enough(k) || bridged[k] {
-            continue;
-        }
-        let var_at = |c: Option<usize>| c.map_or((0.0, 0.0), |c: usize| (s[c].2, s[c].3));
-        let below = (0..k).rev().find(|&c| enough(c));
-        let above = (k + 1..m).find(|&c| enough(c));
-        let (vb, va) = (var_at(below), var_at(above));
-        s[k] = (0.0, 0.0, vb.0.max(va.0), vb.1.max(va.1));
-    }
-    // Integrate: U at the centre of cell k.
+        .collect()
+}
+
+/// Integrate the cells' shears from the top: `U_rel` at the centre of each
+/// cell and its accumulated variance.
+fn integrate(s: &[CellShear], dz: f64) -> (Vec<PerCell>, Vec<PerCell>) {
+    let m = s.len();
+    // U at the centre of cell k.
     let mut urel = vec![(0.0, 0.0); m];
     let mut var = vec![(0.0, 0.0); m];
     let (mut tu, mut tv, mut wu, mut wv) = (0.0, 0.0, 0.0, 0.0);
@@ -190,7 +324,12 @@ pub(crate) fn shear_profile(
         wv += dz * dz * vv;
     }
 
-    // Per ensemble: mean of U_rel(z_j) - u_j over its bins.
+    (urel, var)
+}
+
+/// Per ensemble: the mean of `U_rel(z_j) - u_j` over its bins (`None`
+/// without bins).
+fn ensemble_means(sys: &System, data: &Data, urel: &[(f64, f64)]) -> Vec<Option<(f64, f64)>> {
     let n = sys.used.len();
     let mut mean = vec![None; n];
     for (a, slot) in mean.iter_mut().enumerate() {
@@ -207,7 +346,18 @@ pub(crate) fn shear_profile(
         }
         *slot = Some((mu / nb, mv / nb));
     }
-    // Bottom track: per bottom-tracking ensemble with bins, the constant
+    mean
+}
+
+/// The bottom-track constants of the bottom-tracking ensembles with bins
+/// (ensemble, u, v), and their mean with its variance.
+#[allow(clippy::type_complexity)]
+fn bottom_track_constants(
+    sys: &System,
+    data: &Data,
+    mean: &[Option<(f64, f64)>],
+) -> (Vec<(usize, f64, f64)>, Option<((f64, f64), (f64, f64))>) {
+    // Per bottom-tracking ensemble with bins, the constant
     // `-u_bt - mean_j(U_rel(z_j) - u_j)`; their mean and its variance.
     let bt_refs: Vec<(usize, f64, f64)> = mean
         .iter()
@@ -227,113 +377,93 @@ pub(crate) fn shear_profile(
         };
         ((su, sv), (spread(|r| r.1, su), spread(|r| r.2, sv)))
     });
-    let mut reference = Referencing::Relative;
-    let mut c = None;
-    // The velocity added to each cell on top of the constant: the
-    // bottom-track bridge (see below).
-    let mut bridge = vec![(0.0, 0.0); m];
-    if let Some(sd) = cast.ship_displacement {
-        let (mut xu, mut xv, mut t) = (sd.east_m, sd.north_m, 0.0);
+    (bt_refs, bt_c)
+}
+
+/// The navigation constant (the barotropic constraint) and, with two or
+/// more bottom-tracking ensembles, the bottom-track bridge on top of it
+/// ([`brownian_bridge`]; whether it was used, and its per-cell velocity).
+/// `None` when no ensemble has bins.
+#[allow(clippy::type_complexity)]
+fn navigation_constant(
+    refs: &Refs,
+    sd: ShipDisplacement,
+) -> Option<((f64, f64), bool, Option<Vec<(f64, f64)>>)> {
+    let Refs {
+        sys,
+        data,
+        mean,
+        var,
+        bt_refs,
+        bt_c,
+    } = *refs;
+    let m = sys.m;
+    let (mut xu, mut xv, mut t) = (sd.east_m, sd.north_m, 0.0);
+    for (a, mean_a) in mean.iter().enumerate() {
+        match *mean_a {
+            Some((mu, mv)) => {
+                xu -= sys.dt[a] * mu;
+                xv -= sys.dt[a] * mv;
+                t += sys.dt[a];
+            }
+            None => {
+                xu += sys.dt[a] * data.bt_u[a];
+                xv += sys.dt[a] * data.bt_v[a];
+            }
+        }
+    }
+    if t <= 0.0 {
+        return None;
+    }
+    let nav = (xu / t, xv / t);
+    let mut used_bt = false;
+    let mut bridge = None;
+    if let (Some((bt, bt_var)), true) = (bt_c, bt_refs.len() >= 2) {
+        // Each cell's share of the time-weighted bins (navigation) and
+        // of the bottom-tracking ensembles' bins.
+        let (mut w_nav, mut w_bt) = (vec![0.0; m], vec![0.0; m]);
         for (a, mean_a) in mean.iter().enumerate() {
-            match *mean_a {
-                Some((mu, mv)) => {
-                    xu -= sys.dt[a] * mu;
-                    xv -= sys.dt[a] * mv;
-                    t += sys.dt[a];
-                }
-                None => {
-                    xu += sys.dt[a] * data.bt_u[a];
-                    xv += sys.dt[a] * data.bt_v[a];
-                }
+            if mean_a.is_none() {
+                continue;
+            }
+            let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
+            let share = 1.0 / rows.len() as f64;
+            for r in rows {
+                w_nav[r.cell] += sys.dt[a] / t * share;
             }
         }
-        if t > 0.0 {
-            let nav = (xu / t, xv / t);
-            c = Some(nav);
-            let mut used_bt = false;
-            if let (Some((bt, bt_var)), true) = (bt_c, bt_refs.len() >= 2) {
-                // Each cell's share of the time-weighted bins (navigation) and
-                // of the bottom-tracking ensembles' bins.
-                let (mut w_nav, mut w_bt) = (vec![0.0; m], vec![0.0; m]);
-                for (a, mean_a) in mean.iter().enumerate() {
-                    if mean_a.is_none() {
-                        continue;
-                    }
-                    let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
-                    let share = 1.0 / rows.len() as f64;
-                    for r in rows {
-                        w_nav[r.cell] += sys.dt[a] / t * share;
-                    }
-                }
-                for &(a, _, _) in &bt_refs {
-                    let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
-                    let share = 1.0 / (rows.len() * bt_refs.len()) as f64;
-                    for r in rows {
-                        w_bt[r.cell] += share;
-                    }
-                }
-                // The navigation constant's own error: the displacement's
-                // sigma over the cast's duration.
-                let nav_var = if sys.w_g2 > 0.0 {
-                    1.0 / (sys.w_g2 * t * t)
-                } else {
-                    0.0
-                };
-                let corr_u = brownian_bridge(
-                    &var.iter().map(|v| v.0).collect::<Vec<_>>(),
-                    (&w_nav, nav_var),
-                    (&w_bt, bt_var.0),
-                    bt.0 - nav.0,
-                );
-                let corr_v = brownian_bridge(
-                    &var.iter().map(|v| v.1).collect::<Vec<_>>(),
-                    (&w_nav, nav_var),
-                    (&w_bt, bt_var.1),
-                    bt.1 - nav.1,
-                );
-                if let (Some(cu), Some(cv)) = (corr_u, corr_v) {
-                    bridge = cu.into_iter().zip(cv).collect();
-                    used_bt = true;
-                }
+        for &(a, _, _) in bt_refs {
+            let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
+            let share = 1.0 / (rows.len() * bt_refs.len()) as f64;
+            for r in rows {
+                w_bt[r.cell] += share;
             }
-            reference = Referencing::Navigation {
-                bottom_track: used_bt,
-            };
+        }
+        // The navigation constant's own error: the displacement's
+        // sigma over the cast's duration.
+        let nav_var = if sys.w_g2 > 0.0 {
+            1.0 / (sys.w_g2 * t * t)
+        } else {
+            0.0
+        };
+        let corr_u = brownian_bridge(
+            &var.iter().map(|v| v.0).collect::<Vec<_>>(),
+            (&w_nav, nav_var),
+            (&w_bt, bt_var.0),
+            bt.0 - nav.0,
+        );
+        let corr_v = brownian_bridge(
+            &var.iter().map(|v| v.1).collect::<Vec<_>>(),
+            (&w_nav, nav_var),
+            (&w_bt, bt_var.1),
+            bt.1 - nav.1,
+        );
+        if let (Some(cu), Some(cv)) = (corr_u, corr_v) {
+            bridge = Some(cu.into_iter().zip(cv).collect());
+            used_bt = true;
         }
     }
-    if c.is_none()
-        && let Some((bt, _)) = bt_c
-    {
-        c = Some(bt);
-        reference = Referencing::BottomTrack;
-    }
-    let (cu, cv) = c.unwrap_or_else(|| {
-        let mu = urel.iter().map(|x| x.0).sum::<f64>() / m as f64;
-        let mv = urel.iter().map(|x| x.1).sum::<f64>() / m as f64;
-        (-mu, -mv)
-    });
-    // The constant's error: the profile's mean error, which the referencing
-    // does not remove.
-    let mean_var = |f: fn(&(f64, f64)) -> f64| var.iter().map(f).sum::<f64>() / m as f64;
-    let (cvu, cvv) = (mean_var(|x| x.0), mean_var(|x| x.1));
-    let mut p = Profile::default();
-    for k in 0..m {
-        if !enough(k) && (k == 0 || k + 1 == m) {
-            continue;
-        }
-        p.depth_m.push(sys.cell_depth_m(k));
-        p.u_m_s.push(urel[k].0 + cu + bridge[k].0);
-        p.v_m_s.push(urel[k].1 + cv + bridge[k].1);
-        p.u_err_m_s.push((var[k].0 + cvu).sqrt());
-        p.v_err_m_s.push((var[k].1 + cvv).sqrt());
-        p.n_samples.push(acc[k].n);
-    }
-    if p.u_m_s.iter().chain(&p.v_m_s).any(|x| !x.is_finite()) {
-        return Err(InversionError::NotFinite {
-            what: "shear profile",
-        });
-    }
-    Ok((p, reference))
+    Some((nav, used_bt, bridge))
 }
 
 /// The best linear correction of a navigation-referenced shear-method
