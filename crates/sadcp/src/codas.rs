@@ -100,28 +100,8 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
         None
     };
     let seconds = if has_seconds {
-        // One per profile, or one per configuration (`num_configs`), which
-        // must then agree: the file does not say which profile used which.
         let s = var("ensemble_seconds", &[])?;
-        if let Some(bad_s) = s.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
-            return Err(bad(
-                "ensemble_seconds",
-                format!("{bad_s} is not a positive duration"),
-            ));
-        }
-        match s.first() {
-            _ if s.len() == n_time => s,
-            Some(&first) if s.iter().all(|&x| x == first) => vec![first],
-            _ => {
-                return Err(bad(
-                    "ensemble_seconds",
-                    format!(
-                        "{} differing values for {n_time} profiles: which applies where is unknown",
-                        s.len()
-                    ),
-                ));
-            }
-        }
+        durations(s, n_time).map_err(|reason| bad("ensemble_seconds", reason))?
     } else {
         vec![DEFAULT_DURATION_S]
     };
@@ -189,6 +169,24 @@ pub fn read_codas_nc(bytes: &[u8], name: &str) -> Result<SadcpData, ReadError> {
     }
     finish_diagnostics(&mut data);
     Ok(data)
+}
+
+/// The profiles' durations from `ensemble_seconds`: one per profile, or one
+/// per configuration (`num_configs`), which must then agree (returned as
+/// one value): the file does not say which profile used which. Else why
+/// not.
+fn durations(s: Vec<f64>, n_time: usize) -> Result<Vec<f64>, String> {
+    if let Some(bad_s) = s.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+        return Err(format!("{bad_s} is not a positive duration"));
+    }
+    match s.first() {
+        _ if s.len() == n_time => Ok(s),
+        Some(&first) if s.iter().all(|&x| x == first) => Ok(vec![first]),
+        _ => Err(format!(
+            "{} differing values for {n_time} profiles: which applies where is unknown",
+            s.len()
+        )),
+    }
 }
 
 /// Walks a NetCDF-3 header and checks that every count it declares fits in
@@ -345,77 +343,16 @@ impl Seek for SharedBuffer {
     }
 }
 
-/// Write profiles as a CODAS short-form NetCDF-3 classic file, the form
-/// [`read_codas_nc`] reads.
-///
-/// `time` is written in days since `<yearbase>-01-01 00:00:00`, stamped at
-/// the end of each interval (centre + `duration_s / 2`); `depth_cell` is the
-/// largest number of cells of any profile, shorter profiles padded with the
-/// fill value 1e38 (`pflag` 0); `u`, `v`, `depth` are `f32`; missing
-/// positions are written as fill. `ensemble_seconds` is one value
-/// (dimension `num_configs` = 1) when all profiles share a duration, else one
-/// per profile. Global attributes `cruise_id`, `sonar`, `yearbase`,
-/// `Conventions`.
-pub fn write_codas_nc(
-    data: &SadcpData,
+/// The CODAS short-form data set (dimensions, variables, attributes) that
+/// [`write_codas_nc`] fills.
+fn codas_definition(
+    n_time: usize,
+    n_cell: usize,
     yearbase: i32,
     cruise_id: &str,
     sonar: &str,
-) -> Result<Vec<u8>, WriteError> {
-    let n_time = data.profiles.len();
-    if n_time == 0 {
-        return Err(WriteError::Profile {
-            index: 0,
-            reason: "no profiles to write".into(),
-        });
-    }
-    let n_cell = data
-        .profiles
-        .iter()
-        .map(|p| p.cells.len())
-        .max()
-        .unwrap_or(0)
-        .max(1);
-    for (index, w) in data.profiles.windows(2).enumerate() {
-        if w[1].time <= w[0].time {
-            return Err(WriteError::Profile {
-                index: index + 1,
-                reason: "time does not increase".into(),
-            });
-        }
-    }
-    if let Some(index) = data
-        .profiles
-        .iter()
-        .position(|p| !(p.time.0.is_finite() && p.duration_s.is_finite() && p.duration_s > 0.0))
-    {
-        return Err(WriteError::Profile {
-            index,
-            reason: "time or duration_s is not finite and positive".into(),
-        });
-    }
-    let fill32 = |x: f64| if x.is_finite() { x as f32 } else { 1e38_f32 };
-    let fill64 = |x: f64| if x.is_finite() { x } else { CODAS_FILL };
-    let mut depth = vec![1e38_f32; n_time * n_cell];
-    let mut u = depth.clone();
-    let mut v = depth.clone();
-    for (k, p) in data.profiles.iter().enumerate() {
-        for (j, c) in p.cells.iter().enumerate() {
-            depth[k * n_cell + j] = fill32(c.depth_m);
-            u[k * n_cell + j] = fill32(c.u_m_s);
-            v[k * n_cell + j] = fill32(c.v_m_s);
-        }
-    }
-    let time: Vec<f64> = data
-        .profiles
-        .iter()
-        .map(|p| (p.time + 0.5 * p.duration_s).days_since_year_start(yearbase))
-        .collect();
-    let lon: Vec<f64> = data.profiles.iter().map(|p| fill64(p.lon_deg)).collect();
-    let lat: Vec<f64> = data.profiles.iter().map(|p| fill64(p.lat_deg)).collect();
-    let seconds: Vec<f64> = data.profiles.iter().map(|p| p.duration_s).collect();
-    let one_config = seconds.windows(2).all(|w| w[0] == w[1]);
-
+    one_config: bool,
+) -> Result<DataSet, WriteError> {
     let nc = |e: netcdf3::InvalidDataSet| WriteError::Netcdf(format!("{e}"));
     let mut ds = DataSet::new();
     ds.add_fixed_dim("time", n_time).map_err(nc)?;
@@ -491,6 +428,81 @@ pub fn write_codas_nc(
     }
     ds.add_var_attr_string("ensemble_seconds", "units", "s")
         .map_err(nc)?;
+    Ok(ds)
+}
+
+/// Write profiles as a CODAS short-form NetCDF-3 classic file, the form
+/// [`read_codas_nc`] reads.
+///
+/// `time` is written in days since `<yearbase>-01-01 00:00:00`, stamped at
+/// the end of each interval (centre + `duration_s / 2`); `depth_cell` is the
+/// largest number of cells of any profile, shorter profiles padded with the
+/// fill value 1e38 (`pflag` 0); `u`, `v`, `depth` are `f32`; missing
+/// positions are written as fill. `ensemble_seconds` is one value
+/// (dimension `num_configs` = 1) when all profiles share a duration, else one
+/// per profile. Global attributes `cruise_id`, `sonar`, `yearbase`,
+/// `Conventions`.
+pub fn write_codas_nc(
+    data: &SadcpData,
+    yearbase: i32,
+    cruise_id: &str,
+    sonar: &str,
+) -> Result<Vec<u8>, WriteError> {
+    let n_time = data.profiles.len();
+    if n_time == 0 {
+        return Err(WriteError::Profile {
+            index: 0,
+            reason: "no profiles to write".into(),
+        });
+    }
+    let n_cell = data
+        .profiles
+        .iter()
+        .map(|p| p.cells.len())
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    for (index, w) in data.profiles.windows(2).enumerate() {
+        if w[1].time <= w[0].time {
+            return Err(WriteError::Profile {
+                index: index + 1,
+                reason: "time does not increase".into(),
+            });
+        }
+    }
+    if let Some(index) = data
+        .profiles
+        .iter()
+        .position(|p| !(p.time.0.is_finite() && p.duration_s.is_finite() && p.duration_s > 0.0))
+    {
+        return Err(WriteError::Profile {
+            index,
+            reason: "time or duration_s is not finite and positive".into(),
+        });
+    }
+    let fill32 = |x: f64| if x.is_finite() { x as f32 } else { 1e38_f32 };
+    let fill64 = |x: f64| if x.is_finite() { x } else { CODAS_FILL };
+    let mut depth = vec![1e38_f32; n_time * n_cell];
+    let mut u = depth.clone();
+    let mut v = depth.clone();
+    for (k, p) in data.profiles.iter().enumerate() {
+        for (j, c) in p.cells.iter().enumerate() {
+            depth[k * n_cell + j] = fill32(c.depth_m);
+            u[k * n_cell + j] = fill32(c.u_m_s);
+            v[k * n_cell + j] = fill32(c.v_m_s);
+        }
+    }
+    let time: Vec<f64> = data
+        .profiles
+        .iter()
+        .map(|p| (p.time + 0.5 * p.duration_s).days_since_year_start(yearbase))
+        .collect();
+    let lon: Vec<f64> = data.profiles.iter().map(|p| fill64(p.lon_deg)).collect();
+    let lat: Vec<f64> = data.profiles.iter().map(|p| fill64(p.lat_deg)).collect();
+    let seconds: Vec<f64> = data.profiles.iter().map(|p| p.duration_s).collect();
+    let one_config = seconds.windows(2).all(|w| w[0] == w[1]);
+
+    let ds = codas_definition(n_time, n_cell, yearbase, cruise_id, sonar, one_config)?;
 
     let buffer = SharedBuffer::default();
     let w = |e: netcdf3::WriteError| WriteError::Netcdf(format!("{e:?}"));
