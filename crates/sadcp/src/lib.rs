@@ -403,7 +403,9 @@ pub enum ReadError {
 /// Why an SADCP file could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum WriteError {
-    /// The NetCDF library refused the data set.
+    /// The NetCDF library refused the data set. Its errors hold `Rc`s (not
+    /// `Send`, so no source of an error that crosses threads), and one type
+    /// of them has no `Display`: their message is kept.
     #[error("netcdf: {0}")]
     Netcdf(String),
     /// Writing to the output failed.

@@ -236,7 +236,10 @@ pub(crate) fn ping(
             pitch_deg: s.pitch_deg,
             roll_deg: s.roll_deg,
         })
-        .map_err(|e| SimError::Parameter(format!("cast {}: compass: {e}", cast.id)))?;
+        .map_err(|source| SimError::Compass {
+            context: format!("cast {}: compass", cast.id),
+            source,
+        })?;
     // Compass precision about 0.5 degree, tilt 0.1 degree (TRDI specification).
     let heading_cdeg = ((measured + n(rng, 0.3)).rem_euclid(360.0) * 100.0).round() as u16 % 36000;
     let pitch_cdeg = ((s.pitch_deg + n(rng, 0.1)) * 100.0).round() as i16;

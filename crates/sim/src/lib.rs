@@ -84,13 +84,39 @@ pub enum SimError {
     /// A parameter outside what the models accept.
     #[error("{0}")]
     Parameter(String),
+    /// A compass or geomagnetic-field model refused its parameters.
+    #[error("{context}: {source}")]
+    Compass {
+        /// Where (cast, model).
+        context: String,
+        /// The model's error.
+        source: ladcp_compass::CompassError,
+    },
+    /// A time of the scenario does not parse.
+    #[error("{context}: {source}")]
+    Time {
+        /// Which time.
+        context: String,
+        /// The parser's error.
+        source: ladcp_units::TimeError,
+    },
+    /// The PD0 encoder refused an ensemble.
+    #[error("{file}: ensemble {ensemble}: {source}")]
+    Encode {
+        /// The file being written.
+        file: String,
+        /// The ensemble, 1-based.
+        ensemble: usize,
+        /// The encoder's error.
+        source: ladcp_rdi::EncodeError,
+    },
     /// A writer of another crate refused the data.
-    #[error("{file}: {reason}")]
+    #[error("{file}: {source}")]
     Write {
         /// The file being written.
         file: String,
-        /// What went wrong.
-        reason: String,
+        /// The writer's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The sink failed.
     #[error("{file}: {source}")]

@@ -444,8 +444,10 @@ impl Cruise {
                 walk_wander: false,
             },
         };
-        let start = UtcTime::parse_iso8601(plan.start)
-            .map_err(|e| SimError::Parameter(format!("start time: {e}")))?;
+        let start = UtcTime::parse_iso8601(plan.start).map_err(|source| SimError::Time {
+            context: "start time".into(),
+            source,
+        })?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let groups = groups(scenario, &plan, start)?;
         let h_start = field(plan.from.0, plan.from.1, start)?.horizontal_nt;
@@ -534,8 +536,10 @@ impl Cruise {
         let f = field(cast.lat_deg, cast.lon_deg, cast.start)?;
         let r = cast.spurious_nt / f.horizontal_nt;
         let alpha_deg = (cast.spurious_alpha_deg - mount_deg).rem_euclid(360.0);
-        let bad =
-            |e: ladcp_compass::CompassError| SimError::Parameter(format!("cast {}: {e}", cast.id));
+        let bad = |source: ladcp_compass::CompassError| SimError::Compass {
+            context: format!("cast {}", cast.id),
+            source,
+        };
         Ok(match g.kind {
             CompassKind::None => CompassModel::None,
             CompassKind::Exact => CompassModel::Exact(Planar::new(r, alpha_deg).map_err(bad)?),
@@ -569,8 +573,12 @@ pub(crate) fn field(
     lon_deg: f64,
     time: UtcTime,
 ) -> Result<ladcp_compass::FieldElements, SimError> {
-    geomagnetic_field(lat_deg, lon_deg, 0.0, time.decimal_year())
-        .map_err(|e| SimError::Parameter(format!("geomagnetic field: {e}")))
+    geomagnetic_field(lat_deg, lon_deg, 0.0, time.decimal_year()).map_err(|source| {
+        SimError::Compass {
+            context: "geomagnetic field".into(),
+            source,
+        }
+    })
 }
 
 /// A `(fraction, value)` table at `f`, the end values held beyond it.

@@ -128,9 +128,10 @@ fn sink_file(
 fn pd0(file: &str, ensembles: &[ladcp_rdi::Ensemble]) -> Result<Vec<u8>, SimError> {
     let mut out = Vec::new();
     for (i, e) in ensembles.iter().enumerate() {
-        ladcp_rdi::encode_into(e, &mut out).map_err(|err| SimError::Write {
+        ladcp_rdi::encode_into(e, &mut out).map_err(|source| SimError::Encode {
             file: file.to_string(),
-            reason: format!("ensemble {}: {err}", i + 1),
+            ensemble: i + 1,
+            source,
         })?;
     }
     Ok(out)
@@ -195,7 +196,7 @@ pub(crate) fn write_files(
             ladcp_sadcp::write_codas_nc(&data, year, &cruise.name, "os150nb").map_err(|e| {
                 SimError::Write {
                     file: "sadcp/sadcp.nc".into(),
-                    reason: e.to_string(),
+                    source: Box::new(e),
                 }
             })?;
         sink_file(sink, "sadcp/sadcp.nc", &nc)?;
@@ -206,7 +207,7 @@ pub(crate) fn write_files(
         .into_bytes();
         ladcp_sadcp::write_csv(&data, &mut csv).map_err(|e| SimError::Write {
             file: "sadcp/sadcp.csv".into(),
-            reason: e.to_string(),
+            source: Box::new(e),
         })?;
         sink_file(sink, "sadcp/sadcp.csv", &csv)?;
     }
@@ -230,7 +231,7 @@ pub(crate) fn write_files(
     };
     let body = toml::to_string(&file).map_err(|e| SimError::Write {
         file: "truth/truth.toml".into(),
-        reason: e.to_string(),
+        source: Box::new(e),
     })?;
     let text = format!(
         "# The truth of synthetic cruise {} (ladcp-sim, scenario {}, seed {}).\n\
