@@ -10,9 +10,8 @@
 //! interference) is bridged by the bin pairs of single ensembles that
 //! straddle it: their velocity difference, less the integrated shear
 //! between each bin and the gap, is the velocity step across the gap,
-//! spread evenly over it. Zero shear instead (`big` cruise, noise-free:
-//! a 10 cm/s step lost in a 96 m gap) offset the whole profile below. The
-//! relative profile `U_rel` is then referenced per component:
+//! spread evenly over it (zero shear instead would offset the whole profile
+//! below the gap; `docs/validation.md`, "Lab notes"). The relative profile `U_rel` is then referenced per component:
 //!
 //! - with navigation, the barotropic constraint: the package velocity of
 //!   ensemble `i` is `U_rel(z_j) + c - u_j` averaged over its bins (or `-u_bt`
@@ -25,8 +24,8 @@
 //!   difference says how far the walk has gone, and each cell gets the
 //!   walk's conditional mean given it ([`brownian_bridge`]; the navigation
 //!   constant's own error, `barotropic_sigma_m` over the cast's duration,
-//!   and the bottom track's scatter are weighed in). `big` cruise: worst
-//!   cast 3.8 to 2.3 cm/s RMS;
+//!   and the bottom track's scatter are weighed in; what it gains is in
+//!   `docs/validation.md`, "Lab notes");
 //! - without navigation, bottom track: `c` is the mean over bottom-tracking
 //!   ensembles of `-u_bt - mean_j(U_rel(z_j) - u_j)`;
 //! - with neither, `c` makes the depth mean zero (a relative profile).
