@@ -14,6 +14,8 @@ mod bench;
 mod fixtures;
 mod layering;
 mod realisations;
+#[cfg(test)]
+mod tidy;
 mod validate;
 
 /// Project automation for ladcp.
