@@ -52,11 +52,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     // TODO(house): not split yet (issue 20, item 3), in crates the house
     // work may edit.
     (
-        "crates/rdi/src/decode.rs",
-        "parse_ensemble",
-        "TODO(house): the block dispatch",
-    ),
-    (
         "crates/shear/src/lag.rs",
         "estimate_clock_offset",
         "TODO(house)",

@@ -779,6 +779,114 @@ impl Seen {
     }
 }
 
+/// Parse one known data block (not a leader) into `e`: the arrays sized by
+/// the fixed leader (`e.fixed`), those of the surface layer and the
+/// vertical beam by their leaders' cell counts (`None`: no leader).
+fn parse_block(
+    e: &mut Ensemble,
+    id: u16,
+    b: &[u8],
+    surface_cells: Option<usize>,
+    beam5_cells: Option<usize>,
+) -> Result<(), BlockProblem> {
+    let n_cells = usize::from(e.fixed.n_cells);
+    let n_beams = usize::from(e.fixed.n_beams);
+    let cb = n_cells * n_beams;
+    let too_short = |needed: usize| BlockProblem::TooShort {
+        needed,
+        got: b.len(),
+    };
+    let need_leader = |cells: Option<usize>, size: usize| match cells {
+        None => Err(BlockProblem::NoLeader),
+        Some(c) => Ok(2 + c * size),
+    };
+    match id {
+        ids::VELOCITY => i16_values(b, cb)
+            .map(|v| e.velocity = Some(CellBeam::with(n_cells, n_beams, v)))
+            .ok_or(too_short(2 + 2 * cb)),
+        ids::CORRELATION | ids::ECHO | ids::PERCENT_GOOD | ids::STATUS => u8_values(b, cb)
+            .map(|v| {
+                let a = Some(CellBeam::with(n_cells, n_beams, v));
+                match id {
+                    ids::CORRELATION => e.correlation = a,
+                    ids::ECHO => e.echo = a,
+                    ids::PERCENT_GOOD => e.percent_good = a,
+                    _ => e.status = a,
+                }
+            })
+            .ok_or(too_short(2 + cb)),
+        ids::BOTTOM_TRACK => {
+            if b.len() >= BT_MIN_LEN {
+                e.bottom_track = Some(parse_bottom_track(b));
+                Ok(())
+            } else {
+                Err(too_short(BT_MIN_LEN))
+            }
+        }
+        ids::VERTICAL_RANGE => {
+            if b.len() >= 9 {
+                let mut f = Fields::new(b, 2);
+                e.vertical_range = Some(VerticalRange {
+                    eval_amp: f.u8(),
+                    rssi: f.u8(),
+                    range_mm: f.u32(),
+                    status: f.u8(),
+                    extra: f.rest(),
+                });
+                Ok(())
+            } else {
+                Err(too_short(9))
+            }
+        }
+        ids::SURFACE_VELOCITY
+        | ids::SURFACE_CORRELATION
+        | ids::SURFACE_ECHO
+        | ids::SURFACE_PERCENT_GOOD => {
+            let size = if id == ids::SURFACE_VELOCITY { 2 } else { 1 };
+            need_leader(surface_cells.map(|c| c * n_beams), size).and_then(|needed| {
+                let cells = surface_cells.unwrap_or(0);
+                let s = e.surface_layer.get_or_insert_with(SurfaceLayer::default);
+                if id == ids::SURFACE_VELOCITY {
+                    let v = i16_values(b, cells * n_beams).ok_or(too_short(needed))?;
+                    s.velocity = Some(CellBeam::with(cells, n_beams, v));
+                } else {
+                    let v = u8_values(b, cells * n_beams).ok_or(too_short(needed))?;
+                    let a = Some(CellBeam::with(cells, n_beams, v));
+                    match id {
+                        ids::SURFACE_CORRELATION => s.correlation = a,
+                        ids::SURFACE_ECHO => s.echo = a,
+                        _ => s.percent_good = a,
+                    }
+                }
+                Ok(())
+            })
+        }
+        ids::BEAM5_VELOCITY
+        | ids::BEAM5_CORRELATION
+        | ids::BEAM5_ECHO
+        | ids::BEAM5_PERCENT_GOOD => {
+            let size = if id == ids::BEAM5_VELOCITY { 2 } else { 1 };
+            need_leader(beam5_cells, size).and_then(|needed| {
+                let cells = beam5_cells.unwrap_or(0);
+                let v5 = e.vertical_beam.get_or_insert_with(VerticalBeam::default);
+                if id == ids::BEAM5_VELOCITY {
+                    v5.velocity = Some(i16_values(b, cells).ok_or(too_short(needed))?);
+                } else {
+                    let v = Some(u8_values(b, cells).ok_or(too_short(needed))?);
+                    match id {
+                        ids::BEAM5_CORRELATION => v5.correlation = v,
+                        ids::BEAM5_ECHO => v5.echo = v,
+                        _ => v5.percent_good = v,
+                    }
+                }
+                Ok(())
+            })
+        }
+        // A 0x0010 / 0x0F01 leader too short to read.
+        _ => Err(too_short(if id == ids::SURFACE_LEADER { 7 } else { 10 })),
+    }
+}
+
 /// Decode one verified record (header at `record[0]`, checksum included).
 fn parse_ensemble(
     record: &[u8],
@@ -815,8 +923,6 @@ fn parse_ensemble(
         return Err(InvalidReason::VariableLeaderLength(vb.len()));
     }
     let fixed = parse_fixed(fb);
-    let n_cells = usize::from(fixed.n_cells);
-    let n_beams = usize::from(fixed.n_beams);
     let mut e = Ensemble {
         offset,
         source_id: record.get(1).copied().unwrap_or(0),
@@ -887,101 +993,7 @@ fn parse_ensemble(
         if known && !seen.first(id) {
             problem = Some(BlockProblem::Duplicate);
         } else if known {
-            let cb = n_cells * n_beams;
-            let too_short = |needed: usize| BlockProblem::TooShort {
-                needed,
-                got: b.len(),
-            };
-            let need_leader = |cells: Option<usize>, size: usize| match cells {
-                None => Err(BlockProblem::NoLeader),
-                Some(c) => Ok(2 + c * size),
-            };
-            let result: Result<(), BlockProblem> = match id {
-                ids::VELOCITY => i16_values(b, cb)
-                    .map(|v| e.velocity = Some(CellBeam::with(n_cells, n_beams, v)))
-                    .ok_or(too_short(2 + 2 * cb)),
-                ids::CORRELATION | ids::ECHO | ids::PERCENT_GOOD | ids::STATUS => u8_values(b, cb)
-                    .map(|v| {
-                        let a = Some(CellBeam::with(n_cells, n_beams, v));
-                        match id {
-                            ids::CORRELATION => e.correlation = a,
-                            ids::ECHO => e.echo = a,
-                            ids::PERCENT_GOOD => e.percent_good = a,
-                            _ => e.status = a,
-                        }
-                    })
-                    .ok_or(too_short(2 + cb)),
-                ids::BOTTOM_TRACK => {
-                    if b.len() >= BT_MIN_LEN {
-                        e.bottom_track = Some(parse_bottom_track(b));
-                        Ok(())
-                    } else {
-                        Err(too_short(BT_MIN_LEN))
-                    }
-                }
-                ids::VERTICAL_RANGE => {
-                    if b.len() >= 9 {
-                        let mut f = Fields::new(b, 2);
-                        e.vertical_range = Some(VerticalRange {
-                            eval_amp: f.u8(),
-                            rssi: f.u8(),
-                            range_mm: f.u32(),
-                            status: f.u8(),
-                            extra: f.rest(),
-                        });
-                        Ok(())
-                    } else {
-                        Err(too_short(9))
-                    }
-                }
-                ids::SURFACE_VELOCITY
-                | ids::SURFACE_CORRELATION
-                | ids::SURFACE_ECHO
-                | ids::SURFACE_PERCENT_GOOD => {
-                    let size = if id == ids::SURFACE_VELOCITY { 2 } else { 1 };
-                    need_leader(surface_cells.map(|c| c * n_beams), size).and_then(|needed| {
-                        let cells = surface_cells.unwrap_or(0);
-                        let s = e.surface_layer.get_or_insert_with(SurfaceLayer::default);
-                        if id == ids::SURFACE_VELOCITY {
-                            let v = i16_values(b, cells * n_beams).ok_or(too_short(needed))?;
-                            s.velocity = Some(CellBeam::with(cells, n_beams, v));
-                        } else {
-                            let v = u8_values(b, cells * n_beams).ok_or(too_short(needed))?;
-                            let a = Some(CellBeam::with(cells, n_beams, v));
-                            match id {
-                                ids::SURFACE_CORRELATION => s.correlation = a,
-                                ids::SURFACE_ECHO => s.echo = a,
-                                _ => s.percent_good = a,
-                            }
-                        }
-                        Ok(())
-                    })
-                }
-                ids::BEAM5_VELOCITY
-                | ids::BEAM5_CORRELATION
-                | ids::BEAM5_ECHO
-                | ids::BEAM5_PERCENT_GOOD => {
-                    let size = if id == ids::BEAM5_VELOCITY { 2 } else { 1 };
-                    need_leader(beam5_cells, size).and_then(|needed| {
-                        let cells = beam5_cells.unwrap_or(0);
-                        let v5 = e.vertical_beam.get_or_insert_with(VerticalBeam::default);
-                        if id == ids::BEAM5_VELOCITY {
-                            v5.velocity = Some(i16_values(b, cells).ok_or(too_short(needed))?);
-                        } else {
-                            let v = Some(u8_values(b, cells).ok_or(too_short(needed))?);
-                            match id {
-                                ids::BEAM5_CORRELATION => v5.correlation = v,
-                                ids::BEAM5_ECHO => v5.echo = v,
-                                _ => v5.percent_good = v,
-                            }
-                        }
-                        Ok(())
-                    })
-                }
-                // A 0x0010 / 0x0F01 leader too short to read.
-                _ => Err(too_short(if id == ids::SURFACE_LEADER { 7 } else { 10 })),
-            };
-            problem = result.err();
+            problem = parse_block(&mut e, id, b, surface_cells, beam5_cells).err();
         }
         if let Some(problem) = problem {
             diags.push(Diagnostic {
