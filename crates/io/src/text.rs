@@ -23,7 +23,7 @@ pub fn time_plausible(t: UtcTime) -> bool {
 }
 
 /// The longest excerpt of file content a diagnostic quotes, characters.
-const EXCERPT_CHARS: usize = 48;
+pub const EXCERPT_CHARS: usize = 48;
 
 /// File content quoted in a message: control characters escaped (`\u{1b}`,
 /// `\n`), bytes that are not UTF-8 already replaced by the lossy decoding
