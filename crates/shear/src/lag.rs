@@ -327,22 +327,7 @@ pub fn estimate_clock_offset(
     let q = (cfg.coarse_step_s / dt).round().max(1.0) as usize;
     let dec = |x: &[f64]| x.iter().step_by(q).copied().collect::<Vec<f64>>();
     let (c_dec, l_dec) = (dec(&c_low), dec(&l_low));
-    let (mut best, mut worst, mut most_overlap) = (None::<(i64, f64)>, (0, 0.0_f64), 0usize);
-    for kd in k_min.div_euclid(q as i64)..=k_max.div_euclid(q as i64) {
-        let Some((r, n)) = pearson(&c_dec, &l_dec, kd, 0, c_dec.len()) else {
-            continue;
-        };
-        most_overlap = most_overlap.max(n * q);
-        if n * q < min_pairs || !(k_min..=k_max).contains(&(kd * q as i64)) {
-            continue;
-        }
-        if r < worst.1 {
-            worst = (kd * q as i64, r);
-        }
-        if best.is_none_or(|(_, b)| r > b) {
-            best = Some((kd * q as i64, r));
-        }
-    }
+    let (best, worst, most_overlap) = coarse_search(&c_dec, &l_dec, q, k_min, k_max, min_pairs);
     let Some((k_coarse, coarse_correlation)) = best else {
         return Err(LagError::TooLittleOverlap {
             overlap_s: most_overlap as f64 * dt,
@@ -387,40 +372,7 @@ pub fn estimate_clock_offset(
     let full_cast_offset_s = base + full.k * dt;
 
     // Windows over the overlap at the full-cast offset.
-    let k_full = full.k.round() as i64;
-    let i_start = (-k_full).max(0) as usize;
-    let i_end = (c_high.len() as i64)
-        .min(l_high.len() as i64 - k_full)
-        .max(0) as usize;
-    let ws = (cfg.window_search_s / dt).round().max(1.0) as i64;
-    let n_win = cfg.n_windows;
-    let mut windows = Vec::with_capacity(n_win);
-    for w in 0..n_win {
-        let a = i_start + (i_end - i_start) * w / n_win;
-        let b = i_start + (i_end - i_start) * (w + 1) / n_win;
-        let need = (b - a) / 2;
-        let Some(pk) = peak(
-            &c_high,
-            &l_high,
-            k_full - ws,
-            k_full + ws,
-            a,
-            b,
-            need.max(3),
-        ) else {
-            continue;
-        };
-        windows.push(LagWindow {
-            ctd_start_s: c0 + a as f64 * dt,
-            ctd_end_s: c0 + b as f64 * dt,
-            offset_s: base + pk.k * dt,
-            correlation: pk.correlation,
-            sigma_s: pk.sigma_steps * dt,
-            used: pk.interior
-                && pk.correlation >= cfg.min_window_correlation
-                && pk.sigma_steps * dt <= cfg.max_window_sigma_s,
-        });
-    }
+    let windows = offset_windows(&c_high, &l_high, full.k, c0, base, cfg);
     let mut used: Vec<f64> = windows
         .iter()
         .filter(|w| w.used)
@@ -488,6 +440,77 @@ pub fn estimate_clock_offset(
         full_cast: full.correlation,
         fallback,
     })
+}
+
+/// The coarse search over decimated profile shapes (every `q`-th grid
+/// step): the best lag (grid steps) and its correlation, the most negative
+/// one, and the largest overlap seen (grid steps).
+fn coarse_search(
+    c_dec: &[f64],
+    l_dec: &[f64],
+    q: usize,
+    k_min: i64,
+    k_max: i64,
+    min_pairs: usize,
+) -> (Option<(i64, f64)>, (i64, f64), usize) {
+    let (mut best, mut worst, mut most_overlap) = (None::<(i64, f64)>, (0, 0.0_f64), 0usize);
+    for kd in k_min.div_euclid(q as i64)..=k_max.div_euclid(q as i64) {
+        let Some((r, n)) = pearson(c_dec, l_dec, kd, 0, c_dec.len()) else {
+            continue;
+        };
+        most_overlap = most_overlap.max(n * q);
+        if n * q < min_pairs || !(k_min..=k_max).contains(&(kd * q as i64)) {
+            continue;
+        }
+        if r < worst.1 {
+            worst = (kd * q as i64, r);
+        }
+        if best.is_none_or(|(_, b)| r > b) {
+            best = Some((kd * q as i64, r));
+        }
+    }
+    (best, worst, most_overlap)
+}
+
+/// The windows over the overlap at the full-cast offset `full_k` (grid
+/// steps from `base`): each window's correlation peak near it, and whether
+/// it is used.
+fn offset_windows(
+    c_high: &[f64],
+    l_high: &[f64],
+    full_k: f64,
+    c0: f64,
+    base: f64,
+    cfg: &LagConfig,
+) -> Vec<LagWindow> {
+    let dt = cfg.grid_s;
+    let k_full = full_k.round() as i64;
+    let i_start = (-k_full).max(0) as usize;
+    let i_end = (c_high.len() as i64)
+        .min(l_high.len() as i64 - k_full)
+        .max(0) as usize;
+    let ws = (cfg.window_search_s / dt).round().max(1.0) as i64;
+    let n_win = cfg.n_windows;
+    let mut windows = Vec::with_capacity(n_win);
+    for w in 0..n_win {
+        let a = i_start + (i_end - i_start) * w / n_win;
+        let b = i_start + (i_end - i_start) * (w + 1) / n_win;
+        let need = (b - a) / 2;
+        let Some(pk) = peak(c_high, l_high, k_full - ws, k_full + ws, a, b, need.max(3)) else {
+            continue;
+        };
+        windows.push(LagWindow {
+            ctd_start_s: c0 + a as f64 * dt,
+            ctd_end_s: c0 + b as f64 * dt,
+            offset_s: base + pk.k * dt,
+            correlation: pk.correlation,
+            sigma_s: pk.sigma_steps * dt,
+            used: pk.interior
+                && pk.correlation >= cfg.min_window_correlation
+                && pk.sigma_steps * dt <= cfg.max_window_sigma_s,
+        });
+    }
+    windows
 }
 
 fn check_config(cfg: &LagConfig) -> Result<(), LagError> {
