@@ -18,8 +18,8 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use ladcp::config::Cruise;
 use ladcp::pipeline::{
-    Verbosity, comparisons, corrections, fit_headings, process_all, process_uncorrected, read_all,
-    read_cruise_inputs,
+    HeadingFit, Verbosity, comparisons, corrections, fit_headings, process_all,
+    process_uncorrected, read_all, read_cruise_inputs,
 };
 
 use crate::validate::{
@@ -163,20 +163,7 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                     .iter()
                     .find(|(cg, _, _)| cg == g)
                     .map(|(_, p, a)| a.mean_diff_magnitude_m_s / p.mean_diff_magnitude_m_s);
-                let field = fit
-                    .field
-                    .iter()
-                    .find(|f| f.group == g)
-                    .map_or(String::new(), |f| match f.sigma {
-                        Some((ss, sa)) => format!(
-                            "{:.0} +- {:.0} nT at {:.1} +- {:.1} deg",
-                            f.strength_nt, ss, f.alpha_deg, sa
-                        ),
-                        None => format!(
-                            "{:.0} nT at {:.1} deg, undetermined",
-                            f.strength_nt, f.alpha_deg
-                        ),
-                    });
+                let field = field_text(&fit, g);
                 if defined > 0 {
                     entry.with_defined += 1;
                     entry.met += usize::from(worst <= BAR_AB_DEG);
@@ -199,11 +186,59 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
         }
         eprintln!("noise seed {noise_seed} of {n} done");
     }
+    let summary = summary_table(&mut tally);
+    let body = format!(
+        "The cruise of `cargo xtask validate --scenario {scenario} --seed {seed}` (its casts, \
+         ocean, ship and compass) simulated with noise seeds 1 to {n}; noise seed {seed} is that \
+         run's. For calibrated sigmas, error / sigma (the larger of A and B) is about 1.05 at the \
+         median and 1.95 at the 90th percentile over independent errors; the field model's casts \
+         share their group's error, so its values come in blocks of one group.\n\n\
+         {summary}\n{rows}\n"
+    );
+    let command = format!(
+        "cargo xtask validate --scenario {scenario}{} --realisations {n}",
+        if default_seed {
+            String::new()
+        } else {
+            format!(" --seed {seed}")
+        }
+    );
+    let section = format!("{label}-realisations");
+    print!("{body}");
+    let doc = if default_seed {
+        doc.to_path_buf()
+    } else {
+        root.join("target/validate").join(format!("{section}.md"))
+    };
+    write_section(&doc, &section, &command, &body)?;
+    eprintln!("wrote the {section} section of {}", doc.display());
+    Ok(())
+}
+
+/// The field model's fit of group `g` in one line (empty without one).
+fn field_text(fit: &HeadingFit, g: &str) -> String {
+    fit.field
+        .iter()
+        .find(|f| f.group == g)
+        .map_or(String::new(), |f| match f.sigma {
+            Some((ss, sa)) => format!(
+                "{:.0} +- {:.0} nT at {:.1} +- {:.1} deg",
+                f.strength_nt, ss, f.alpha_deg, sa
+            ),
+            None => format!(
+                "{:.0} nT at {:.1} deg, undetermined",
+                f.strength_nt, f.alpha_deg
+            ),
+        })
+}
+
+/// Issue 16's bars over the draws, one row per model and group.
+fn summary_table(tally: &mut BTreeMap<(usize, String), Tally>) -> String {
     let mut summary = String::from(
         "| model | group | chosen | median \\|(A, B) - truth\\| (deg), amplitude >= 10 (casts) | error / sigma: median, 90th percentile (casts) | well-defined casts within 2 deg | well-defined of ordinary coverage | applied of fitted | mean \\|LADCP - SADCP\\| / perfect: min, median, max | profile RMS / perfect: median, max |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
-    for ((m, g), t) in &mut tally {
+    for ((m, g), t) in tally.iter_mut() {
         let (z50, z90) = (quantile(&mut t.z, 0.5), quantile(&mut t.z, 0.9));
         let (r0, r50, r1) = (
             quantile(&mut t.ratio, 0.0),
@@ -239,30 +274,5 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
             pct(t.applied, t.fitted),
         );
     }
-    let body = format!(
-        "The cruise of `cargo xtask validate --scenario {scenario} --seed {seed}` (its casts, \
-         ocean, ship and compass) simulated with noise seeds 1 to {n}; noise seed {seed} is that \
-         run's. For calibrated sigmas, error / sigma (the larger of A and B) is about 1.05 at the \
-         median and 1.95 at the 90th percentile over independent errors; the field model's casts \
-         share their group's error, so its values come in blocks of one group.\n\n\
-         {summary}\n{rows}\n"
-    );
-    let command = format!(
-        "cargo xtask validate --scenario {scenario}{} --realisations {n}",
-        if default_seed {
-            String::new()
-        } else {
-            format!(" --seed {seed}")
-        }
-    );
-    let section = format!("{label}-realisations");
-    print!("{body}");
-    let doc = if default_seed {
-        doc.to_path_buf()
-    } else {
-        root.join("target/validate").join(format!("{section}.md"))
-    };
-    write_section(&doc, &section, &command, &body)?;
-    eprintln!("wrote the {section} section of {}", doc.display());
-    Ok(())
+    summary
 }

@@ -52,11 +52,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     // TODO(house): not split yet (issue 20, item 3), in crates the house
     // work may edit.
     (
-        "crates/shear/src/lag.rs",
-        "estimate_clock_offset",
-        "TODO(house)",
-    ),
-    (
         "crates/shear/src/response.rs",
         "new",
         "TODO(house): HeadingResponse::new",
@@ -67,7 +62,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "build",
         "TODO(house): Cruise::build",
     ),
-    ("xtask/src/realisations.rs", "run", "TODO(house)"),
 ];
 
 /// A function whose body is too long: file (relative to the root), name,
