@@ -51,11 +51,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
     // TODO(house): not split yet (issue 20, item 3), in crates the house
     // work may edit.
-    (
-        "crates/shear/src/response.rs",
-        "new",
-        "TODO(house): HeadingResponse::new",
-    ),
     ("crates/sim/src/instrument.rs", "ping", "TODO(house)"),
     (
         "crates/sim/src/scenario.rs",

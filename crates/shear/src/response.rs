@@ -111,29 +111,7 @@ impl HeadingResponse {
             n_half[usize::from(!r.down_cast)][r.cell] += 1;
             w_half[usize::from(!r.down_cast)][r.cell] += r.w2;
         }
-        let mut cells = Vec::new();
-        let mut outs: Vec<(ProfileKind, usize)> = Vec::new();
-        for (kind, want) in [
-            (ProfileKind::Down, spec.down),
-            (ProfileKind::Up, spec.up),
-            (ProfileKind::Combined, spec.combined),
-        ] {
-            if !want {
-                continue;
-            }
-            for (k, (&nd, &nu)) in n_half[0].iter().zip(&n_half[1]).enumerate() {
-                let z = sys.cell_depth_m(k);
-                let present = match kind {
-                    ProfileKind::Down => nd > 0,
-                    ProfileKind::Up => nu > 0,
-                    ProfileKind::Combined => true,
-                };
-                if present && z <= spec.max_depth_m {
-                    cells.push(ResponseCell { kind, depth_m: z });
-                    outs.push((kind, k));
-                }
-            }
-        }
+        let (cells, outs) = outputs(sys, spec, &n_half);
         let kk = outs.len();
 
         // Rows of each (half, cell), for the output functionals.
@@ -177,40 +155,7 @@ impl HeadingResponse {
             }
         }
 
-        // Entries: one per (used ensemble, head) with rows or bottom track.
-        let mut entries = Vec::new();
-        let mut entry_idx = vec![[None; 2]; n];
-        let mut bt_entry = vec![None; n];
-        for a in 0..n {
-            let i = sys.used[a];
-            let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
-            for (slot, looking) in [Looking::Down, Looking::Up].into_iter().enumerate() {
-                let has_rows = rows.iter().any(|r| r.looking == looking);
-                let has_bt = looking == Looking::Down && sys.bt[a];
-                if !(has_rows || has_bt) {
-                    continue;
-                }
-                let Some(h) = cast.ensembles[i].head(looking) else {
-                    continue;
-                };
-                if has_bt {
-                    bt_entry[a] = Some(entries.len());
-                }
-                entry_idx[a][slot] = Some(entries.len());
-                entries.push(ResponseEntry {
-                    ensemble: i,
-                    looking,
-                    heading_deg: h.heading_deg,
-                    pitch_deg: h.pitch_deg,
-                    roll_deg: h.roll_deg,
-                });
-            }
-        }
-        let entry_of_row: Vec<usize> = sys
-            .rows
-            .iter()
-            .map(|r| entry_idx[r.ens][usize::from(r.looking == Looking::Up)].unwrap_or(0))
-            .collect();
+        let (entries, bt_entry, entry_of_row) = response_entries(cast, sys);
         let ne = entries.len();
         let mut alpha = vec![0.0; ne * kk];
         let mut beta = vec![0.0; ne * kk];
@@ -350,4 +295,81 @@ impl HeadingResponse {
             }
         }
     }
+}
+
+/// The output cells of `spec`, in order (down, up, combined; each by
+/// depth), with their kind and cell index.
+fn outputs(
+    sys: &System,
+    spec: &ResponseSpec,
+    n_half: &[Vec<usize>; 2],
+) -> (Vec<ResponseCell>, Vec<(ProfileKind, usize)>) {
+    let mut cells = Vec::new();
+    let mut outs: Vec<(ProfileKind, usize)> = Vec::new();
+    for (kind, want) in [
+        (ProfileKind::Down, spec.down),
+        (ProfileKind::Up, spec.up),
+        (ProfileKind::Combined, spec.combined),
+    ] {
+        if !want {
+            continue;
+        }
+        for (k, (&nd, &nu)) in n_half[0].iter().zip(&n_half[1]).enumerate() {
+            let z = sys.cell_depth_m(k);
+            let present = match kind {
+                ProfileKind::Down => nd > 0,
+                ProfileKind::Up => nu > 0,
+                ProfileKind::Combined => true,
+            };
+            if present && z <= spec.max_depth_m {
+                cells.push(ResponseCell { kind, depth_m: z });
+                outs.push((kind, k));
+            }
+        }
+    }
+    (cells, outs)
+}
+
+/// The entries, one per (used ensemble, head) with rows or bottom track;
+/// per used ensemble the entry of its bottom track, and per row its entry.
+#[allow(clippy::type_complexity)]
+fn response_entries(
+    cast: &Cast,
+    sys: &System,
+) -> (Vec<ResponseEntry>, Vec<Option<usize>>, Vec<usize>) {
+    let n = sys.used.len();
+    let mut entries = Vec::new();
+    let mut entry_idx = vec![[None; 2]; n];
+    let mut bt_entry = vec![None; n];
+    for a in 0..n {
+        let i = sys.used[a];
+        let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
+        for (slot, looking) in [Looking::Down, Looking::Up].into_iter().enumerate() {
+            let has_rows = rows.iter().any(|r| r.looking == looking);
+            let has_bt = looking == Looking::Down && sys.bt[a];
+            if !(has_rows || has_bt) {
+                continue;
+            }
+            let Some(h) = cast.ensembles[i].head(looking) else {
+                continue;
+            };
+            if has_bt {
+                bt_entry[a] = Some(entries.len());
+            }
+            entry_idx[a][slot] = Some(entries.len());
+            entries.push(ResponseEntry {
+                ensemble: i,
+                looking,
+                heading_deg: h.heading_deg,
+                pitch_deg: h.pitch_deg,
+                roll_deg: h.roll_deg,
+            });
+        }
+    }
+    let entry_of_row: Vec<usize> = sys
+        .rows
+        .iter()
+        .map(|r| entry_idx[r.ens][usize::from(r.looking == Looking::Up)].unwrap_or(0))
+        .collect();
+    (entries, bt_entry, entry_of_row)
 }
