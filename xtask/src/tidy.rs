@@ -51,11 +51,10 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
     // TODO(house): not split yet (issue 20, item 3), in crates the house
     // work may edit.
-    ("crates/sim/src/instrument.rs", "ping", "TODO(house)"),
     (
-        "crates/sim/src/scenario.rs",
-        "build",
-        "TODO(house): Cruise::build",
+        "crates/sim/src/instrument.rs",
+        "ping",
+        "TODO(house): the variable leader is out; the cells and the bottom track are still in",
     ),
 ];
 

@@ -212,6 +212,69 @@ fn mm_s(x: f64) -> i16 {
     (x * 1000.0).round().clamp(-32767.0, 32767.0) as i16
 }
 
+/// The variable leader of ping `number` at `t_s` (seconds from the cast's
+/// start): the instrument clock (`clock_offset_s` fast), the measured
+/// attitude (centidegrees), the temperature and pressure at the package.
+fn variable_leader(
+    cast: &CastSpec,
+    s: &PackageState,
+    t_s: f64,
+    clock_offset_s: f64,
+    number: u32,
+    (heading_cdeg, pitch_cdeg, roll_cdeg): (u16, i16, i16),
+) -> Result<VariableLeader, SimError> {
+    // The instrument clock, in hundredths of a second.
+    let centis = ((cast.start.0 + t_s + clock_offset_s) * 100.0).round() as i64;
+    let (year, month, day) = ladcp_units::civil_from_days(centis.div_euclid(8_640_000));
+    let rem = centis.rem_euclid(8_640_000);
+    let clock = [
+        year.rem_euclid(100) as u8,
+        month as u8,
+        day as u8,
+        (rem / 360_000) as u8,
+        (rem / 6000 % 60) as u8,
+        (rem / 100 % 60) as u8,
+        (rem % 100) as u8,
+    ];
+    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
+        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
+    let variable = VariableLeader {
+        number_lsb: (number & 0xFFFF) as u16,
+        rtc: clock,
+        number_msb: (number >> 16) as u8,
+        bit_result: 0,
+        sound_speed_m_s: 1500,
+        depth_dm: 0,
+        heading_cdeg,
+        pitch_cdeg,
+        roll_cdeg,
+        salinity_ppt: 35,
+        temperature_cdeg_c: (cast.temperature_deg_c(s.depth_m) * 100.0).round() as i16,
+        min_preping_wait: [0, 0, 0],
+        heading_std_deg: 0,
+        pitch_std_ddeg: 0,
+        roll_std_ddeg: 0,
+        adc: [60, 182, 100, 78, 69, 78, 130, 160],
+        error_status: Some(0),
+        reserved_46: Some(0),
+        pressure_da_pa: Some(((pressure_dbar * 1000.0).round() as i32).cast_unsigned()),
+        pressure_variance_da_pa: Some(0),
+        spare_56: Some(0),
+        rtc_y2k: Some([
+            (year / 100) as u8,
+            clock[0],
+            clock[1],
+            clock[2],
+            clock[3],
+            clock[4],
+            clock[5],
+            clock[6],
+        ]),
+        ..VariableLeader::default()
+    };
+    Ok(variable)
+}
+
 /// Simulate one ping of `inst` at true time `t_s` (s since the cast start).
 pub(crate) fn ping(
     inst: &Instrument,
@@ -381,55 +444,14 @@ pub(crate) fn ping(
         bt.rssi = Some(bt.eval_amp);
     }
 
-    // The instrument clock, in hundredths of a second.
-    let centis = ((cast.start.0 + t_s + clock_offset_s) * 100.0).round() as i64;
-    let (year, month, day) = ladcp_units::civil_from_days(centis.div_euclid(8_640_000));
-    let rem = centis.rem_euclid(8_640_000);
-    let clock = [
-        year.rem_euclid(100) as u8,
-        month as u8,
-        day as u8,
-        (rem / 360_000) as u8,
-        (rem / 6000 % 60) as u8,
-        (rem / 100 % 60) as u8,
-        (rem % 100) as u8,
-    ];
-    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
-        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
-    let variable = VariableLeader {
-        number_lsb: (number & 0xFFFF) as u16,
-        rtc: clock,
-        number_msb: (number >> 16) as u8,
-        bit_result: 0,
-        sound_speed_m_s: 1500,
-        depth_dm: 0,
-        heading_cdeg,
-        pitch_cdeg,
-        roll_cdeg,
-        salinity_ppt: 35,
-        temperature_cdeg_c: (cast.temperature_deg_c(s.depth_m) * 100.0).round() as i16,
-        min_preping_wait: [0, 0, 0],
-        heading_std_deg: 0,
-        pitch_std_ddeg: 0,
-        roll_std_ddeg: 0,
-        adc: [60, 182, 100, 78, 69, 78, 130, 160],
-        error_status: Some(0),
-        reserved_46: Some(0),
-        pressure_da_pa: Some(((pressure_dbar * 1000.0).round() as i32).cast_unsigned()),
-        pressure_variance_da_pa: Some(0),
-        spare_56: Some(0),
-        rtc_y2k: Some([
-            (year / 100) as u8,
-            clock[0],
-            clock[1],
-            clock[2],
-            clock[3],
-            clock[4],
-            clock[5],
-            clock[6],
-        ]),
-        ..VariableLeader::default()
-    };
+    let variable = variable_leader(
+        cast,
+        &s,
+        t_s,
+        clock_offset_s,
+        number,
+        (heading_cdeg, pitch_cdeg, roll_cdeg),
+    )?;
     let cells = |d: Vec<u8>| CellBeam::new(nc, 4, d);
     let mut e = Ensemble::new(
         inst.fixed_leader(ctx.frame),
