@@ -49,13 +49,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "process_cast",
         "process.rs is the lead's: to read as its seven steps",
     ),
-    // TODO(house): not split yet (issue 20, item 3), in crates the house
-    // work may edit.
-    (
-        "crates/sim/src/instrument.rs",
-        "ping",
-        "TODO(house): the variable leader is out; the cells and the bottom track are still in",
-    ),
 ];
 
 /// A function whose body is too long: file (relative to the root), name,

@@ -212,6 +212,98 @@ fn mm_s(x: f64) -> i16 {
     (x * 1000.0).round().clamp(-32767.0, 32767.0) as i16
 }
 
+/// The instrument's true heading, its magnetic heading, the compass's
+/// reading of it (degrees), and the recorded attitude (centidegrees, with
+/// the compass's and tilt sensors' noise).
+#[allow(clippy::type_complexity)]
+fn headings(
+    inst: &Instrument,
+    ctx: &PingContext<'_>,
+    rng: &mut ChaCha8Rng,
+    s: &PackageState,
+) -> Result<(f64, f64, f64, (u16, i16, i16)), SimError> {
+    let cast = ctx.cast;
+    let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
+    // The instrument's own true heading: the package's plus its mounting.
+    // Tilts are the package's (a rotated mounting would mix pitch and roll;
+    // a few degrees of tilt leave that a second-order effect on the beams).
+    let heading_deg = (s.heading_deg + inst.mount_deg).rem_euclid(360.0);
+    let magnetic = (heading_deg - ctx.declination_deg).rem_euclid(360.0);
+    let measured = ctx
+        .compass
+        .measured_heading_deg(&CompassAttitude {
+            heading_deg: magnetic,
+            pitch_deg: s.pitch_deg,
+            roll_deg: s.roll_deg,
+        })
+        .map_err(|source| SimError::Compass {
+            context: format!("cast {}: compass", cast.id),
+            source,
+        })?;
+    // Compass precision about 0.5 degree, tilt 0.1 degree (TRDI specification).
+    let heading_cdeg = ((measured + n(rng, 0.3)).rem_euclid(360.0) * 100.0).round() as u16 % 36000;
+    let pitch_cdeg = ((s.pitch_deg + n(rng, 0.1)) * 100.0).round() as i16;
+    let roll_cdeg = ((s.roll_deg + n(rng, 0.1)) * 100.0).round() as i16;
+    Ok((
+        heading_deg,
+        magnetic,
+        measured,
+        (heading_cdeg, pitch_cdeg, roll_cdeg),
+    ))
+}
+
+/// The bottom track of a ping: within range of the bottom, the
+/// down-looker measures the bottom's velocity relative to itself along each
+/// beam (`boundary_beams`, m/s, written by `to_frame`), and the vertical
+/// range to where each beam (`dirs`, earth) meets the bottom `boundary_m`
+/// below; else no bottom.
+fn bottom_track(
+    inst: &Instrument,
+    boundary_m: f64,
+    dirs: &[[f64; 3]; 4],
+    boundary_beams: [f64; 4],
+    rng: &mut ChaCha8Rng,
+    noise: bool,
+    to_frame: impl Fn([f64; 4]) -> [i16; 4],
+) -> BottomTrack {
+    let n = |rng: &mut ChaCha8Rng, sd: f64| if noise { sd * gauss(rng) } else { 0.0 };
+    let cos_b = BEAM_ANGLE_DEG.to_radians().cos();
+    // Bottom track: within range of the bottom, the down-looker measures
+    // the bottom's velocity relative to itself along each beam, and the
+    // vertical range to where each beam meets the bottom.
+    let mut bt = BottomTrack {
+        pings_per_ensemble: 1,
+        corr_min: 220,
+        eval_amp_min: 30,
+        mode: 5,
+        error_velocity_max_mm_s: 1000,
+        ref_layer_dm: [20, 80, 160],
+        ref_velocity_mm_s: [BAD_VELOCITY; 4],
+        velocity_mm_s: [BAD_VELOCITY; 4],
+        max_depth_dm: Some(if inst.up { 2000 } else { 5500 }),
+        rssi: Some([0; 4]),
+        gain: Some(0),
+        range_msb: Some([0; 4]),
+        extra: vec![0; 6],
+        ..BottomTrack::default()
+    };
+    if !inst.up && boundary_m < BOTTOM_TRACK_RANGE_M && boundary_m > 2.0 {
+        let mut beams = [0.0; 4];
+        for b in 0..4 {
+            let slant = boundary_m / -dirs[b][2];
+            let range_cm = (slant * cos_b * 100.0 + n(rng, 20.0)).round().max(1.0);
+            bt.range_lsb_cm[b] = range_cm.min(65535.0) as u16;
+            beams[b] = boundary_beams[b] + n(rng, 0.01);
+            bt.correlation[b] = 255;
+            bt.eval_amp[b] = clamp_u8(52.0 + n(rng, 3.0));
+            bt.percent_good[b] = 100;
+        }
+        bt.velocity_mm_s = to_frame(beams);
+        bt.rssi = Some(bt.eval_amp);
+    }
+    bt
+}
+
 /// The variable leader of ping `number` at `t_s` (seconds from the cast's
 /// start): the instrument clock (`clock_offset_s` fast), the measured
 /// attitude (centidegrees), the temperature and pressure at the package.
@@ -287,26 +379,8 @@ pub(crate) fn ping(
     let cast = ctx.cast;
     let s = cast.motion.package(t_s);
     let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
-    // The instrument's own true heading: the package's plus its mounting.
-    // Tilts are the package's (a rotated mounting would mix pitch and roll;
-    // a few degrees of tilt leave that a second-order effect on the beams).
-    let heading_deg = (s.heading_deg + inst.mount_deg).rem_euclid(360.0);
-    let magnetic = (heading_deg - ctx.declination_deg).rem_euclid(360.0);
-    let measured = ctx
-        .compass
-        .measured_heading_deg(&CompassAttitude {
-            heading_deg: magnetic,
-            pitch_deg: s.pitch_deg,
-            roll_deg: s.roll_deg,
-        })
-        .map_err(|source| SimError::Compass {
-            context: format!("cast {}: compass", cast.id),
-            source,
-        })?;
-    // Compass precision about 0.5 degree, tilt 0.1 degree (TRDI specification).
-    let heading_cdeg = ((measured + n(rng, 0.3)).rem_euclid(360.0) * 100.0).round() as u16 % 36000;
-    let pitch_cdeg = ((s.pitch_deg + n(rng, 0.1)) * 100.0).round() as i16;
-    let roll_cdeg = ((s.roll_deg + n(rng, 0.1)) * 100.0).round() as i16;
+    let (heading_deg, magnetic, measured, (heading_cdeg, pitch_cdeg, roll_cdeg)) =
+        headings(inst, ctx, rng, &s)?;
 
     let true_rot = Rotation::from_attitude(&Attitude {
         heading_deg,
@@ -410,39 +484,15 @@ pub(crate) fn ping(
         good.extend(v.map(|x| if x == BAD_VELOCITY { 0u8 } else { 100 }));
     }
 
-    // Bottom track: within range of the bottom, the down-looker measures
-    // the bottom's velocity relative to itself along each beam, and the
-    // vertical range to where each beam meets the bottom.
-    let mut bt = BottomTrack {
-        pings_per_ensemble: 1,
-        corr_min: 220,
-        eval_amp_min: 30,
-        mode: 5,
-        error_velocity_max_mm_s: 1000,
-        ref_layer_dm: [20, 80, 160],
-        ref_velocity_mm_s: [BAD_VELOCITY; 4],
-        velocity_mm_s: [BAD_VELOCITY; 4],
-        max_depth_dm: Some(if inst.up { 2000 } else { 5500 }),
-        rssi: Some([0; 4]),
-        gain: Some(0),
-        range_msb: Some([0; 4]),
-        extra: vec![0; 6],
-        ..BottomTrack::default()
-    };
-    if !inst.up && boundary_m < BOTTOM_TRACK_RANGE_M && boundary_m > 2.0 {
-        let mut beams = [0.0; 4];
-        for b in 0..4 {
-            let slant = boundary_m / -dirs[b][2];
-            let range_cm = (slant * cos_b * 100.0 + n(rng, 20.0)).round().max(1.0);
-            bt.range_lsb_cm[b] = range_cm.min(65535.0) as u16;
-            beams[b] = boundary_beams[b] + n(rng, 0.01);
-            bt.correlation[b] = 255;
-            bt.eval_amp[b] = clamp_u8(52.0 + n(rng, 3.0));
-            bt.percent_good[b] = 100;
-        }
-        bt.velocity_mm_s = to_frame(beams);
-        bt.rssi = Some(bt.eval_amp);
-    }
+    let bt = bottom_track(
+        inst,
+        boundary_m,
+        &dirs,
+        boundary_beams,
+        rng,
+        ctx.noise,
+        to_frame,
+    );
 
     let variable = variable_leader(
         cast,
