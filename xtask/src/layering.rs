@@ -8,11 +8,12 @@ use serde_json::Value;
 pub const ALLOWED: &[(&str, &[&str])] = &[
     ("ladcp-units", &[]),
     ("ladcp-rdi", &[]),
-    ("ladcp-compass", &[]),
-    ("ladcp-sadcp", &["ladcp-units"]),
+    ("ladcp-compass", &["ladcp-units"]),
+    ("ladcp-io", &["ladcp-units"]),
+    ("ladcp-sadcp", &["ladcp-units", "ladcp-io"]),
     (
         "ladcp-shear",
-        &["ladcp-units", "ladcp-rdi", "ladcp-compass"],
+        &["ladcp-units", "ladcp-rdi", "ladcp-compass", "ladcp-io"],
     ),
     (
         "ladcp-gridopt",
@@ -28,6 +29,7 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
             "ladcp-units",
             "ladcp-rdi",
             "ladcp-compass",
+            "ladcp-io",
             "ladcp-shear",
             "ladcp-sadcp",
             "ladcp-gridopt",
@@ -39,6 +41,7 @@ pub const ALLOWED: &[(&str, &[&str])] = &[
             "ladcp-units",
             "ladcp-rdi",
             "ladcp-compass",
+            "ladcp-io",
             "ladcp-shear",
             "ladcp-sadcp",
             "ladcp-gridopt",

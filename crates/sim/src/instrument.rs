@@ -212,17 +212,17 @@ fn mm_s(x: f64) -> i16 {
     (x * 1000.0).round().clamp(-32767.0, 32767.0) as i16
 }
 
-/// Simulate one ping of `inst` at true time `t_s` (s since the cast start).
-pub(crate) fn ping(
+/// The instrument's true heading, its magnetic heading, the compass's
+/// reading of it (degrees), and the recorded attitude (centidegrees, with
+/// the compass's and tilt sensors' noise).
+#[allow(clippy::type_complexity)]
+fn headings(
     inst: &Instrument,
     ctx: &PingContext<'_>,
     rng: &mut ChaCha8Rng,
-    t_s: f64,
-    clock_offset_s: f64,
-    number: u32,
-) -> Result<(Ensemble, PingTruth), SimError> {
+    s: &PackageState,
+) -> Result<(f64, f64, f64, (u16, i16, i16)), SimError> {
     let cast = ctx.cast;
-    let s = cast.motion.package(t_s);
     let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
     // The instrument's own true heading: the package's plus its mounting.
     // Tilts are the package's (a rotated mounting would mix pitch and roll;
@@ -236,11 +236,151 @@ pub(crate) fn ping(
             pitch_deg: s.pitch_deg,
             roll_deg: s.roll_deg,
         })
-        .map_err(|e| SimError::Parameter(format!("cast {}: compass: {e}", cast.id)))?;
+        .map_err(|source| SimError::Compass {
+            context: format!("cast {}: compass", cast.id),
+            source,
+        })?;
     // Compass precision about 0.5 degree, tilt 0.1 degree (TRDI specification).
     let heading_cdeg = ((measured + n(rng, 0.3)).rem_euclid(360.0) * 100.0).round() as u16 % 36000;
     let pitch_cdeg = ((s.pitch_deg + n(rng, 0.1)) * 100.0).round() as i16;
     let roll_cdeg = ((s.roll_deg + n(rng, 0.1)) * 100.0).round() as i16;
+    Ok((
+        heading_deg,
+        magnetic,
+        measured,
+        (heading_cdeg, pitch_cdeg, roll_cdeg),
+    ))
+}
+
+/// The bottom track of a ping: within range of the bottom, the
+/// down-looker measures the bottom's velocity relative to itself along each
+/// beam (`boundary_beams`, m/s, written by `to_frame`), and the vertical
+/// range to where each beam (`dirs`, earth) meets the bottom `boundary_m`
+/// below; else no bottom.
+fn bottom_track(
+    inst: &Instrument,
+    boundary_m: f64,
+    dirs: &[[f64; 3]; 4],
+    boundary_beams: [f64; 4],
+    rng: &mut ChaCha8Rng,
+    noise: bool,
+    to_frame: impl Fn([f64; 4]) -> [i16; 4],
+) -> BottomTrack {
+    let n = |rng: &mut ChaCha8Rng, sd: f64| if noise { sd * gauss(rng) } else { 0.0 };
+    let cos_b = BEAM_ANGLE_DEG.to_radians().cos();
+    // Bottom track: within range of the bottom, the down-looker measures
+    // the bottom's velocity relative to itself along each beam, and the
+    // vertical range to where each beam meets the bottom.
+    let mut bt = BottomTrack {
+        pings_per_ensemble: 1,
+        corr_min: 220,
+        eval_amp_min: 30,
+        mode: 5,
+        error_velocity_max_mm_s: 1000,
+        ref_layer_dm: [20, 80, 160],
+        ref_velocity_mm_s: [BAD_VELOCITY; 4],
+        velocity_mm_s: [BAD_VELOCITY; 4],
+        max_depth_dm: Some(if inst.up { 2000 } else { 5500 }),
+        rssi: Some([0; 4]),
+        gain: Some(0),
+        range_msb: Some([0; 4]),
+        extra: vec![0; 6],
+        ..BottomTrack::default()
+    };
+    if !inst.up && boundary_m < BOTTOM_TRACK_RANGE_M && boundary_m > 2.0 {
+        let mut beams = [0.0; 4];
+        for b in 0..4 {
+            let slant = boundary_m / -dirs[b][2];
+            let range_cm = (slant * cos_b * 100.0 + n(rng, 20.0)).round().max(1.0);
+            bt.range_lsb_cm[b] = range_cm.min(65535.0) as u16;
+            beams[b] = boundary_beams[b] + n(rng, 0.01);
+            bt.correlation[b] = 255;
+            bt.eval_amp[b] = clamp_u8(52.0 + n(rng, 3.0));
+            bt.percent_good[b] = 100;
+        }
+        bt.velocity_mm_s = to_frame(beams);
+        bt.rssi = Some(bt.eval_amp);
+    }
+    bt
+}
+
+/// The variable leader of ping `number` at `t_s` (seconds from the cast's
+/// start): the instrument clock (`clock_offset_s` fast), the measured
+/// attitude (centidegrees), the temperature and pressure at the package.
+fn variable_leader(
+    cast: &CastSpec,
+    s: &PackageState,
+    t_s: f64,
+    clock_offset_s: f64,
+    number: u32,
+    (heading_cdeg, pitch_cdeg, roll_cdeg): (u16, i16, i16),
+) -> Result<VariableLeader, SimError> {
+    // The instrument clock, in hundredths of a second.
+    let centis = ((cast.start.0 + t_s + clock_offset_s) * 100.0).round() as i64;
+    let (year, month, day) = ladcp_units::civil_from_days(centis.div_euclid(8_640_000));
+    let rem = centis.rem_euclid(8_640_000);
+    let clock = [
+        year.rem_euclid(100) as u8,
+        month as u8,
+        day as u8,
+        (rem / 360_000) as u8,
+        (rem / 6000 % 60) as u8,
+        (rem / 100 % 60) as u8,
+        (rem % 100) as u8,
+    ];
+    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
+        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
+    let variable = VariableLeader {
+        number_lsb: (number & 0xFFFF) as u16,
+        rtc: clock,
+        number_msb: (number >> 16) as u8,
+        bit_result: 0,
+        sound_speed_m_s: 1500,
+        depth_dm: 0,
+        heading_cdeg,
+        pitch_cdeg,
+        roll_cdeg,
+        salinity_ppt: 35,
+        temperature_cdeg_c: (cast.temperature_deg_c(s.depth_m) * 100.0).round() as i16,
+        min_preping_wait: [0, 0, 0],
+        heading_std_deg: 0,
+        pitch_std_ddeg: 0,
+        roll_std_ddeg: 0,
+        adc: [60, 182, 100, 78, 69, 78, 130, 160],
+        error_status: Some(0),
+        reserved_46: Some(0),
+        pressure_da_pa: Some(((pressure_dbar * 1000.0).round() as i32).cast_unsigned()),
+        pressure_variance_da_pa: Some(0),
+        spare_56: Some(0),
+        rtc_y2k: Some([
+            (year / 100) as u8,
+            clock[0],
+            clock[1],
+            clock[2],
+            clock[3],
+            clock[4],
+            clock[5],
+            clock[6],
+        ]),
+        ..VariableLeader::default()
+    };
+    Ok(variable)
+}
+
+/// Simulate one ping of `inst` at true time `t_s` (s since the cast start).
+pub(crate) fn ping(
+    inst: &Instrument,
+    ctx: &PingContext<'_>,
+    rng: &mut ChaCha8Rng,
+    t_s: f64,
+    clock_offset_s: f64,
+    number: u32,
+) -> Result<(Ensemble, PingTruth), SimError> {
+    let cast = ctx.cast;
+    let s = cast.motion.package(t_s);
+    let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
+    let (heading_deg, magnetic, measured, (heading_cdeg, pitch_cdeg, roll_cdeg)) =
+        headings(inst, ctx, rng, &s)?;
 
     let true_rot = Rotation::from_attitude(&Attitude {
         heading_deg,
@@ -344,89 +484,24 @@ pub(crate) fn ping(
         good.extend(v.map(|x| if x == BAD_VELOCITY { 0u8 } else { 100 }));
     }
 
-    // Bottom track: within range of the bottom, the down-looker measures
-    // the bottom's velocity relative to itself along each beam, and the
-    // vertical range to where each beam meets the bottom.
-    let mut bt = BottomTrack {
-        pings_per_ensemble: 1,
-        corr_min: 220,
-        eval_amp_min: 30,
-        mode: 5,
-        error_velocity_max_mm_s: 1000,
-        ref_layer_dm: [20, 80, 160],
-        ref_velocity_mm_s: [BAD_VELOCITY; 4],
-        velocity_mm_s: [BAD_VELOCITY; 4],
-        max_depth_dm: Some(if inst.up { 2000 } else { 5500 }),
-        rssi: Some([0; 4]),
-        gain: Some(0),
-        range_msb: Some([0; 4]),
-        extra: vec![0; 6],
-        ..BottomTrack::default()
-    };
-    if !inst.up && boundary_m < BOTTOM_TRACK_RANGE_M && boundary_m > 2.0 {
-        let mut beams = [0.0; 4];
-        for b in 0..4 {
-            let slant = boundary_m / -dirs[b][2];
-            let range_cm = (slant * cos_b * 100.0 + n(rng, 20.0)).round().max(1.0);
-            bt.range_lsb_cm[b] = range_cm.min(65535.0) as u16;
-            beams[b] = boundary_beams[b] + n(rng, 0.01);
-            bt.correlation[b] = 255;
-            bt.eval_amp[b] = clamp_u8(52.0 + n(rng, 3.0));
-            bt.percent_good[b] = 100;
-        }
-        bt.velocity_mm_s = to_frame(beams);
-        bt.rssi = Some(bt.eval_amp);
-    }
+    let bt = bottom_track(
+        inst,
+        boundary_m,
+        &dirs,
+        boundary_beams,
+        rng,
+        ctx.noise,
+        to_frame,
+    );
 
-    // The instrument clock, in hundredths of a second.
-    let centis = ((cast.start.0 + t_s + clock_offset_s) * 100.0).round() as i64;
-    let (year, month, day) = ladcp_units::civil_from_days(centis.div_euclid(8_640_000));
-    let rem = centis.rem_euclid(8_640_000);
-    let clock = [
-        year.rem_euclid(100) as u8,
-        month as u8,
-        day as u8,
-        (rem / 360_000) as u8,
-        (rem / 6000 % 60) as u8,
-        (rem / 100 % 60) as u8,
-        (rem % 100) as u8,
-    ];
-    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
-        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
-    let variable = VariableLeader {
-        number_lsb: (number & 0xFFFF) as u16,
-        rtc: clock,
-        number_msb: (number >> 16) as u8,
-        bit_result: 0,
-        sound_speed_m_s: 1500,
-        depth_dm: 0,
-        heading_cdeg,
-        pitch_cdeg,
-        roll_cdeg,
-        salinity_ppt: 35,
-        temperature_cdeg_c: (cast.temperature_deg_c(s.depth_m) * 100.0).round() as i16,
-        min_preping_wait: [0, 0, 0],
-        heading_std_deg: 0,
-        pitch_std_ddeg: 0,
-        roll_std_ddeg: 0,
-        adc: [60, 182, 100, 78, 69, 78, 130, 160],
-        error_status: Some(0),
-        reserved_46: Some(0),
-        pressure_da_pa: Some(((pressure_dbar * 1000.0).round() as i32).cast_unsigned()),
-        pressure_variance_da_pa: Some(0),
-        spare_56: Some(0),
-        rtc_y2k: Some([
-            (year / 100) as u8,
-            clock[0],
-            clock[1],
-            clock[2],
-            clock[3],
-            clock[4],
-            clock[5],
-            clock[6],
-        ]),
-        ..VariableLeader::default()
-    };
+    let variable = variable_leader(
+        cast,
+        &s,
+        t_s,
+        clock_offset_s,
+        number,
+        (heading_cdeg, pitch_cdeg, roll_cdeg),
+    )?;
     let cells = |d: Vec<u8>| CellBeam::new(nc, 4, d);
     let mut e = Ensemble::new(
         inst.fixed_leader(ctx.frame),

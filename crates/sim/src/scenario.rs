@@ -299,6 +299,148 @@ struct Plan {
     walk_wander: bool,
 }
 
+/// The plan of a scenario's cruise: track, casts, bottom, drift, timing,
+/// instruments (see `docs/sim.md`).
+fn plan(scenario: Scenario) -> Plan {
+    match scenario {
+        Scenario::Example => Plan {
+            name: "EXAMPLE",
+            start: "2018-08-20T06:00:00Z",
+            from: (61.30, -38.80),
+            to: (62.00, -41.00),
+            n_casts: 12,
+            bottom: &[(0.0, 500.0), (0.4, 430.0), (1.0, 310.0)],
+            bottom_jitter_m: 15.0,
+            drift_m_s: (0.15, 0.45),
+            soak_s: (40.0, 70.0),
+            nav_interval_s: 20.0,
+            down_cells: 12,
+            up: false,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: Some(&PATTERNS),
+            walk_wander: false,
+        },
+        Scenario::NorthAtlantic => Plan {
+            name: "NA1997",
+            start: "1997-11-04T08:00:00Z",
+            from: (45.0, -20.0),
+            to: (62.0, -38.0),
+            n_casts: 24,
+            bottom: &[
+                (0.0, 4600.0),
+                (0.3, 4000.0),
+                (0.45, 3200.0),
+                (0.55, 2400.0),
+                (0.7, 2900.0),
+                (0.85, 2700.0),
+                (1.0, 1800.0),
+            ],
+            bottom_jitter_m: 120.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 150.0),
+            nav_interval_s: 10.0,
+            down_cells: 20,
+            up: true,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: None,
+            walk_wander: false,
+        },
+        Scenario::Big => Plan {
+            name: "BIG",
+            start: "2010-06-01T00:00:00Z",
+            from: (40.0, -15.0),
+            to: (63.0, -40.0),
+            n_casts: 150,
+            bottom: &[(0.0, 2500.0), (0.5, 800.0), (1.0, 2000.0)],
+            bottom_jitter_m: 200.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 120.0),
+            nav_interval_s: 30.0,
+            down_cells: 16,
+            up: false,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: None,
+            walk_wander: false,
+        },
+        Scenario::FieldChange => Plan {
+            name: "FC2021",
+            start: "2021-03-10T06:00:00Z",
+            from: (59.0, -36.0),
+            to: (60.5, -28.0),
+            n_casts: 16,
+            bottom: &[(0.0, 2200.0), (0.5, 2800.0), (1.0, 1600.0)],
+            bottom_jitter_m: 100.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 120.0),
+            nav_interval_s: 10.0,
+            down_cells: 16,
+            up: false,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: None,
+            walk_wander: false,
+        },
+        Scenario::HighLatitude => Plan {
+            name: "HL2015",
+            start: "2015-08-01T06:00:00Z",
+            from: (HIGH_LATITUDE_FROM.0, HIGH_LATITUDE_FROM.1),
+            to: (HIGH_LATITUDE_TO.0, HIGH_LATITUDE_TO.1),
+            n_casts: 16,
+            bottom: &[(0.0, 2400.0), (0.5, 2000.0), (1.0, 1200.0)],
+            bottom_jitter_m: 100.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 120.0),
+            nav_interval_s: 10.0,
+            down_cells: 16,
+            up: false,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: None,
+            walk_wander: false,
+        },
+        Scenario::HeadingPatterns => Plan {
+            name: "HP2019",
+            start: "2019-05-02T06:00:00Z",
+            from: (50.0, -25.0),
+            to: (56.0, -35.0),
+            n_casts: 18,
+            bottom: &[(0.0, 2500.0), (0.5, 2000.0), (1.0, 1500.0)],
+            bottom_jitter_m: 100.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 120.0),
+            nav_interval_s: 10.0,
+            down_cells: 16,
+            up: false,
+            no_up: always_up,
+            up_mount_deg: 0.0,
+            patterns: Some(&HEADING_PATTERNS),
+            walk_wander: true,
+        },
+        Scenario::Uplooker => Plan {
+            name: "UL2022",
+            start: "2022-06-05T06:00:00Z",
+            from: (48.0, -20.0),
+            to: (55.0, -30.0),
+            n_casts: 15,
+            bottom: &[(0.0, 2500.0), (0.5, 1800.0), (1.0, 1200.0)],
+            bottom_jitter_m: 100.0,
+            drift_m_s: (0.0, 0.5),
+            soak_s: (60.0, 120.0),
+            nav_interval_s: 10.0,
+            down_cells: 16,
+            up: true,
+            // Every third cast without the uplooker (casts 3, 6, ...).
+            no_up: |i| i % 3 == 2,
+            up_mount_deg: UPLOOKER_MOUNT_DEG,
+            patterns: None,
+            walk_wander: false,
+        },
+    }
+}
+
 /// No cast goes without the uplooker.
 fn always_up(_: usize) -> bool {
     false
@@ -307,145 +449,11 @@ fn always_up(_: usize) -> bool {
 impl Cruise {
     /// Draw a scenario's cruise from a seed (deterministic).
     pub fn build(scenario: Scenario, seed: u64) -> Result<Self, SimError> {
-        let plan = match scenario {
-            Scenario::Example => Plan {
-                name: "EXAMPLE",
-                start: "2018-08-20T06:00:00Z",
-                from: (61.30, -38.80),
-                to: (62.00, -41.00),
-                n_casts: 12,
-                bottom: &[(0.0, 500.0), (0.4, 430.0), (1.0, 310.0)],
-                bottom_jitter_m: 15.0,
-                drift_m_s: (0.15, 0.45),
-                soak_s: (40.0, 70.0),
-                nav_interval_s: 20.0,
-                down_cells: 12,
-                up: false,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: Some(&PATTERNS),
-                walk_wander: false,
-            },
-            Scenario::NorthAtlantic => Plan {
-                name: "NA1997",
-                start: "1997-11-04T08:00:00Z",
-                from: (45.0, -20.0),
-                to: (62.0, -38.0),
-                n_casts: 24,
-                bottom: &[
-                    (0.0, 4600.0),
-                    (0.3, 4000.0),
-                    (0.45, 3200.0),
-                    (0.55, 2400.0),
-                    (0.7, 2900.0),
-                    (0.85, 2700.0),
-                    (1.0, 1800.0),
-                ],
-                bottom_jitter_m: 120.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 150.0),
-                nav_interval_s: 10.0,
-                down_cells: 20,
-                up: true,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: None,
-                walk_wander: false,
-            },
-            Scenario::Big => Plan {
-                name: "BIG",
-                start: "2010-06-01T00:00:00Z",
-                from: (40.0, -15.0),
-                to: (63.0, -40.0),
-                n_casts: 150,
-                bottom: &[(0.0, 2500.0), (0.5, 800.0), (1.0, 2000.0)],
-                bottom_jitter_m: 200.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 120.0),
-                nav_interval_s: 30.0,
-                down_cells: 16,
-                up: false,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: None,
-                walk_wander: false,
-            },
-            Scenario::FieldChange => Plan {
-                name: "FC2021",
-                start: "2021-03-10T06:00:00Z",
-                from: (59.0, -36.0),
-                to: (60.5, -28.0),
-                n_casts: 16,
-                bottom: &[(0.0, 2200.0), (0.5, 2800.0), (1.0, 1600.0)],
-                bottom_jitter_m: 100.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 120.0),
-                nav_interval_s: 10.0,
-                down_cells: 16,
-                up: false,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: None,
-                walk_wander: false,
-            },
-            Scenario::HighLatitude => Plan {
-                name: "HL2015",
-                start: "2015-08-01T06:00:00Z",
-                from: (HIGH_LATITUDE_FROM.0, HIGH_LATITUDE_FROM.1),
-                to: (HIGH_LATITUDE_TO.0, HIGH_LATITUDE_TO.1),
-                n_casts: 16,
-                bottom: &[(0.0, 2400.0), (0.5, 2000.0), (1.0, 1200.0)],
-                bottom_jitter_m: 100.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 120.0),
-                nav_interval_s: 10.0,
-                down_cells: 16,
-                up: false,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: None,
-                walk_wander: false,
-            },
-            Scenario::HeadingPatterns => Plan {
-                name: "HP2019",
-                start: "2019-05-02T06:00:00Z",
-                from: (50.0, -25.0),
-                to: (56.0, -35.0),
-                n_casts: 18,
-                bottom: &[(0.0, 2500.0), (0.5, 2000.0), (1.0, 1500.0)],
-                bottom_jitter_m: 100.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 120.0),
-                nav_interval_s: 10.0,
-                down_cells: 16,
-                up: false,
-                no_up: always_up,
-                up_mount_deg: 0.0,
-                patterns: Some(&HEADING_PATTERNS),
-                walk_wander: true,
-            },
-            Scenario::Uplooker => Plan {
-                name: "UL2022",
-                start: "2022-06-05T06:00:00Z",
-                from: (48.0, -20.0),
-                to: (55.0, -30.0),
-                n_casts: 15,
-                bottom: &[(0.0, 2500.0), (0.5, 1800.0), (1.0, 1200.0)],
-                bottom_jitter_m: 100.0,
-                drift_m_s: (0.0, 0.5),
-                soak_s: (60.0, 120.0),
-                nav_interval_s: 10.0,
-                down_cells: 16,
-                up: true,
-                // Every third cast without the uplooker (casts 3, 6, ...).
-                no_up: |i| i % 3 == 2,
-                up_mount_deg: UPLOOKER_MOUNT_DEG,
-                patterns: None,
-                walk_wander: false,
-            },
-        };
-        let start = UtcTime::parse_iso8601(plan.start)
-            .map_err(|e| SimError::Parameter(format!("start time: {e}")))?;
+        let plan = plan(scenario);
+        let start = UtcTime::parse_iso8601(plan.start).map_err(|source| SimError::Time {
+            context: "start time".into(),
+            source,
+        })?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let groups = groups(scenario, &plan, start)?;
         let h_start = field(plan.from.0, plan.from.1, start)?.horizontal_nt;
@@ -534,8 +542,10 @@ impl Cruise {
         let f = field(cast.lat_deg, cast.lon_deg, cast.start)?;
         let r = cast.spurious_nt / f.horizontal_nt;
         let alpha_deg = (cast.spurious_alpha_deg - mount_deg).rem_euclid(360.0);
-        let bad =
-            |e: ladcp_compass::CompassError| SimError::Parameter(format!("cast {}: {e}", cast.id));
+        let bad = |source: ladcp_compass::CompassError| SimError::Compass {
+            context: format!("cast {}", cast.id),
+            source,
+        };
         Ok(match g.kind {
             CompassKind::None => CompassModel::None,
             CompassKind::Exact => CompassModel::Exact(Planar::new(r, alpha_deg).map_err(bad)?),
@@ -569,18 +579,18 @@ pub(crate) fn field(
     lon_deg: f64,
     time: UtcTime,
 ) -> Result<ladcp_compass::FieldElements, SimError> {
-    geomagnetic_field(lat_deg, lon_deg, 0.0, time.decimal_year())
-        .map_err(|e| SimError::Parameter(format!("geomagnetic field: {e}")))
+    geomagnetic_field(lat_deg, lon_deg, 0.0, time.decimal_year()).map_err(|source| {
+        SimError::Compass {
+            context: "geomagnetic field".into(),
+            source,
+        }
+    })
 }
 
+/// A `(fraction, value)` table at `f`, the end values held beyond it.
 fn interpolate(table: &[(f64, f64)], f: f64) -> f64 {
-    for w in table.windows(2) {
-        let ((f0, v0), (f1, v1)) = (w[0], w[1]);
-        if f <= f1 {
-            return v0 + (v1 - v0) * ((f - f0) / (f1 - f0)).clamp(0.0, 1.0);
-        }
-    }
-    table.last().map_or(0.0, |p| p.1)
+    let (x, y): (Vec<f64>, Vec<f64>) = table.iter().copied().unzip();
+    ladcp_units::interp::linear_clamped(&x, &y, f).unwrap_or(0.0)
 }
 
 fn group_of(scenario: Scenario, i: usize, n: usize) -> usize {

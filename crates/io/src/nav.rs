@@ -30,7 +30,7 @@
 //!
 //! A fix is dropped with a diagnostic when its latitude is outside -90..90
 //! or its longitude outside -180..360 degrees (longitudes are then wrapped
-//! to [-180, 180)), its time outside 1980..2100 ([`crate::ctd::TIME_RANGE`],
+//! to [-180, 180)), its time outside 1980..2100 ([`crate::text::TIME_RANGE`],
 //! [`NavDefect::TimeOutOfRange`]) or more than [`MAX_DAYS_FROM_MEDIAN`] days
 //! from the median time of the file's fixes ([`NavDefect::FarFromMedian`]).
 //!
@@ -62,8 +62,10 @@ use std::fmt;
 use std::io::{self, BufRead, BufReader, Read};
 
 use ladcp_units::UtcTime;
+use ladcp_units::geo::wgs84_radii_m;
 
-use crate::ctd::{CsvHeaderError, CsvTable, CtdSeries, Excerpt, Lines, csv_number, time_plausible};
+use crate::ctd::CtdSeries;
+use crate::text::{CsvHeaderError, CsvTable, Excerpt, Lines, csv_number, time_plausible};
 
 /// The default largest gap between fixes across which [`NavSeries::interpolate`]
 /// interpolates, seconds: two 5-minute fixes apart.
@@ -86,11 +88,6 @@ pub const MAX_DAYS_FROM_MEDIAN: f64 = 366.0;
 /// Fixes compared ahead when a fix implies a too high speed: up to this
 /// many consecutive outliers are recognised as an excursion from the track.
 const SPEED_LOOKAHEAD: usize = 3;
-
-/// WGS84 semi-major axis, m.
-const WGS84_A_M: f64 = 6_378_137.0;
-/// WGS84 first eccentricity squared.
-const WGS84_E2: f64 = 6.694_379_990_14e-3;
 
 /// Ship positions sorted by time.
 #[derive(Clone, Debug, PartialEq)]
@@ -162,7 +159,7 @@ pub enum NavDefect {
     },
     /// A non-blank line that is not an NMEA sentence.
     NotNmea,
-    /// The fix's time lies outside [`crate::ctd::TIME_RANGE`] (1980 to 2100).
+    /// The fix's time lies outside [`crate::text::TIME_RANGE`] (1980 to 2100).
     TimeOutOfRange {
         /// The time found.
         time: UtcTime,
@@ -213,7 +210,7 @@ impl fmt::Display for NavDiagnostic {
                 write!(f, "{field}: bad value '{}'", Excerpt(text))
             }
             NavDefect::TimeOutOfRange { time } => {
-                let (a, b) = crate::ctd::TIME_RANGE;
+                let (a, b) = crate::text::TIME_RANGE;
                 write!(f, "time {time} outside {a} to {b}")
             }
             NavDefect::FarFromMedian { time, median } => write!(
@@ -328,16 +325,6 @@ pub struct ShipVelocity {
     pub fix_noise_north_m: f64,
     /// Fixes used for the noise estimate.
     pub n_fixes: usize,
-}
-
-/// Local radii of curvature (meridional M, prime vertical N), m.
-fn wgs84_radii_m(lat_deg: f64) -> (f64, f64) {
-    let s = lat_deg.to_radians().sin();
-    let w = 1.0 - WGS84_E2 * s * s;
-    (
-        WGS84_A_M * (1.0 - WGS84_E2) / (w * w.sqrt()),
-        WGS84_A_M / w.sqrt(),
-    )
 }
 
 /// Longitude difference `b - a` in (-180, 180].
@@ -965,7 +952,25 @@ impl NavSeries {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lag::tests::TestRng;
+
+    /// A seeded splitmix64 stream with Box-Muller normals: the tests' noise,
+    /// independent of any random-number crate.
+    struct TestRng(u64);
+
+    impl TestRng {
+        fn uniform(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        }
+
+        fn normal(&mut self) -> f64 {
+            let u = self.uniform().max(1e-300);
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * self.uniform()).cos()
+        }
+    }
 
     const WS1501_NAV: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -1122,7 +1127,7 @@ $GPGGA,1235
             (iso("1994-03-23T12:35:00Z"), iso("1994-03-23T12:35:19Z")),
             (iso("1994-03-23T13:00:00Z"), iso("1994-03-23T12:00:00Z")), // reversed: none
         ];
-        let reader = crate::ctd::tests::Trickle(NMEA.as_bytes(), 5);
+        let reader = crate::text::tests::Trickle(NMEA.as_bytes(), 5);
         let nav = read_nav_within(reader, "track.nmea", &spans).unwrap();
         assert_eq!(nav.time, whole.time[..2]);
         assert_eq!(nav.lat_deg, whole.lat_deg[..2]);
