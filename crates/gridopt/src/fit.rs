@@ -470,73 +470,12 @@ pub fn fit(
                 ));
             }
         }
-        let oos = |c: &Vec<Option<Candidate>>, k: usize| c[k].as_ref()?.held_out_m_s;
-        let common: Vec<usize> = compared
-            .iter()
-            .copied()
-            .filter(|&k| fitted.iter().all(|(_, c)| oos(c, k).is_some()))
-            .collect();
-        let held_out_m_s: Vec<(Model, f64)> = if common.is_empty() {
-            Vec::new()
-        } else {
-            fitted
-                .iter()
-                .map(|(m, c)| {
-                    let s: f64 = common.iter().filter_map(|&k| oos(c, k)).sum();
-                    (*m, s / common.len() as f64)
-                })
-                .collect()
-        };
-        // One field against the windows' fields, on the casts both predict.
-        let one_field = match (
-            fitted.iter().find(|(m, _)| *m == Model::Field),
-            fitted.iter().find(|(m, _)| *m == Model::Exact),
-        ) {
-            (Some((_, f)), Some((_, e))) => {
-                let d: Vec<f64> = compared
-                    .iter()
-                    .filter_map(|&k| Some(oos(f, k)? - oos(e, k)?))
-                    .collect();
-                mean_and_error(&d).map(|(m, se)| {
-                    let ok = m <= 2.0 * se;
-                    if !ok {
-                        notes.push(format!(
-                            "group {g}: the casts are inconsistent with one field (held-out misfit {:.2} mm/s above one field per window, standard error {:.2} mm/s, over {} casts); the field model is rejected",
-                            1e3 * m,
-                            1e3 * se,
-                            d.len()
-                        ));
-                    }
-                    ok
-                })
-            }
-            _ => None,
-        };
-        let chosen = match model {
-            Model::Auto => held_out_m_s
-                .iter()
-                .filter(|(m, _)| *m != Model::Field || one_field != Some(false))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .map_or(Model::Sinusoid, |(m, _)| *m),
-            m => m,
-        };
-        if model == Model::Auto {
-            let table: Vec<String> = held_out_m_s
-                .iter()
-                .map(|(m, v)| format!("{m} {:.2}", 1e3 * v))
-                .collect();
-            notes.push(if table.is_empty() {
-                format!(
-                    "group {g}: model sinusoid (no cast predicted out of sample by every model)"
-                )
-            } else {
-                format!(
-                    "group {g}: model {chosen} by leave-one-cast-out misfit over {} casts (mm/s: {})",
-                    common.len(),
-                    table.join(", ")
-                )
-            });
-        }
+        let Choice {
+            chosen,
+            held_out_m_s,
+            n_held_out,
+            one_field,
+        } = choose(g, model, &fitted, &compared, &mut notes);
         let cands = fitted
             .iter()
             .find(|(m, _)| *m == chosen)
@@ -568,55 +507,16 @@ pub fn fit(
             }
             out[k] = Some(corr);
         }
-        // Contrast: the window's criterion with its casts' corrections
-        // against without, over the criterion's noise.
-        let mut costs: Vec<Option<(f64, f64)>> = vec![None; casts.len()];
-        let mut buf = (Vec::new(), Vec::new());
-        for &k in &compared {
-            let Some(corr) = &out[k] else { continue };
-            let zero = RotationSeries::sinusoid(0.0, 0.0, 0.0, cfg.series_tol);
-            let mh = casts[k]
-                .compared
-                .as_ref()
-                .map_or(0, |(r, _)| r.max_harmonic());
-            costs[k] = corr
-                .series(mh, cfg.series_tol)
-                .and_then(|s| casts[k].cost_series(&s, &mut buf))
-                .zip(casts[k].cost_series(&zero, &mut buf));
-        }
-        for &k in &members {
-            let Some(corr) = out[k].as_mut() else {
-                continue;
-            };
-            let win: Vec<(f64, f64)> = wins[k].iter().filter_map(|&i| costs[i]).collect();
-            if !win.is_empty() {
-                let n = win.len() as f64;
-                let after = win.iter().map(|c| c.0).sum::<f64>() / n;
-                let before = win.iter().map(|c| c.1).sum::<f64>() / n;
-                let n_eff = results[k].effective_cells.max(1.0);
-                if before - after < after / n_eff.sqrt() {
-                    corr.flags.push(Flag::NoContrast);
-                }
-            }
-            corr.why = match apply {
-                Apply::Never => Why::Never,
-                Apply::Always => Why::Always,
-                Apply::Supported if compared.len() < cfg.window => Why::FewCasts {
-                    n: compared.len(),
-                    window: cfg.window,
-                },
-                Apply::Supported if corr.flags.contains(&Flag::InconsistentField) => {
-                    Why::InconsistentField
-                }
-                Apply::Supported if corr.flags.contains(&Flag::NoContrast) => Why::NoContrast,
-                Apply::Supported => Why::Supported,
-            };
-        }
+        let group = GroupCasts {
+            members: &members,
+            compared: &compared,
+        };
+        decide(casts, &results, &group, &wins, apply, cfg, &mut out);
         groups.push(GroupFit {
             group: g.to_string(),
             model: chosen,
             held_out_m_s,
-            n_held_out: common.len(),
+            n_held_out,
             one_field,
             field: field_fits.iter().find(|f| f.group == g).cloned(),
             notes,
@@ -627,4 +527,162 @@ pub fn fit(
         casts: out,
         groups,
     })
+}
+
+/// A group's model: the one asked for, or for `auto` the one with the
+/// least leave-one-cast-out misfit, never a field the casts reject.
+struct Choice {
+    chosen: Model,
+    held_out_m_s: Vec<(Model, f64)>,
+    n_held_out: usize,
+    one_field: Option<bool>,
+}
+
+/// Choose group `g`'s model among the `fitted` ones from their held-out
+/// misfits over the group's `compared` casts, with the one-field test;
+/// what was decided goes to `notes`.
+fn choose(
+    g: &str,
+    model: Model,
+    fitted: &[(Model, &Vec<Option<Candidate>>)],
+    compared: &[usize],
+    notes: &mut Vec<String>,
+) -> Choice {
+    let oos = |c: &Vec<Option<Candidate>>, k: usize| c[k].as_ref()?.held_out_m_s;
+    let common: Vec<usize> = compared
+        .iter()
+        .copied()
+        .filter(|&k| fitted.iter().all(|(_, c)| oos(c, k).is_some()))
+        .collect();
+    let held_out_m_s: Vec<(Model, f64)> = if common.is_empty() {
+        Vec::new()
+    } else {
+        fitted
+            .iter()
+            .map(|(m, c)| {
+                let s: f64 = common.iter().filter_map(|&k| oos(c, k)).sum();
+                (*m, s / common.len() as f64)
+            })
+            .collect()
+    };
+    // One field against the windows' fields, on the casts both predict.
+    let one_field = match (
+        fitted.iter().find(|(m, _)| *m == Model::Field),
+        fitted.iter().find(|(m, _)| *m == Model::Exact),
+    ) {
+        (Some((_, f)), Some((_, e))) => {
+            let d: Vec<f64> = compared
+                .iter()
+                .filter_map(|&k| Some(oos(f, k)? - oos(e, k)?))
+                .collect();
+            mean_and_error(&d).map(|(m, se)| {
+                let ok = m <= 2.0 * se;
+                if !ok {
+                    notes.push(format!(
+                        "group {g}: the casts are inconsistent with one field (held-out misfit {:.2} mm/s above one field per window, standard error {:.2} mm/s, over {} casts); the field model is rejected",
+                        1e3 * m,
+                        1e3 * se,
+                        d.len()
+                    ));
+                }
+                ok
+            })
+        }
+        _ => None,
+    };
+    let chosen = match model {
+        Model::Auto => held_out_m_s
+            .iter()
+            .filter(|(m, _)| *m != Model::Field || one_field != Some(false))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(Model::Sinusoid, |(m, _)| *m),
+        m => m,
+    };
+    if model == Model::Auto {
+        let table: Vec<String> = held_out_m_s
+            .iter()
+            .map(|(m, v)| format!("{m} {:.2}", 1e3 * v))
+            .collect();
+        notes.push(if table.is_empty() {
+            format!("group {g}: model sinusoid (no cast predicted out of sample by every model)")
+        } else {
+            format!(
+                "group {g}: model {chosen} by leave-one-cast-out misfit over {} casts (mm/s: {})",
+                common.len(),
+                table.join(", ")
+            )
+        });
+    }
+    Choice {
+        chosen,
+        held_out_m_s,
+        n_held_out: common.len(),
+        one_field,
+    }
+}
+
+/// A group's casts (indices into the cruise's), and those with a
+/// comparison.
+struct GroupCasts<'a> {
+    members: &'a [usize],
+    compared: &'a [usize],
+}
+
+/// Each corrected cast of a group: flagged `NoContrast` when its window's
+/// criterion with the corrections does not beat the criterion without them
+/// by the criterion's noise, and whether it is applied ([`Why`]).
+fn decide(
+    casts: &[CastProblem],
+    results: &[CastSearch],
+    group: &GroupCasts<'_>,
+    wins: &[Vec<usize>],
+    apply: Apply,
+    cfg: &SearchConfig,
+    out: &mut [Option<Correction>],
+) {
+    let GroupCasts { members, compared } = *group;
+    // Contrast: the window's criterion with its casts' corrections
+    // against without, over the criterion's noise.
+    let mut costs: Vec<Option<(f64, f64)>> = vec![None; casts.len()];
+    let mut buf = (Vec::new(), Vec::new());
+    for &k in compared {
+        let Some(corr) = &out[k] else { continue };
+        let zero = RotationSeries::sinusoid(0.0, 0.0, 0.0, cfg.series_tol);
+        let mh = casts[k]
+            .compared
+            .as_ref()
+            .map_or(0, |(r, _)| r.max_harmonic());
+        costs[k] = corr
+            .series(mh, cfg.series_tol)
+            .and_then(|s| casts[k].cost_series(&s, &mut buf))
+            .zip(casts[k].cost_series(&zero, &mut buf));
+    }
+    for &k in members {
+        let Some(corr) = out[k].as_mut() else {
+            continue;
+        };
+        let win: Vec<(f64, f64)> = wins[k].iter().filter_map(|&i| costs[i]).collect();
+        if !win.is_empty() {
+            let n = win.len() as f64;
+            let after = win.iter().map(|c| c.0).sum::<f64>() / n;
+            let before = win.iter().map(|c| c.1).sum::<f64>() / n;
+            let n_eff = results[k].effective_cells.max(1.0);
+            if before - after < after / n_eff.sqrt() {
+                corr.flags.push(Flag::NoContrast);
+            }
+        }
+        corr.why = match apply {
+            Apply::Never => Why::Never,
+            Apply::Always => Why::Always,
+            Apply::Supported if compared.len() < cfg.window => Why::FewCasts {
+                n: compared.len(),
+                window: cfg.window,
+            },
+            Apply::Supported if corr.flags.contains(&Flag::InconsistentField) => {
+                Why::InconsistentField
+            }
+            Apply::Supported if corr.flags.contains(&Flag::NoContrast) => Why::NoContrast,
+            Apply::Supported => Why::Supported,
+        };
+    }
 }
