@@ -379,143 +379,9 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastSearch> {
     let raw = raw_fields(casts, cfg);
     let wins = windows(casts, cfg.window);
     let axis = cfg.axis();
-    let n = axis.len();
     let first: Vec<(CastSearch, Option<Pending>)> = (0..casts.len())
         .into_par_iter()
-        .map(|j| {
-            let cast = &casts[j];
-            let win = &wins[j];
-            let mut flags = Vec::new();
-            if cast.compared.is_none() {
-                flags.push(Flag::NoComparison);
-            }
-            if cast.heading_coverage < cfg.min_heading_coverage {
-                flags.push(Flag::LowHeadingCoverage);
-            }
-            if cast.flow_m_s < cfg.min_flow_m_s {
-                flags.push(Flag::LowFlow);
-            }
-            let smoothed = (!win.is_empty()).then(|| {
-                let mut values = vec![0.0; n * n];
-                for &k in win {
-                    if let Some(f) = &raw[k] {
-                        for (v, x) in values.iter_mut().zip(&f.values) {
-                            *v += x / win.len() as f64;
-                        }
-                    }
-                }
-                Field {
-                    axis_deg: axis.clone(),
-                    values,
-                }
-            });
-            let mut result = CastSearch {
-                id: cast.id.clone(),
-                group: cast.group.clone(),
-                raw: raw[j].clone(),
-                smoothed: None,
-                n_smoothed: win.len(),
-                grid_min_deg: None,
-                a_deg: 0.0,
-                b_deg: 0.0,
-                sigma_deg: None,
-                sigma_sandwich_deg: None,
-                within_cast_correlation: 0.0,
-                sigma_jackknife_deg: None,
-                held_out_deg: None,
-                effective_cells: 0.0,
-                before: cast.compare(0.0, 0.0, cfg.series_tol),
-                after: None,
-                flags,
-            };
-            let Some(sm) = smoothed else {
-                return (result, None);
-            };
-            let (ia, ib, fmin) = sm.argmin();
-            if !fmin.is_finite() {
-                // No finite criterion anywhere: nothing to fit.
-                result.flags.push(Flag::NoComparison);
-                return (result, None);
-            }
-            let (ga, gb) = (axis[ia], axis[ib]);
-            result.grid_min_deg = Some((ga, gb));
-            if ia == 0 || ib == 0 || ia == n - 1 || ib == n - 1 {
-                result.flags.push(Flag::OnGridEdge);
-            }
-            let objective = |a: f64, b: f64, buf: &mut Scratch| -> f64 {
-                win.iter()
-                    .filter_map(|&k| casts[k].cost(a, b, cfg.series_tol, buf))
-                    .sum::<f64>()
-                    / win.len() as f64
-            };
-            let mut buf = Scratch::default();
-            let (a, b) = if cfg.refine {
-                let lo = cfg.min_deg;
-                let hi = cfg.max_deg;
-                let f = |x: [f64; 2], buf: &mut Scratch| {
-                    objective(x[0].clamp(lo, hi), x[1].clamp(lo, hi), buf)
-                };
-                let best = nelder_mead([ga, gb], cfg.step_deg, 1e-6, 400, |x| f(x, &mut buf));
-                (best[0].clamp(lo, hi), best[1].clamp(lo, hi))
-            } else {
-                (ga, gb)
-            };
-            result.a_deg = a;
-            result.b_deg = b;
-            // Curvature by central differences, h = one grid step.
-            let h = cfg.step_deg;
-            let (f0, [faa, fab, fbb]) = hessian(|a, b| objective(a, b, &mut buf), (a, b), (h, h));
-            let (mut n_cells, mut seqs) = (0, Vec::new());
-            for &k in win {
-                if let (Some(y), Some((_, obj))) = (
-                    casts[k].corrected_cells(a, b, cfg.series_tol),
-                    &casts[k].compared,
-                ) {
-                    n_cells += obj.compare(&y).n_compared;
-                    seqs.extend(obj.residuals(&y));
-                }
-            }
-            let n_eff = effective_cells(n_cells, &seqs);
-            result.effective_cells = n_eff;
-            let f_uncorrected = objective(0.0, 0.0, &mut buf);
-            if f_uncorrected - f0 < f0 / n_eff.max(1.0).sqrt() {
-                result.flags.push(Flag::NoContrast);
-            }
-            let (jack, held_out) = jackknife(
-                j,
-                win,
-                &raw,
-                &sm,
-                |skip, a, b, buf| {
-                    win.iter()
-                        .filter(|&&k| k != skip)
-                        .filter_map(|&k| casts[k].cost(a, b, cfg.series_tol, buf))
-                        .sum::<f64>()
-                        / (win.len() - 1) as f64
-                },
-                cfg,
-                &mut buf,
-            );
-            result.sigma_jackknife_deg = jack;
-            result.held_out_deg = held_out;
-            let with_index: Vec<(usize, Meat)> = win
-                .iter()
-                .filter_map(|&k| Some((k, meat(&casts[k], a, b, h, cfg.series_tol)?)))
-                .collect();
-            let own = with_index.iter().find(|(k, _)| *k == j).map(|(_, m)| *m);
-            let meats = with_index.into_iter().map(|(_, m)| m).collect();
-            result.smoothed = Some(sm);
-            result.after = cast.compare(a, b, cfg.series_tol);
-            let pending = Pending {
-                hessian: [faa, fab, fbb],
-                f0,
-                n_eff,
-                n_window: win.len(),
-                meats,
-                own,
-            };
-            (result, Some(pending))
-        })
+        .map(|j| search_cast(j, casts, &raw, &wins, &axis, cfg))
         .collect();
     // The within-cast correlation, pooled over each group's casts.
     let mut rho_of: std::collections::HashMap<String, f64> = Default::default();
@@ -531,32 +397,189 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastSearch> {
     }
     first
         .into_iter()
-        .map(|(mut result, pending)| {
-            let Some(p) = pending else {
-                return result;
-            };
+        .map(|(result, pending)| {
             let rho = rho_of.get(&result.group).copied().unwrap_or(0.0);
-            result.within_cast_correlation = rho;
-            let [faa, fab, fbb] = p.hessian;
-            result.sigma_sandwich_deg = sandwich(p.hessian, &p.meats, p.n_window, rho);
-            let (ja, jb) = result.sigma_jackknife_deg.unwrap_or((0.0, 0.0));
-            match uncertainty(faa, fbb, fab, p.f0, p.n_eff) {
-                Some((ca, cb, ratio)) => {
-                    let (sa, sb) = result.sigma_sandwich_deg.unwrap_or((ca, cb));
-                    let (sa, sb) = (sa.max(ja), sb.max(jb));
-                    result.sigma_deg = Some((sa, sb));
-                    if sa.max(sb) > cfg.max_sigma_deg {
-                        result.flags.push(Flag::FlatField);
-                    }
-                    if ratio > cfg.max_curvature_ratio {
-                        result.flags.push(Flag::ValleyField);
-                    }
-                }
-                None => result.flags.push(Flag::FlatField),
-            }
-            result
+            finish(result, pending, rho, cfg)
         })
         .collect()
+}
+
+/// Cast `j`'s part of [`search`]: flags from its data, the running-mean
+/// field of its window, the refined minimum, the curvature, contrast and
+/// jackknife, and what the sandwich needs once the group's within-cast
+/// correlation is known (`None`: nothing to fit).
+fn search_cast(
+    j: usize,
+    casts: &[CastProblem],
+    raw: &[Option<Field>],
+    wins: &[Vec<usize>],
+    axis: &[f64],
+    cfg: &SearchConfig,
+) -> (CastSearch, Option<Pending>) {
+    let n = axis.len();
+    let cast = &casts[j];
+    let win = &wins[j];
+    let mut flags = Vec::new();
+    if cast.compared.is_none() {
+        flags.push(Flag::NoComparison);
+    }
+    if cast.heading_coverage < cfg.min_heading_coverage {
+        flags.push(Flag::LowHeadingCoverage);
+    }
+    if cast.flow_m_s < cfg.min_flow_m_s {
+        flags.push(Flag::LowFlow);
+    }
+    let smoothed = (!win.is_empty()).then(|| {
+        let mut values = vec![0.0; n * n];
+        for &k in win {
+            if let Some(f) = &raw[k] {
+                for (v, x) in values.iter_mut().zip(&f.values) {
+                    *v += x / win.len() as f64;
+                }
+            }
+        }
+        Field {
+            axis_deg: axis.to_vec(),
+            values,
+        }
+    });
+    let mut result = CastSearch {
+        id: cast.id.clone(),
+        group: cast.group.clone(),
+        raw: raw[j].clone(),
+        smoothed: None,
+        n_smoothed: win.len(),
+        grid_min_deg: None,
+        a_deg: 0.0,
+        b_deg: 0.0,
+        sigma_deg: None,
+        sigma_sandwich_deg: None,
+        within_cast_correlation: 0.0,
+        sigma_jackknife_deg: None,
+        held_out_deg: None,
+        effective_cells: 0.0,
+        before: cast.compare(0.0, 0.0, cfg.series_tol),
+        after: None,
+        flags,
+    };
+    let Some(sm) = smoothed else {
+        return (result, None);
+    };
+    let (ia, ib, fmin) = sm.argmin();
+    if !fmin.is_finite() {
+        // No finite criterion anywhere: nothing to fit.
+        result.flags.push(Flag::NoComparison);
+        return (result, None);
+    }
+    let (ga, gb) = (axis[ia], axis[ib]);
+    result.grid_min_deg = Some((ga, gb));
+    if ia == 0 || ib == 0 || ia == n - 1 || ib == n - 1 {
+        result.flags.push(Flag::OnGridEdge);
+    }
+    let objective = |a: f64, b: f64, buf: &mut Scratch| -> f64 {
+        win.iter()
+            .filter_map(|&k| casts[k].cost(a, b, cfg.series_tol, buf))
+            .sum::<f64>()
+            / win.len() as f64
+    };
+    let mut buf = Scratch::default();
+    let (a, b) = if cfg.refine {
+        let lo = cfg.min_deg;
+        let hi = cfg.max_deg;
+        let f =
+            |x: [f64; 2], buf: &mut Scratch| objective(x[0].clamp(lo, hi), x[1].clamp(lo, hi), buf);
+        let best = nelder_mead([ga, gb], cfg.step_deg, 1e-6, 400, |x| f(x, &mut buf));
+        (best[0].clamp(lo, hi), best[1].clamp(lo, hi))
+    } else {
+        (ga, gb)
+    };
+    result.a_deg = a;
+    result.b_deg = b;
+    // Curvature by central differences, h = one grid step.
+    let h = cfg.step_deg;
+    let (f0, [faa, fab, fbb]) = hessian(|a, b| objective(a, b, &mut buf), (a, b), (h, h));
+    let (mut n_cells, mut seqs) = (0, Vec::new());
+    for &k in win {
+        if let (Some(y), Some((_, obj))) = (
+            casts[k].corrected_cells(a, b, cfg.series_tol),
+            &casts[k].compared,
+        ) {
+            n_cells += obj.compare(&y).n_compared;
+            seqs.extend(obj.residuals(&y));
+        }
+    }
+    let n_eff = effective_cells(n_cells, &seqs);
+    result.effective_cells = n_eff;
+    let f_uncorrected = objective(0.0, 0.0, &mut buf);
+    if f_uncorrected - f0 < f0 / n_eff.max(1.0).sqrt() {
+        result.flags.push(Flag::NoContrast);
+    }
+    let (jack, held_out) = jackknife(
+        j,
+        win,
+        raw,
+        &sm,
+        |skip, a, b, buf| {
+            win.iter()
+                .filter(|&&k| k != skip)
+                .filter_map(|&k| casts[k].cost(a, b, cfg.series_tol, buf))
+                .sum::<f64>()
+                / (win.len() - 1) as f64
+        },
+        cfg,
+        &mut buf,
+    );
+    result.sigma_jackknife_deg = jack;
+    result.held_out_deg = held_out;
+    let with_index: Vec<(usize, Meat)> = win
+        .iter()
+        .filter_map(|&k| Some((k, meat(&casts[k], a, b, h, cfg.series_tol)?)))
+        .collect();
+    let own = with_index.iter().find(|(k, _)| *k == j).map(|(_, m)| *m);
+    let meats = with_index.into_iter().map(|(_, m)| m).collect();
+    result.smoothed = Some(sm);
+    result.after = cast.compare(a, b, cfg.series_tol);
+    let pending = Pending {
+        hessian: [faa, fab, fbb],
+        f0,
+        n_eff,
+        n_window: win.len(),
+        meats,
+        own,
+    };
+    (result, Some(pending))
+}
+
+/// The uncertainty and the flags that depend on it, once the group's
+/// within-cast correlation `rho` is known.
+fn finish(
+    mut result: CastSearch,
+    pending: Option<Pending>,
+    rho: f64,
+    cfg: &SearchConfig,
+) -> CastSearch {
+    let Some(p) = pending else {
+        return result;
+    };
+    result.within_cast_correlation = rho;
+    let [faa, fab, fbb] = p.hessian;
+    result.sigma_sandwich_deg = sandwich(p.hessian, &p.meats, p.n_window, rho);
+    let (ja, jb) = result.sigma_jackknife_deg.unwrap_or((0.0, 0.0));
+    match uncertainty(faa, fbb, fab, p.f0, p.n_eff) {
+        Some((ca, cb, ratio)) => {
+            let (sa, sb) = result.sigma_sandwich_deg.unwrap_or((ca, cb));
+            let (sa, sb) = (sa.max(ja), sb.max(jb));
+            result.sigma_deg = Some((sa, sb));
+            if sa.max(sb) > cfg.max_sigma_deg {
+                result.flags.push(Flag::FlatField);
+            }
+            if ratio > cfg.max_curvature_ratio {
+                result.flags.push(Flag::ValleyField);
+            }
+        }
+        None => result.flags.push(Flag::FlatField),
+    }
+    result
 }
 
 /// The value of `f` at `(a, b)` and its Hessian there (aa, ab, bb), by
