@@ -31,6 +31,18 @@ pub struct Cruise {
     pub heading: HeadingConfig,
     /// `[output]`: which products are written.
     pub output: OutputConfig,
+    /// `[checks]`: what the input coverage checks do.
+    pub checks: ChecksConfig,
+}
+
+/// `[checks]`: the input coverage checks (`docs/reliability.md`).
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ChecksConfig {
+    /// Process a cast whose CTD record looks binned or does not cover the
+    /// LADCP's in-water period, with a warning, instead of failing it.
+    /// Default false.
+    pub force: bool,
 }
 
 /// Which heading-error model `ladcp heading` fits: the configuration's
@@ -191,6 +203,8 @@ struct RawCruise {
     heading: HeadingConfig,
     #[serde(default)]
     output: OutputConfig,
+    #[serde(default)]
+    checks: ChecksConfig,
 }
 
 #[derive(Deserialize)]
@@ -293,6 +307,7 @@ struct Effective<'a> {
     inversion: &'a InversionConfig,
     heading: &'a HeadingConfig,
     output: &'a OutputConfig,
+    checks: &'a ChecksConfig,
     cast: Vec<EffectiveCast<'a>>,
 }
 
@@ -340,6 +355,7 @@ impl Cruise {
             inversion: &self.shear.inversion,
             heading: &self.heading,
             output: &self.output,
+            checks: &self.checks,
             cast: self
                 .casts
                 .iter()
@@ -470,6 +486,7 @@ impl Cruise {
             },
             heading: raw.heading,
             output: raw.output,
+            checks: raw.checks,
         })
     }
 }

@@ -7,9 +7,10 @@ use ladcp_shear::CastResult;
 use crate::config::Cruise;
 use crate::pipeline::{Applied, CastOutcome, Comparisons, HeadingFit, group_of};
 use crate::products::{
-    Attitude, CastProduct, Comparison, CruiseProduct, DiffStats, ErrorField, HeadingResult,
-    Profile, Profiles, SadcpWindow, Table2Row, Track,
+    Attitude, CastProduct, Comparison, CruiseProduct, DiffStats, ErrorField, HeadingRecord,
+    HeadingResult, InputFile, Profile, Profiles, Provenance, SadcpWindow, Table2Row, Track,
 };
+use crate::provenance::{self, Sources};
 
 fn profile(p: &ladcp_shear::Profile) -> Profile {
     Profile {
@@ -18,6 +19,11 @@ fn profile(p: &ladcp_shear::Profile) -> Profile {
         v_m_s: p.v_m_s.clone(),
         u_err_m_s: p.u_err_m_s.clone(),
         v_err_m_s: p.v_err_m_s.clone(),
+        n_samples: p
+            .n_samples
+            .iter()
+            .map(|&n| u32::try_from(n).unwrap_or(u32::MAX))
+            .collect(),
     }
 }
 
@@ -90,8 +96,55 @@ fn attitude(r: &CastResult) -> Attitude {
     a
 }
 
+/// The provenance of one processed cast: its files and instruments
+/// (`sources`), the configuration it was processed with, the clock offset,
+/// declination and editing.
+fn cast_provenance(
+    cruise: &Cruise,
+    r: &CastResult,
+    sources: &Sources,
+    shared: &[InputFile],
+) -> Provenance {
+    let (method, correlation) = provenance::clock_words(r);
+    let cfg = &cruise.shear;
+    let configured_declination = cfg.processing.declination_deg.is_some();
+    let mut inputs = sources.inputs.clone();
+    inputs.extend_from_slice(shared);
+    Provenance {
+        inputs,
+        configuration_toml: cruise.effective_toml(),
+        clock_offset_s: r.clock.offset_s,
+        clock_offset_method: method,
+        clock_offset_correlation: correlation,
+        declination_model: if configured_declination {
+            "configured in cruise.toml".into()
+        } else {
+            "IGRF-14 at the cast's position and start time".into()
+        },
+        instruments: sources.instruments.clone(),
+        editing_settings: toml::to_string(&cfg.editing).unwrap_or_default(),
+        editing_counts: provenance::edit_counts(&r.profiles.mask.counts),
+        heading: None,
+    }
+}
+
+/// The cruise-wide input files (navigation, SADCP) with their checksums;
+/// a file that cannot be read again is left out.
+pub fn cruise_inputs(cruise: &Cruise) -> Vec<InputFile> {
+    [("nav", &cruise.nav), ("sadcp", &cruise.sadcp)]
+        .into_iter()
+        .filter_map(|(role, p)| provenance::input_file(role, p.as_ref()?).ok())
+        .collect()
+}
+
 /// The product of one processed cast.
-pub fn cast_product(cruise: &Cruise, r: &CastResult, sadcp: Option<&CastSadcp>) -> CastProduct {
+pub fn cast_product(
+    cruise: &Cruise,
+    r: &CastResult,
+    sadcp: Option<&CastSadcp>,
+    sources: &Sources,
+    shared: &[InputFile],
+) -> CastProduct {
     let s = &r.summary;
     let mut notes: Vec<String> = r
         .log
@@ -132,6 +185,8 @@ pub fn cast_product(cruise: &Cruise, r: &CastResult, sadcp: Option<&CastSadcp>) 
         before: None,
         after: None,
         diagnostics: diagnostics(r),
+        provenance: cast_provenance(cruise, r, sources, shared),
+        warnings: sources.warnings.clone(),
     }
 }
 
@@ -201,13 +256,15 @@ pub fn cruise_product(
 ) -> CruiseProduct {
     let mut casts = Vec::new();
     let mut heading = Vec::new();
+    let shared = cruise_inputs(cruise);
     for (k, o) in before.iter().enumerate() {
         let Ok(r0) = &o.result else { continue };
         let sadcp = after.and_then(|(_, f, _)| f.windows[k].as_ref().ok());
         let final_result = after
             .and_then(|(a, _, _)| a[k].result.as_ref().ok())
             .unwrap_or(r0);
-        let mut p = cast_product(cruise, final_result, sadcp);
+        let sources = after.map_or(&o.sources, |(a, _, _)| &a[k].sources);
+        let mut p = cast_product(cruise, final_result, sadcp, sources, &shared);
         p.id = o.config.id.clone();
         if let Some((_, fit, cmp)) = after {
             let (mb, ma) = cmp.casts[k];
@@ -248,6 +305,24 @@ pub fn cruise_product(
                     r0.summary.start_time.decimal_year(),
                 )
                 .unwrap_or(f64::NAN);
+                let flags: Vec<String> = app.flags.iter().map(provenance::flag_name).collect();
+                let (sa, sb) = app.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
+                p.provenance.heading = Some(HeadingRecord {
+                    model: app.model.to_string(),
+                    a_deg: app.a_deg,
+                    b_deg: app.b_deg,
+                    sigma_a_deg: sa,
+                    sigma_b_deg: sb,
+                    flags: flags.clone(),
+                    applied: app.applied(),
+                    why: app.why.to_string(),
+                });
+                for f in &flags {
+                    p.warnings.push(format!(
+                        "heading fit flag {f}: {}",
+                        provenance::flag_words(f)
+                    ));
+                }
                 heading.push(HeadingResult {
                     cast: o.config.id.clone(),
                     group,
@@ -258,7 +333,7 @@ pub fn cruise_product(
                     before: mb.map_or(Comparison::NONE, comparison),
                     after: ma.map_or(Comparison::NONE, comparison),
                     dip_pole_distance_km: dip,
-                    flags: app.flags.iter().map(|f| format!("{f:?}")).collect(),
+                    flags,
                     decision: format!(
                         "{} {} ({})",
                         app.model,
@@ -291,5 +366,10 @@ pub fn cruise_product(
         casts,
         heading,
         table2,
+        provenance: Provenance {
+            inputs: shared,
+            configuration_toml: cruise.effective_toml(),
+            ..Provenance::default()
+        },
     }
 }

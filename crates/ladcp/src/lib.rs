@@ -24,6 +24,7 @@ pub mod netcdf;
 pub mod pipeline;
 pub mod plot;
 pub mod products;
+pub mod provenance;
 pub mod report;
 
 /// Exit codes that scripts can rely on.

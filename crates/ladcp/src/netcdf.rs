@@ -1,32 +1,51 @@
-//! CF-1.8 NetCDF-3 classic files: one per cast and one for the cruise.
+//! CF-1.8 and ACDD-1.3 NetCDF-3 classic files: one per cast and one for
+//! the cruise (`docs/products.md`).
+//!
+//! # Both
+//!
+//! Global ACDD discovery attributes (`title`, `summary`, `keywords`,
+//! `geospatial_*`, `time_coverage_*`, `date_created`, ...) and the
+//! provenance: `software_version`, `input_files` (one line per file:
+//! `role: path sha256:<hex>`), `configuration` (the effective
+//! `cruise.toml`). Every data variable has its `coverage_content_type`.
 //!
 //! # Per cast (`write_cast`)
 //!
 //! Scalars `time` (cast start, with `time_bnds` = start and end), `lat`,
 //! `lon`. The final profile on dimension `depth`: `depth`, `u`, `v`,
-//! `u_err`, `v_err`; each other profile `k` (`down`, `up`, `shear`, `bt`) on
-//! its own dimension `depth_k`: `depth_k`, `u_k`, `v_k`, `u_err_k`,
-//! `v_err_k`. Each SADCP window `w` (`sadcp_start`, `sadcp_end`) on
+//! `u_err`, `v_err`, `n_samples` (bins per cell); each other profile `k`
+//! (`down`, `up`, `shear`, `bt`) on its own dimension `depth_k`:
+//! `depth_k`, `u_k`, `v_k`, `u_err_k`, `v_err_k` (and `n_samples_k` when
+//! counted). Each SADCP window `w` (`sadcp_start`, `sadcp_end`) on
 //! `depth_w`: `u_w`, `v_w`, `u_std_w`, `v_std_w`, `n_w`, with the window
-//! centre in the scalar `time_w` and its limits in `time_w_bnds`. The
-//! comparison before and after the heading correction as scalars
-//! (`err_before`, `du_before`, `dv_before`, `n_compared_before`, same with
-//! `_after`). The heading-error field on dimensions `a`, `b` (degrees):
-//! `err_raw(a, b)`, `err_smoothed(a, b)` and the chosen point `a_chosen`,
-//! `b_chosen` with `a_chosen_err`, `b_chosen_err`. Absent products are
-//! simply not in the file.
+//! centre in the scalar `time_w` and its limits in `time_w_bnds`. Global
+//! attributes: the clock offset (`clock_offset_s`, `_method`,
+//! `_correlation`), `magnetic_declination_deg` and `_model`, each head's
+//! `instrument_<head>_serial_number`, `_frequency_khz`, `_setup`,
+//! `editing_settings` and `editing_counts`, the heading correction
+//! (`heading_correction_model`, `_a_deg`, `_b_deg`, `_sigma_a_deg`,
+//! `_sigma_b_deg`, `_flags`, `_applied`, `_why`), the chosen point of the
+//! search (`heading_fit_chosen_a_deg`, ...), the comparison before and after
+//! the correction (`comparison_before_err_m_s`, `_du_m_s`, `_dv_m_s`,
+//! `_n_compared`, same with `after`), the profile diagnostics, and the
+//! notes and warnings in `comment`. The (A, B) misfit fields are in
+//! `fields/` (CSV) and the figures. Absent products are simply not in the
+//! file.
 //!
 //! # Cruise (`write_cruise`)
 //!
 //! CF `featureType = "profile"`, orthogonal multidimensional layout:
 //! dimensions `cast` and `depth` (a common regular grid, see
-//! [`common_depth_grid`]); `cast_id(cast, id_strlen)` (`cf_role =
-//! "profile_id"`), `time`, `time_bnds`, `lat`, `lon`, `max_depth`,
-//! `bottom_depth`, `declination`, the final profiles `u`, `v`, `u_err`,
-//! `v_err` (`cast`, `depth`), and the heading results per cast (`group`,
-//! `coef_a`, `coef_b`, `amplitude`, `phase`, `err_before`, `err_after`,
-//! `du_before`, `dv_before`, `du_after`, `dv_after`, `n_compared_before`,
+//! [`common_depth_grid`]); `cast(cast, cast_strlen)` the cast ids (`cf_role =
+//! "profile_id"`, `_Encoding = "utf-8"`: xarray reads it as the string
+//! index, `ds.sel(cast="004")`), `time`, `time_bnds`, `lat`, `lon`,
+//! `max_depth`, `bottom_depth`, `declination`, the final profiles `u`, `v`,
+//! `u_err`, `v_err`, `n_samples` (`cast`, `depth`), and the heading results
+//! per cast (`group`, `heading_correction`, `coef_a`, `coef_b`,
+//! `amplitude`, `phase`, `err_before`, `err_after`, `du_before`,
+//! `dv_before`, `du_after`, `dv_after`, `n_compared_before`,
 //! `n_compared_after`, `dip_pole_distance`), missing where a cast has none.
+//! The per-cast values are auxiliary coordinates of the profiles.
 //!
 //! Missing values are written as the NetCDF default double fill value
 //! [`FILL_F64`], declared in each variable's `_FillValue`. Times are
@@ -40,7 +59,9 @@ use ladcp_units::UtcTime;
 use netcdf3::{DataSet, FileWriter, Version};
 
 use crate::atomic::{OutputError, write_atomic};
-use crate::products::{CastProduct, Comparison, CruiseProduct, Profile, ProfileKind, SadcpWindow};
+use crate::products::{
+    CastProduct, Comparison, CruiseProduct, Profile, ProfileKind, Provenance, SadcpWindow,
+};
 
 /// The fill value written for missing doubles (NetCDF's `NC_FILL_DOUBLE`).
 pub const FILL_F64: f64 = netcdf3::NC_FILL_F64;
@@ -83,13 +104,43 @@ impl Nc {
         Ok(())
     }
 
+    /// A data variable's attributes plus its ACDD `coverage_content_type`
+    /// (unless given): `coordinate` for coordinates and times,
+    /// `qualityInformation` for standard errors and deviations,
+    /// `auxiliaryInformation` for counts, else `physicalMeasurement`.
+    fn var_attrs(&mut self, var: &str, coordinate: bool, attrs: Attrs) -> Result<(), String> {
+        self.text_attrs(var, attrs)?;
+        if attrs.iter().any(|(k, _)| *k == "coverage_content_type") {
+            return Ok(());
+        }
+        let std_name = attrs
+            .iter()
+            .find(|(k, _)| *k == "standard_name")
+            .map_or("", |(_, v)| *v);
+        let kind = if coordinate || matches!(std_name, "latitude" | "longitude" | "depth" | "time")
+        {
+            "coordinate"
+        } else if std_name.ends_with("standard_error") || var.contains("_std") {
+            "qualityInformation"
+        } else if std_name == "number_of_observations" {
+            "auxiliaryInformation"
+        } else {
+            "physicalMeasurement"
+        };
+        self.ds
+            .add_var_attr_string(var, "coverage_content_type", kind)
+            .map_err(msg)
+    }
+
     /// A double variable; `NaN` becomes the fill value. Coordinates (a
     /// variable named like its only dimension) and times (`time`, `time_*`,
     /// their bounds) have no fill value and must have no missing value.
     fn f64(&mut self, name: &str, dims: &[&str], data: &[f64], attrs: Attrs) -> Result<(), String> {
         self.ds.add_var_f64(name, dims).map_err(msg)?;
-        self.text_attrs(name, attrs)?;
         let coordinate = dims == [name] || name == "time" || name.starts_with("time_");
+        if !name.ends_with("_bnds") {
+            self.var_attrs(name, coordinate, attrs)?;
+        }
         if coordinate {
             if let Some(i) = data.iter().position(|x| !x.is_finite()) {
                 return Err(format!(
@@ -117,7 +168,7 @@ impl Nc {
         attrs: Attrs,
     ) -> Result<(), String> {
         self.ds.add_var_i32(name, dims).map_err(msg)?;
-        self.text_attrs(name, attrs)?;
+        self.var_attrs(name, false, attrs)?;
         self.i32s.push((name.to_string(), data));
         Ok(())
     }
@@ -137,6 +188,10 @@ impl Nc {
             .add_var_u8(name, &[dim, len_dim.as_str()])
             .map_err(msg)?;
         self.text_attrs(name, attrs)?;
+        // xarray and netCDF4 decode the characters to strings with it.
+        self.ds
+            .add_var_attr_string(name, "_Encoding", "utf-8")
+            .map_err(msg)?;
         let mut data = vec![0u8; texts.len() * width];
         for (chunk, t) in data.chunks_mut(width).zip(texts) {
             chunk[..t.len()].copy_from_slice(t.as_bytes());
@@ -324,7 +379,28 @@ fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &Profile) -> Result<(), Strin
             ("units", "m s-1"),
         ],
     )?;
-    for var in [&u, &v, &ue, &ve] {
+    let mut vars = vec![u, v, ue, ve];
+    if !p.n_samples.is_empty() {
+        let n = format!("n_samples{sfx}");
+        nc.i32(
+            &n,
+            &[&depth],
+            p.n_samples
+                .iter()
+                .map(|&c| i32::try_from(c).unwrap_or(i32::MAX))
+                .collect(),
+            &[
+                ("standard_name", "number_of_observations"),
+                (
+                    "long_name",
+                    &format!("number of bin velocities in each depth cell, {label}"),
+                ),
+                ("units", "1"),
+            ],
+        )?;
+        vars.push(n);
+    }
+    for var in &vars {
         nc.text_attrs(var, &[("coordinates", "time lat lon")])?;
     }
     Ok(())
@@ -425,90 +501,221 @@ fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), String> {
         &[&depth],
         counts,
         &[
+            ("standard_name", "number_of_observations"),
             (
                 "long_name",
                 &format!("number of SADCP profiles averaged, cast {what}"),
             ),
             ("units", "1"),
+            ("coordinates", &time),
         ],
     )
 }
 
-fn comparison_vars(nc: &mut Nc, when: &str, c: &Comparison) -> Result<(), String> {
-    let which = if when == "before" { "without" } else { "with" };
-    nc.f64(
-        &format!("err_{when}"),
-        &[],
-        &[c.err_m_s],
-        &[
-            ("long_name", &format!("mean magnitude of the LADCP-SADCP velocity difference {which} the heading correction")),
-            ("units", "m s-1"),
-        ],
+/// The comparison with the SADCP, before or after the heading correction,
+/// as global attributes (`comparison_before_err_m_s`, ...).
+fn comparison_attrs(nc: &mut Nc, when: &str, c: &Comparison) -> Result<(), String> {
+    for (what, value) in [
+        ("err_m_s", c.err_m_s),
+        ("du_m_s", c.du_m_s),
+        ("dv_m_s", c.dv_m_s),
+        ("n_compared", f64::from(c.n_compared)),
+    ] {
+        if value.is_finite() {
+            nc.global_f64(&format!("comparison_{when}_{what}"), value)?;
+        }
+    }
+    Ok(())
+}
+
+/// The ACDD-1.3 discovery attributes and the provenance shared by the cast
+/// and the cruise files.
+fn acdd_globals(
+    nc: &mut Nc,
+    title: &str,
+    summary: &str,
+    extent: &Extent,
+    prov: &Provenance,
+) -> Result<(), String> {
+    nc.global("Conventions", "CF-1.8, ACDD-1.3")?;
+    nc.global("title", title)?;
+    nc.global("summary", summary)?;
+    nc.global(
+        "keywords",
+        "ocean currents, eastward sea water velocity, northward sea water velocity, LADCP, lowered acoustic Doppler current profiler, compass correction",
     )?;
-    nc.f64(
-        &format!("du_{when}"),
-        &[],
-        &[c.du_m_s],
-        &[
-            (
-                "long_name",
-                &format!(
-                    "mean SADCP - LADCP eastward velocity difference {which} the heading correction"
-                ),
-            ),
-            ("units", "m s-1"),
-        ],
+    nc.global("standard_name_vocabulary", "CF Standard Name Table v93")?;
+    nc.global("history", &history())?;
+    nc.global("date_created", &now_iso())?;
+    nc.global(
+        "source",
+        "lowered acoustic Doppler current profiler (LADCP)",
     )?;
-    nc.f64(
-        &format!("dv_{when}"),
-        &[],
-        &[c.dv_m_s],
-        &[
-            (
-                "long_name",
-                &format!(
-                    "mean SADCP - LADCP northward velocity difference {which} the heading correction"
-                ),
-            ),
-            ("units", "m s-1"),
-        ],
+    nc.global("instrument", "Teledyne RDI Workhorse ADCP (LADCP)")?;
+    nc.global("processing_level", "absolute velocity profiles from the shear and inverse methods, heading corrected where stated")?;
+    nc.global("software", &format!("ladcp {}", env!("CARGO_PKG_VERSION")))?;
+    nc.global("software_version", env!("CARGO_PKG_VERSION"))?;
+    nc.global("product_version", env!("CARGO_PKG_VERSION"))?;
+    nc.global_f64("geospatial_lat_min", extent.lat.0)?;
+    nc.global_f64("geospatial_lat_max", extent.lat.1)?;
+    nc.global_f64("geospatial_lon_min", extent.lon.0)?;
+    nc.global_f64("geospatial_lon_max", extent.lon.1)?;
+    nc.global("geospatial_lat_units", "degrees_north")?;
+    nc.global("geospatial_lon_units", "degrees_east")?;
+    if extent.depth.0.is_finite() && extent.depth.1.is_finite() {
+        nc.global_f64("geospatial_vertical_min", extent.depth.0)?;
+        nc.global_f64("geospatial_vertical_max", extent.depth.1)?;
+        nc.global("geospatial_vertical_units", "m")?;
+        nc.global("geospatial_vertical_positive", "down")?;
+    }
+    nc.global("time_coverage_start", &extent.time.0.to_iso8601())?;
+    nc.global("time_coverage_end", &extent.time.1.to_iso8601())?;
+    nc.global(
+        "time_coverage_duration",
+        &format!("PT{:.0}S", (extent.time.1.0 - extent.time.0.0).max(0.0)),
     )?;
-    nc.i32(
-        &format!("n_compared_{when}"),
-        &[],
-        vec![i32::try_from(c.n_compared).unwrap_or(i32::MAX)],
-        &[
-            ("long_name", "number of depth cells compared"),
-            ("units", "1"),
-        ],
-    )
+    if !prov.inputs.is_empty() {
+        let lines: Vec<String> = prov
+            .inputs
+            .iter()
+            .map(|f| format!("{}: {} sha256:{}", f.role, f.path, f.sha256))
+            .collect();
+        nc.global("input_files", &lines.join("\n"))?;
+    }
+    if !prov.configuration_toml.is_empty() {
+        nc.global("configuration", &prov.configuration_toml)?;
+    }
+    Ok(())
+}
+
+/// Latitude, longitude, depth (min, max) and time (start, end) of a file.
+struct Extent {
+    lat: (f64, f64),
+    lon: (f64, f64),
+    depth: (f64, f64),
+    time: (UtcTime, UtcTime),
+}
+
+fn now_iso() -> String {
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0);
+    UtcTime(now.floor()).to_iso8601()
+}
+
+/// The cast's own provenance: clock offset, declination, instruments,
+/// editing and the heading correction.
+fn cast_provenance_attrs(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
+    let prov = &cast.provenance;
+    if prov.clock_offset_s.is_finite() {
+        nc.global_f64("clock_offset_s", prov.clock_offset_s)?;
+    }
+    if !prov.clock_offset_method.is_empty() {
+        nc.global("clock_offset_method", &prov.clock_offset_method)?;
+    }
+    if prov.clock_offset_correlation.is_finite() {
+        nc.global_f64("clock_offset_correlation", prov.clock_offset_correlation)?;
+    }
+    nc.global_f64("magnetic_declination_deg", cast.declination_deg)?;
+    if !prov.declination_model.is_empty() {
+        nc.global("magnetic_declination_model", &prov.declination_model)?;
+    }
+    for i in &prov.instruments {
+        let h = &i.head;
+        if !i.serial.is_empty() {
+            nc.global(&format!("instrument_{h}_serial_number"), &i.serial)?;
+        }
+        if i.frequency_khz.is_finite() {
+            nc.global_f64(&format!("instrument_{h}_frequency_khz"), i.frequency_khz)?;
+        }
+        nc.global(&format!("instrument_{h}_setup"), &i.setup)?;
+    }
+    if !prov.editing_settings.is_empty() {
+        nc.global("editing_settings", &prov.editing_settings)?;
+    }
+    if !prov.editing_counts.is_empty() {
+        nc.global("editing_counts", &prov.editing_counts)?;
+    }
+    match &prov.heading {
+        Some(h) => {
+            nc.global("heading_correction_model", &h.model)?;
+            nc.global(
+                "heading_correction_formula",
+                "corrected heading = measured heading + A sin(measured heading) + B cos(measured heading) + declination (first-order form of the model)",
+            )?;
+            nc.global_f64("heading_correction_a_deg", h.a_deg)?;
+            nc.global_f64("heading_correction_b_deg", h.b_deg)?;
+            if h.sigma_a_deg.is_finite() && h.sigma_b_deg.is_finite() {
+                nc.global_f64("heading_correction_sigma_a_deg", h.sigma_a_deg)?;
+                nc.global_f64("heading_correction_sigma_b_deg", h.sigma_b_deg)?;
+            }
+            nc.global(
+                "heading_correction_flags",
+                &if h.flags.is_empty() {
+                    "none".to_string()
+                } else {
+                    h.flags.join(" ")
+                },
+            )?;
+            nc.global(
+                "heading_correction_applied",
+                if h.applied { "true" } else { "false" },
+            )?;
+            nc.global("heading_correction_why", &h.why)?;
+        }
+        None => nc.global("heading_correction_applied", "false (no heading fit ran)")?,
+    }
+    Ok(())
 }
 
 fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
-    nc.global("Conventions", "CF-1.8")?;
-    nc.global(
-        "title",
+    let depths = cast
+        .profiles
+        .combined
+        .as_ref()
+        .map(|p| &p.depth_m[..])
+        .unwrap_or(&[]);
+    let extent = Extent {
+        lat: (cast.lat_deg, cast.lat_deg),
+        lon: (cast.lon_deg, cast.lon_deg),
+        depth: (
+            depths.iter().copied().fold(f64::INFINITY, f64::min),
+            depths.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        ),
+        time: (cast.start, cast.end),
+    };
+    acdd_globals(
+        nc,
         &format!(
             "LADCP velocity profiles, cruise {} cast {}",
             cast.cruise, cast.id
         ),
-    )?;
-    nc.global("history", &history())?;
-    nc.global(
-        "source",
-        "lowered acoustic Doppler current profiler (LADCP)",
+        &format!(
+            "Absolute ocean velocity profiles of cast {} of cruise {} from a lowered ADCP: the final (inverse) profile, the down-cast, up-cast, shear-method and bottom-track solutions, the shipboard ADCP averages at the start and end of the cast, and the heading correction fitted against them.",
+            cast.id, cast.cruise
+        ),
+        &extent,
+        &cast.provenance,
     )?;
     nc.global("cruise", &cast.cruise)?;
     nc.global("cast_id", &cast.id)?;
     nc.global_f64("latitude", cast.lat_deg)?;
     nc.global_f64("longitude", cast.lon_deg)?;
-    nc.global("time_coverage_start", &cast.start.to_iso8601())?;
-    nc.global("time_coverage_end", &cast.end.to_iso8601())?;
-    if !cast.notes.is_empty() {
-        nc.global("comment", &cast.notes.join("; "))?;
+    let mut comments = cast.notes.clone();
+    comments.extend(cast.warnings.iter().map(|w| format!("warning: {w}")));
+    if !comments.is_empty() {
+        nc.global("comment", &comments.join("; "))?;
     }
     for (name, value) in &cast.diagnostics {
         nc.global_f64(name, *value)?;
+    }
+    cast_provenance_attrs(nc, cast)?;
+    if let Some(c) = &cast.before {
+        comparison_attrs(nc, "before", c)?;
+    }
+    if let Some(c) = &cast.after {
+        comparison_attrs(nc, "after", c)?;
     }
     nc.dim("nv", 2)?;
     nc.time_scalar("time", cast.start, cast.end, cast.start)?;
@@ -541,12 +748,6 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
     if let Some(w) = &cast.sadcp_end {
         sadcp_vars(nc, "sadcp_end", w)?;
     }
-    if let Some(c) = &cast.before {
-        comparison_vars(nc, "before", c)?;
-    }
-    if let Some(c) = &cast.after {
-        comparison_vars(nc, "after", c)?;
-    }
     if let Some(f) = &cast.error_field {
         if !f.is_consistent() {
             return Err(format!(
@@ -557,64 +758,17 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
                 f.smoothed_m_s.len()
             ));
         }
-        if !f.a_deg.is_empty() && !f.b_deg.is_empty() {
-            nc.dim("a", f.a_deg.len())?;
-            nc.dim("b", f.b_deg.len())?;
-            let coef = |c| format!("heading error coefficient {c} in H_err = A sin(H) + B cos(H)");
-            nc.f64(
-                "a",
-                &["a"],
-                &f.a_deg,
-                &[("long_name", &coef("A")), ("units", "degree")],
-            )?;
-            nc.f64(
-                "b",
-                &["b"],
-                &f.b_deg,
-                &[("long_name", &coef("B")), ("units", "degree")],
-            )?;
-            nc.f64(
-                "err_raw",
-                &["a", "b"],
-                &f.raw_m_s,
-                &[
-                    (
-                        "long_name",
-                        "mean LADCP-SADCP velocity difference magnitude of this cast",
-                    ),
-                    ("units", "m s-1"),
-                ],
-            )?;
-            nc.f64(
-                "err_smoothed",
-                &["a", "b"],
-                &f.smoothed_m_s,
-                &[
-                    ("long_name", "mean LADCP-SADCP velocity difference magnitude, running mean over neighbouring casts"),
-                    ("units", "m s-1"),
-                ],
-            )?;
-        }
-        for (name, value, long) in [
-            ("a_chosen", f.chosen_a_deg, "chosen coefficient A"),
-            ("b_chosen", f.chosen_b_deg, "chosen coefficient B"),
-            (
-                "a_chosen_err",
-                f.a_err_deg,
-                "one-sigma uncertainty of the chosen A",
-            ),
-            (
-                "b_chosen_err",
-                f.b_err_deg,
-                "one-sigma uncertainty of the chosen B",
-            ),
+        // The (A, B) misfit fields themselves are in `fields/<cast>_*.csv`
+        // and the figures; the file keeps the chosen point.
+        for (name, value) in [
+            ("heading_fit_chosen_a_deg", f.chosen_a_deg),
+            ("heading_fit_chosen_b_deg", f.chosen_b_deg),
+            ("heading_fit_chosen_a_err_deg", f.a_err_deg),
+            ("heading_fit_chosen_b_err_deg", f.b_err_deg),
         ] {
-            nc.f64(
-                name,
-                &[],
-                &[value],
-                &[("long_name", long), ("units", "degree")],
-            )?;
+            if value.is_finite() {
+                nc.global_f64(name, value)?;
+            }
         }
     }
     Ok(())
@@ -693,21 +847,6 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
     if grid.is_empty() {
         return Err("no cast has a final profile".to_string());
     }
-    nc.global("Conventions", "CF-1.8")?;
-    nc.global("featureType", "profile")?;
-    nc.global(
-        "title",
-        &format!(
-            "LADCP velocity profiles and heading corrections, cruise {}",
-            cruise.name
-        ),
-    )?;
-    nc.global("history", &history())?;
-    nc.global(
-        "source",
-        "lowered acoustic Doppler current profiler (LADCP)",
-    )?;
-    nc.global("cruise", &cruise.name)?;
     let first = casts
         .iter()
         .map(|c| c.start.0)
@@ -716,16 +855,47 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
         .iter()
         .map(|c| c.end.0)
         .fold(f64::NEG_INFINITY, f64::max);
-    nc.global("time_coverage_start", &UtcTime(first).to_iso8601())?;
-    nc.global("time_coverage_end", &UtcTime(last).to_iso8601())?;
-
+    let range = |f: &dyn Fn(&CastProduct) -> f64| {
+        casts
+            .iter()
+            .map(f)
+            .filter(|x| x.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let extent = Extent {
+        lat: range(&|c| c.lat_deg),
+        lon: range(&|c| c.lon_deg),
+        depth: (grid[0], grid[grid.len() - 1]),
+        time: (UtcTime(first), UtcTime(last)),
+    };
+    acdd_globals(
+        nc,
+        &format!(
+            "LADCP velocity profiles and heading corrections, cruise {}",
+            cruise.name
+        ),
+        &format!(
+            "Absolute ocean velocity profiles of the {} casts of cruise {} from a lowered ADCP on a common depth grid, with each cast's heading correction fitted against the shipboard ADCP. Per-cast provenance is in the per-cast files.",
+            casts.len(),
+            cruise.name
+        ),
+        &extent,
+        &cruise.provenance,
+    )?;
+    nc.global("featureType", "profile")?;
+    nc.global("cdm_data_type", "Profile")?;
+    nc.global("cruise", &cruise.name)?;
     let (nz, ncast) = (grid.len(), casts.len());
     nc.dim("cast", ncast)?;
     nc.dim("depth", nz)?;
     nc.dim("nv", 2)?;
     let ids: Vec<&str> = casts.iter().map(|c| c.id.as_str()).collect();
+    // A character array named like its dimension: xarray reads it as the
+    // string index of `cast` (`ds.sel(cast="004")`).
     nc.strings(
-        "cast_id",
+        "cast",
         "cast",
         &ids,
         &[("cf_role", "profile_id"), ("long_name", "cast identifier")],
@@ -830,6 +1000,23 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
         }
     }
     let [u, v, ue, ve] = fields;
+    let counts: Vec<i32> = casts
+        .iter()
+        .flat_map(|c| {
+            let p = c
+                .profiles
+                .combined
+                .as_ref()
+                .filter(|p| !p.n_samples.is_empty());
+            grid.iter().map(move |&d| {
+                p.and_then(|p| {
+                    let i = p.depth_m.iter().position(|&z| (z - d).abs() <= 1e-9)?;
+                    i32::try_from(p.n_samples[i]).ok()
+                })
+                .unwrap_or(0)
+            })
+        })
+        .collect();
     let dims = ["cast", "depth"];
     nc.f64(
         "u",
@@ -875,8 +1062,27 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
         ],
     )?;
 
-    for var in ["u", "v", "u_err", "v_err"] {
-        nc.text_attrs(var, &[("coordinates", "time lat lon")])?;
+    nc.i32(
+        "n_samples",
+        &dims,
+        counts,
+        &[
+            ("standard_name", "number_of_observations"),
+            (
+                "long_name",
+                "number of bin velocities in the depth cell of the final profile (0 where the grid is between a cast's cells)",
+            ),
+            ("units", "1"),
+        ],
+    )?;
+    // The per-cast values describe each profile: auxiliary coordinates of
+    // the profiles (xarray keeps them with `sel(cast=...)`).
+    let mut coords = String::from("time lat lon max_depth bottom_depth declination");
+    if !cruise.heading.is_empty() {
+        coords.push_str(" group heading_correction coef_a coef_b amplitude phase err_before err_after du_before dv_before du_after dv_after dip_pole_distance n_compared_before n_compared_after");
+    }
+    for var in ["u", "v", "u_err", "v_err", "n_samples"] {
+        nc.text_attrs(var, &[("coordinates", &coords)])?;
     }
     if cruise.heading.is_empty() {
         return Ok(());

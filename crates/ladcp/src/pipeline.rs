@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use crate::atomic::{OutputError, write_bytes_atomic};
 use crate::config::{CastConfig, Cruise, HeadingModel};
 use crate::layout::Layout;
+use crate::provenance::{self, Sources};
 
 /// How much the pipeline says while it works.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,6 +50,8 @@ pub struct CastFiles {
     pub ctd: Option<CtdSeries>,
     /// Lines describing recoverable defects found while reading.
     pub defects: Vec<String>,
+    /// The files' checksums and the instruments.
+    pub sources: Sources,
 }
 
 /// The cruise-level inputs.
@@ -72,6 +75,8 @@ pub struct CastOutcome {
     pub result: Result<CastResult, String>,
     /// Recoverable defects found while reading its files.
     pub defects: Vec<String>,
+    /// Its files' checksums, its instruments and the input warnings.
+    pub sources: Sources,
 }
 
 fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<Vec<ladcp_rdi::Ensemble>> {
@@ -130,11 +135,30 @@ pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
             Ok(series)
         })
         .transpose()?;
+    let mut sources = Sources {
+        instruments: vec![provenance::instrument("downlooker", &down)],
+        ..Sources::default()
+    };
+    if let Some(up) = &up {
+        sources
+            .instruments
+            .push(provenance::instrument("uplooker", up));
+    }
+    for (role, path) in [
+        ("down", Some(&cast.down)),
+        ("up", cast.up.as_ref()),
+        ("ctd", cast.ctd.as_ref()),
+    ] {
+        if let Some(p) = path {
+            sources.inputs.push(provenance::input_file(role, p)?);
+        }
+    }
     Ok(CastFiles {
         down,
         up,
         ctd,
         defects,
+        sources,
     })
 }
 
@@ -323,12 +347,16 @@ fn outcome(
     correction: &dyn HeadingCorrection,
     progress: &Progress,
 ) -> CastOutcome {
-    let (result, defects) = match files {
-        Ok(f) => (
-            process_one(cruise, cast, f, inputs, correction),
-            f.defects.clone(),
-        ),
-        Err(e) => (Err(e.clone()), Vec::new()),
+    let (result, defects, sources) = match files {
+        Ok(f) => {
+            let mut sources = f.sources.clone();
+            let result = process_one(cruise, cast, f, inputs, correction).and_then(|r| {
+                check_coverage(cruise, cast, f, inputs, &r, &mut sources.warnings)?;
+                Ok(r)
+            });
+            (result, f.defects.clone(), sources)
+        }
+        Err(e) => (Err(e.clone()), Vec::new(), Sources::default()),
     };
     let line = match &result {
         Ok(r) => format!(
@@ -342,7 +370,48 @@ fn outcome(
         config: cast.clone(),
         result,
         defects,
+        sources,
     }
+}
+
+/// The input coverage checks of a processed cast (`docs/reliability.md`):
+/// a CTD record that looks binned or does not cover the LADCP's in-water
+/// period fails the cast (a warning with `[checks] force = true`); a
+/// navigation record that does not cover the cast is a warning. Each names
+/// the file.
+fn check_coverage(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    files: &CastFiles,
+    inputs: &CruiseInputs,
+    r: &CastResult,
+    warnings: &mut Vec<String>,
+) -> Result<(), String> {
+    if let (Some(ctd), Some(path)) = (&files.ctd, &cast.ctd) {
+        let problems = [
+            provenance::binned_ctd(ctd),
+            provenance::ctd_coverage(ctd, r, &files.down),
+        ];
+        for why in problems.into_iter().flatten() {
+            let line = format!("CTD file {}: {why}", path.display());
+            if !cruise.checks.force {
+                return Err(format!(
+                    "{line} (set [checks] force = true to process it anyway)"
+                ));
+            }
+            warnings.push(format!("{line} (processed anyway: [checks] force = true)"));
+        }
+    }
+    if let (Some(nav), Some(path)) = (&inputs.nav, &cruise.nav) {
+        let s = &r.summary;
+        if let Some(why) = provenance::nav_coverage(nav, s.start_time, s.end_time) {
+            warnings.push(format!(
+                "navigation file {} does not cover the cast: {why}",
+                path.display()
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Every cast in parallel, `each` making its outcome, with one progress bar.
@@ -547,29 +616,104 @@ fn cast_parameters(cruise: &Cruise, cast: &CastConfig) -> String {
     .unwrap_or_else(|e| format!("# parameters could not be written: {e}\n"))
 }
 
-fn cast_log(cruise: &Cruise, o: &CastOutcome) -> String {
-    let mut s = format!("cast {}\n", o.config.id);
-    for d in &o.defects {
-        let _ = writeln!(s, "input defect: {d}");
+/// The heading decision of a cast in words (`heading: ...` in its log).
+fn decision_line(app: &Applied) -> String {
+    format!(
+        "heading: {} correction A {:.2}, B {:.2} degrees{} {} ({})",
+        app.model,
+        app.a_deg,
+        app.b_deg,
+        app.sigma_deg
+            .map_or(String::new(), |(a, b)| format!(" (1-sigma {a:.2}, {b:.2})")),
+        if app.applied() {
+            "applied"
+        } else {
+            "recorded, not applied"
+        },
+        app.why
+    )
+}
+
+/// A cast's warnings in words: input defects, input coverage, processing
+/// warnings and the heading fit's flags.
+pub fn cast_warnings(o: &CastOutcome, applied: Option<&Applied>) -> Vec<String> {
+    let mut w: Vec<String> = o
+        .defects
+        .iter()
+        .map(|d| format!("input defect: {d}"))
+        .collect();
+    w.extend(o.sources.warnings.iter().cloned());
+    if let Ok(r) = &o.result {
+        w.extend(
+            r.log
+                .iter()
+                .filter_map(|l| l.strip_prefix("WARNING: "))
+                .map(str::to_string),
+        );
     }
+    if let Some(app) = applied {
+        for f in &app.flags {
+            let name = provenance::flag_name(f);
+            w.push(format!(
+                "heading fit flag {name}: {}",
+                provenance::flag_words(&name)
+            ));
+        }
+    }
+    let mut seen = std::collections::HashSet::new();
+    w.retain(|l| seen.insert(l.clone()));
+    w
+}
+
+/// A cast's log: its processing steps, once each and in words, the
+/// heading decision, the parameters, and the warnings at the end.
+fn cast_log(cruise: &Cruise, o: &CastOutcome, applied: Option<&Applied>) -> String {
+    let mut s = format!("cast {}\n", o.config.id);
     match &o.result {
         Ok(r) => {
-            for line in &r.log {
-                let _ = writeln!(s, "{line}");
+            let mut seen = std::collections::HashSet::new();
+            // The shear crate's own editing and inversion lines are
+            // replaced by the fuller ones in words below.
+            for line in r.log.iter().filter(|l| {
+                !l.starts_with("editing: ")
+                    && !l.starts_with("inversion: ")
+                    && !l.starts_with("WARNING: ")
+            }) {
+                if seen.insert(line.as_str()) {
+                    let _ = writeln!(s, "{line}");
+                }
             }
-            let c = &r.profiles.mask.counts;
-            let _ = writeln!(s, "editing: {c:?}");
-            let _ = writeln!(s, "inversion: {:?}", r.profiles.inversion.diagnostics);
+            let _ = writeln!(
+                s,
+                "editing: {}",
+                provenance::edit_counts(&r.profiles.mask.counts)
+            );
+            let _ = writeln!(
+                s,
+                "inversion: {}",
+                provenance::inversion_words(&r.profiles.inversion.diagnostics)
+            );
         }
         Err(e) => {
             let _ = writeln!(s, "FAILED: {e}");
         }
+    }
+    if let Some(app) = applied {
+        let _ = writeln!(s, "{}", decision_line(app));
     }
     let _ = write!(
         s,
         "\n# parameters used\n{}",
         cast_parameters(cruise, &o.config)
     );
+    let warnings = cast_warnings(o, applied);
+    let _ = writeln!(s, "\n# warnings ({})", warnings.len());
+    if warnings.is_empty() {
+        let _ = writeln!(s, "none");
+    }
+    for w in &warnings {
+        let _ = writeln!(s, "- {w}");
+    }
     s
 }
 
@@ -601,15 +745,25 @@ pub fn write_inputs_log(out: &Layout, cruise: &Cruise, inputs: &CruiseInputs) ->
     Ok(write_bytes_atomic(&path, log.as_bytes())?)
 }
 
-/// Write `summary.csv`, `profiles/<cast>.csv` and `logs/<cast>.log` under `out`.
-pub fn write_cast_tables(out: &Layout, cruise: &Cruise, outcomes: &[CastOutcome]) -> Result<()> {
+/// Write `summary.csv`, `profiles/<cast>.csv` and `logs/<cast>.log` under
+/// `out`; with a heading fit, each log says the cast's correction.
+pub fn write_cast_tables(
+    out: &Layout,
+    cruise: &Cruise,
+    outcomes: &[CastOutcome],
+    fit: Option<&HeadingFit>,
+) -> Result<()> {
     create_dir(&out.folder(&["profiles"])?)?;
     create_dir(&out.folder(&["logs"])?)?;
-    for o in outcomes {
+    for (k, o) in outcomes.iter().enumerate() {
         if let Ok(r) = &o.result {
             write_bytes_atomic(&out.profile_csv(&o.config.id)?, profile_csv(r).as_bytes())?;
         }
-        write_bytes_atomic(&out.cast_log(&o.config.id)?, cast_log(cruise, o).as_bytes())?;
+        let applied = fit.and_then(|f| f.applied.get(k)?.as_ref());
+        write_bytes_atomic(
+            &out.cast_log(&o.config.id)?,
+            cast_log(cruise, o, applied).as_bytes(),
+        )?;
     }
     write_bytes_atomic(&out.summary_csv(), summary_csv(outcomes).as_bytes())?;
     Ok(())
@@ -886,28 +1040,11 @@ pub fn write_heading(
         let j = fit.cast_index.iter().position(|&c| c == k);
         let res = j.map(|j| &fit.search[j]);
         let group = group_of(o);
-        let flags: Vec<String> = app.flags.iter().map(|f| format!("{f:?}")).collect();
+        let flags: Vec<String> = app.flags.iter().map(provenance::flag_name).collect();
         let (sa, sb) = app
             .sigma_deg
             .map_or((None, None), |(a, b)| (Some(a), Some(b)));
-        let decision = format!(
-            "heading: {} correction A {:.2}, B {:.2} degrees {} ({})",
-            app.model,
-            app.a_deg,
-            app.b_deg,
-            if app.applied() {
-                "applied"
-            } else {
-                "recorded, not applied"
-            },
-            app.why
-        );
-        let _ = writeln!(heading_log, "cast {}: {decision}", o.config.id);
-        // The cast's log (written with the cast tables) gets the decision.
-        let log = out.cast_log(&o.config.id)?;
-        if let Ok(text) = std::fs::read_to_string(&log) {
-            write_bytes_atomic(&log, format!("{text}{decision}\n").as_bytes())?;
-        }
+        let _ = writeln!(heading_log, "cast {}: {}", o.config.id, decision_line(app));
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",

@@ -24,6 +24,9 @@ pub struct Profile {
     pub u_err_m_s: Vec<f64>,
     /// Standard error of `v_m_s`, m/s (`NaN` when not estimated).
     pub v_err_m_s: Vec<f64>,
+    /// Number of bin velocities (samples) in each level; empty when not
+    /// counted.
+    pub n_samples: Vec<u32>,
 }
 
 impl Profile {
@@ -45,9 +48,10 @@ impl Profile {
             ("v_m_s", self.v_m_s.len()),
             ("u_err_m_s", self.u_err_m_s.len()),
             ("v_err_m_s", self.v_err_m_s.len()),
+            ("n_samples", self.n_samples.len()),
         ]
         .into_iter()
-        .find(|&(_, len)| len != n)
+        .find(|&(name, len)| len != n && !(name == "n_samples" && len == 0))
     }
 }
 
@@ -307,6 +311,82 @@ pub struct CastProduct {
     /// residual of each constraint and the barotropic velocity of each
     /// reference (NetCDF global attributes of the cast file).
     pub diagnostics: Vec<(String, f64)>,
+    /// Where the cast's products came from.
+    pub provenance: Provenance,
+    /// Warnings for the user, in words (logs, report, NetCDF `comment`).
+    pub warnings: Vec<String>,
+}
+
+/// Where a product came from: software, input files, settings and the
+/// processing decisions (global attributes of the NetCDF files).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Provenance {
+    /// Every input file, with its role and checksum.
+    pub inputs: Vec<InputFile>,
+    /// The effective configuration, TOML.
+    pub configuration_toml: String,
+    /// LADCP clock minus CTD clock, s (`NaN` when unknown).
+    pub clock_offset_s: f64,
+    /// How the clock offset was found, in words.
+    pub clock_offset_method: String,
+    /// Correlation of package w with -dp/dt at the offset (`NaN` when the
+    /// offset was configured).
+    pub clock_offset_correlation: f64,
+    /// Where the declination came from (`IGRF-14 ...` or `configured`).
+    pub declination_model: String,
+    /// The instruments (one per head).
+    pub instruments: Vec<Instrument>,
+    /// The editing settings, TOML.
+    pub editing_settings: String,
+    /// What the editing removed, in words.
+    pub editing_counts: String,
+    /// The heading correction of the cast, when a fit ran.
+    pub heading: Option<HeadingRecord>,
+}
+
+/// One input file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct InputFile {
+    /// What it is (`down`, `up`, `ctd`, `nav`, `sadcp`).
+    pub role: String,
+    /// Its path as configured.
+    pub path: String,
+    /// SHA-256 of its bytes, lowercase hex.
+    pub sha256: String,
+}
+
+/// One ADCP head.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Instrument {
+    /// `downlooker` or `uplooker`.
+    pub head: String,
+    /// Serial number (empty when the PD0 does not carry one).
+    pub serial: String,
+    /// Nominal frequency, kHz (`NaN` when unknown).
+    pub frequency_khz: f64,
+    /// Setup in words: cells, cell size, blank, pings, firmware.
+    pub setup: String,
+}
+
+/// The heading correction of one cast as decided by the fit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct HeadingRecord {
+    /// The model (`sinusoid`, `exact`, `field`).
+    pub model: String,
+    /// Fitted coefficient A, degrees.
+    pub a_deg: f64,
+    /// Fitted coefficient B, degrees.
+    pub b_deg: f64,
+    /// One-sigma uncertainty of A, degrees (`NaN` when unknown).
+    pub sigma_a_deg: f64,
+    /// One-sigma uncertainty of B, degrees (`NaN` when unknown).
+    pub sigma_b_deg: f64,
+    /// Flags, by name (`low_flow`, ...).
+    pub flags: Vec<String>,
+    /// Whether it was applied to the profiles.
+    pub applied: bool,
+    /// Why (not).
+    pub why: String,
 }
 
 /// The heading correction found for one cast.
@@ -380,6 +460,9 @@ pub struct CruiseProduct {
     pub heading: Vec<HeadingResult>,
     /// Table 2 statistics per group.
     pub table2: Vec<Table2Row>,
+    /// The cruise-wide inputs and configuration (the casts' own are in
+    /// each [`CastProduct::provenance`]).
+    pub provenance: Provenance,
 }
 
 impl CruiseProduct {
@@ -419,6 +502,7 @@ mod tests {
             v_m_s: vec![0.2],
             u_err_m_s: vec![0.01],
             v_err_m_s: vec![0.01],
+            n_samples: vec![3],
         };
         let profiles = Profiles {
             up: Some(p.clone()),

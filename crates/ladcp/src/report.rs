@@ -195,8 +195,32 @@ fn cast_row(c: &CastProduct, link: Option<&str>) -> Vec<String> {
         fmt(c.max_depth_m, 0),
         fmt(c.bottom_depth_m, 0),
         fmt(c.declination_deg, 2),
-        escape(&c.notes.join("; ")),
+        escape(
+            &c.notes
+                .iter()
+                .chain(c.warnings.iter())
+                .cloned()
+                .collect::<Vec<_>>()
+                .join("; "),
+        ),
     ]
+}
+
+/// The warnings of every cast, as a list per cast (empty string when none).
+fn warnings_html(casts: &[CastProduct]) -> String {
+    let mut b = String::new();
+    for c in casts.iter().filter(|c| !c.warnings.is_empty()) {
+        let _ = writeln!(
+            b,
+            "<h3>cast {}</h3>\n<ul class=\"warnings\">",
+            escape(&c.id)
+        );
+        for w in &c.warnings {
+            let _ = writeln!(b, "<li>{}</li>", escape(w));
+        }
+        b.push_str("</ul>\n");
+    }
+    b
 }
 
 const CAST_HEAD: [&str; 9] = [
@@ -250,7 +274,13 @@ fn heading_row(h: &HeadingResult) -> Vec<String> {
         fmt(h.dip_pole_distance_km, 0),
         format!(
             "<span class=\"flag\">{}</span>",
-            escape(&h.flags.join("; "))
+            escape(
+                &h.flags
+                    .iter()
+                    .map(|f| format!("{f}: {}", crate::provenance::flag_words(f)))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
         ),
         escape(&h.decision),
     ]
@@ -291,7 +321,7 @@ fn index_html(
 ) -> Result<String, OutputError> {
     let mut b = String::new();
     let _ = writeln!(b, "<h1>{}: LADCP report</h1>", escape(&cruise.name));
-    b.push_str("<nav><a href=\"#casts\">casts</a><a href=\"#heading\">heading correction</a><a href=\"#table2\">Table 2</a><a href=\"#figures\">figures</a></nav>\n");
+    b.push_str("<nav><a href=\"#casts\">casts</a><a href=\"#warnings\">warnings</a><a href=\"#heading\">heading correction</a><a href=\"#table2\">Table 2</a><a href=\"#figures\">figures</a></nav>\n");
     let _ = writeln!(b, "<h2 id=\"casts\">Casts ({})</h2>", cruise.casts.len());
     let links: Vec<String> = stems.iter().map(|s| format!("casts/{s}.html")).collect();
     table(
@@ -304,6 +334,18 @@ fn index_html(
             .map(|(c, l)| cast_row(c, Some(l))),
         1,
     );
+
+    let n_warned = cruise
+        .casts
+        .iter()
+        .filter(|c| !c.warnings.is_empty())
+        .count();
+    let _ = writeln!(b, "<h2 id=\"warnings\">Warnings ({n_warned} casts)</h2>");
+    if n_warned == 0 {
+        b.push_str("<p>No warnings.</p>\n");
+    } else {
+        b.push_str(&warnings_html(&cruise.casts));
+    }
 
     b.push_str("<h2 id=\"heading\">Heading correction</h2>\n");
     if cruise.heading.is_empty() {
@@ -371,6 +413,10 @@ fn cast_html(
         escape(&cast.id)
     );
     table(&mut b, &CAST_HEAD, [cast_row(cast, None)], 1);
+    if !cast.warnings.is_empty() {
+        b.push_str("<h2>Warnings</h2>\n");
+        b.push_str(&warnings_html(std::slice::from_ref(cast)));
+    }
 
     let rows = comparison_rows(cast.before.as_ref(), cast.after.as_ref());
     if !rows.is_empty() {

@@ -118,7 +118,7 @@ fn finish(out: OutputDir, command: &str, outcomes: &[CastOutcome]) -> Result<()>
 /// Per-cast input defects, one line per cast with any (the details are in
 /// the cast logs).
 fn defect_lines(outcomes: &[CastOutcome]) -> Vec<String> {
-    outcomes
+    let mut lines: Vec<String> = outcomes
         .iter()
         .filter(|o| !o.defects.is_empty())
         .map(|o| {
@@ -130,7 +130,13 @@ fn defect_lines(outcomes: &[CastOutcome]) -> Vec<String> {
                 o.defects[0]
             )
         })
-        .collect()
+        .collect();
+    for o in outcomes {
+        for w in &o.sources.warnings {
+            lines.push(format!("warning: cast {}: {w}", o.config.id));
+        }
+    }
+    lines
 }
 
 fn failures(outcomes: &[CastOutcome]) -> Vec<String> {
@@ -296,6 +302,14 @@ impl Run {
         })
     }
 
+    /// The SADCP coverage warnings of the fit, added to the casts of the
+    /// corrected pass.
+    fn sadcp_warnings(&self, fit: &HeadingFit, after: &mut [CastOutcome]) {
+        if let (Some(path), Some(data)) = (&self.cruise.sadcp, &self.inputs.sadcp) {
+            crate::provenance::add_sadcp_warnings(path, data, &fit.windows, after);
+        }
+    }
+
     /// Fit the heading correction and reprocess every cast with it.
     fn fit_and_correct(
         &self,
@@ -324,7 +338,7 @@ pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let run = Run::start(cruise, verbosity, Fit::No)?;
     stages.done("read and process");
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, &run.before)?;
+    write_cast_tables(&out, &run.cruise, &run.before, None)?;
     let product = cruise_product(&run.cruise, &run.before, None);
     stages.done("tables");
     write_products(&out, &run.cruise, &product)?;
@@ -353,9 +367,10 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process");
-    let (fit, after) = run.fit_and_correct(verbosity, &mut stages)?;
+    let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
+    run.sadcp_warnings(&fit, &mut after);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, &after)?;
+    write_cast_tables(&out, &run.cruise, &after, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
     let table = write_heading(&out, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
@@ -408,7 +423,8 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {
-        let (fit, after) = run.fit_and_correct(verbosity, &mut stages)?;
+        let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
+        run.sadcp_warnings(&fit, &mut after);
         let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
         cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)))
     } else {

@@ -315,6 +315,150 @@ fn netcdf_and_figures_are_written() {
     assert!(eff.contains("[heading.search]") && eff.contains("max_tilt_deg"));
 }
 
+/// SHA-256 of a file by the system's `sha256sum` (coreutils), an
+/// implementation independent of ours; `None` where it is not installed.
+fn sha256sum(path: &Path) -> Option<String> {
+    let o = Command::new("sha256sum").arg(path).output().ok()?;
+    let text = String::from_utf8(o.stdout).ok()?;
+    Some(text.split_whitespace().next()?.to_string())
+}
+
+/// Every cast NetCDF of the heading run carries its provenance: the input
+/// files with checksums that `sha256sum` confirms, the clock offset and
+/// declination of `summary.csv`, the correction of `heading.csv`, and the
+/// per-cell sample counts; the cruise file's `cast` holds the ids.
+#[test]
+fn netcdf_provenance_matches_the_other_products() {
+    let out = heading_out();
+    let (sh, srows) = csv(&out.join("summary.csv"));
+    let (hh, hrows) = csv(&out.join("heading.csv"));
+    for row in &srows {
+        let id = &row[0];
+        let mut r = netcdf3::FileReader::open(out.join(format!("nc/{id}.nc"))).unwrap();
+        let n = r.read_var_i32("n_samples").unwrap();
+        let ds = r.data_set();
+        let text = |k: &str| {
+            ds.get_global_attr_as_string(k)
+                .unwrap_or_else(|| panic!("{id}: no attribute {k}"))
+        };
+        let num_attr = |k: &str| {
+            ds.get_global_attr_f64(k)
+                .unwrap_or_else(|| panic!("{id}: no attribute {k}"))[0]
+        };
+        assert_eq!(text("Conventions"), "CF-1.8, ACDD-1.3");
+        assert_eq!(text("software_version"), env!("CARGO_PKG_VERSION"));
+        let inputs = text("input_files");
+        for role in ["down", "ctd", "nav", "sadcp"] {
+            let line = inputs
+                .lines()
+                .find(|l| l.starts_with(&format!("{role}: ")))
+                .unwrap_or_else(|| panic!("{id}: no {role} in {inputs}"));
+            let (path, sum) = line[role.len() + 2..].rsplit_once(" sha256:").unwrap();
+            if let Some(expected) = sha256sum(Path::new(path)) {
+                assert_eq!(sum, expected, "{id}: {path}");
+            }
+        }
+        // summary.csv writes 6 decimals.
+        let clock = num(&row[col(&sh, "clock_offset_s")]);
+        assert!((num_attr("clock_offset_s") - clock).abs() < 1e-6, "{id}");
+        let corr = num_attr("clock_offset_correlation");
+        assert!((0.0..=1.0).contains(&corr), "{id}: {corr}");
+        let decl = num(&row[col(&sh, "declination_deg")]);
+        assert!((num_attr("magnetic_declination_deg") - decl).abs() < 1e-6);
+        assert!(text("magnetic_declination_model").contains("IGRF-14"));
+        assert!(!text("instrument_downlooker_serial_number").is_empty());
+        assert!(num_attr("instrument_downlooker_frequency_khz") > 0.0);
+        assert!(text("editing_settings").contains("max_tilt_deg"));
+        assert!(text("configuration").contains("[heading.search]"));
+        let h = hrows.iter().find(|h| &h[0] == id).unwrap();
+        let applied = &h[col(&hh, "applied")];
+        assert_eq!(&text("heading_correction_applied"), applied, "{id}");
+        assert_eq!(text("heading_correction_model"), h[col(&hh, "model")]);
+        // `a_deg` is the coefficient applied (0 when not applied); the
+        // columns after `why` are not read, as `why` may hold a comma.
+        // heading.csv writes 6 decimals.
+        if applied == "true" {
+            let a = num(&h[col(&hh, "a_deg")]);
+            assert!(
+                (num_attr("heading_correction_a_deg") - a).abs() < 1e-6,
+                "{id}"
+            );
+        }
+        let flags = &h[col(&hh, "flags")];
+        let nc_flags = text("heading_correction_flags");
+        if flags.is_empty() {
+            assert_eq!(nc_flags, "none");
+        } else {
+            assert_eq!(nc_flags, flags.replace(';', " "));
+        }
+        // Every cell of the final profile rests on at least one bin, and
+        // the counts add up to no more than the bins the editing kept.
+        assert!(n.iter().all(|&c| c > 0), "{id}: {n:?}");
+        let kept: i64 = text("editing_counts")
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(n.iter().map(|&c| i64::from(c)).sum::<i64>() <= kept);
+    }
+    let mut r = netcdf3::FileReader::open(out.join("nc/EXAMPLE.nc")).unwrap();
+    let width = r.data_set().dim_size("cast_strlen").unwrap();
+    let ids = r.read_var_u8("cast").unwrap();
+    let got: Vec<String> = ids
+        .chunks(width)
+        .map(|c| String::from_utf8(c.iter().copied().filter(|&b| b != 0).collect()).unwrap())
+        .collect();
+    let want: Vec<String> = srows.iter().map(|r| r[0].clone()).collect();
+    assert_eq!(got, want);
+}
+
+/// The logs are for people: no debug dumps, no line twice (outside the
+/// parameters section), the heading decision after `heading`, a warnings
+/// section last; a flagged cast's flags are in its log and in the report's
+/// notes, in words.
+#[test]
+fn logs_are_readable_and_warnings_reach_the_report() {
+    let out = heading_out();
+    let (hh, hrows) = csv(&out.join("heading.csv"));
+    let index = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let mut flagged = 0;
+    for h in &hrows {
+        let id = &h[0];
+        let log = std::fs::read_to_string(out.join(format!("logs/{id}.log"))).unwrap();
+        for bad in ["{ ", "Some(", "None", "}"] {
+            assert!(!log.contains(bad), "{id}.log holds {bad:?}:\n{log}");
+        }
+        let (steps, rest) = log.split_once("# parameters used").unwrap();
+        let mut seen = std::collections::HashSet::new();
+        for line in steps.lines().filter(|l| !l.is_empty()) {
+            assert!(seen.insert(line), "{id}.log: twice: {line}");
+        }
+        assert_eq!(
+            steps.lines().filter(|l| l.starts_with("heading: ")).count(),
+            1,
+            "{log}"
+        );
+        let warnings = rest.split_once("\n# warnings (").unwrap().1;
+        assert!(!warnings.contains("\n["), "warnings come last: {log}");
+        let flags = &h[col(&hh, "flags")];
+        for flag in flags.split(';').filter(|f| !f.is_empty()) {
+            flagged += 1;
+            let line = format!("heading fit flag {flag}: ");
+            assert!(warnings.contains(&line), "{id}: {flag} not in\n{warnings}");
+            let cell = index
+                .lines()
+                .find(|l| l.contains(&format!("casts/{id}.html")))
+                .unwrap();
+            assert!(
+                cell.contains(&line),
+                "{id}: {flag} not in the notes: {cell}"
+            );
+        }
+    }
+    assert!(flagged > 0, "the example cruise has flagged casts");
+}
+
 #[test]
 fn one_broken_cast_does_not_stop_the_others() {
     let dir = temp("broken");

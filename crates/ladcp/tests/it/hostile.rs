@@ -164,6 +164,7 @@ fn csv_text_fields_round_trip() {
             config: c.clone(),
             result: Err(nasty.to_string()),
             defects: vec![],
+            sources: Default::default(),
         })
         .collect();
     let rows = parse_csv(&ladcp::pipeline::summary_csv(&outcomes));

@@ -249,23 +249,138 @@ fn ctd_clock_jump_and_a_ctd_that_stops_mid_cast() {
     assert!(dropped[0].contains("002.csv: line 1000:"), "{}", dropped[0]);
     assert!((r.summary.max_depth_m - clean_r.summary.max_depth_m).abs() < 5.0);
 
-    // The CTD stops at 55 % of the cast: the cast is refused with a
-    // diagnosed error, or processed where the CTD covers it (the deepest
-    // point comes from the CTD, so it cannot exceed the clean one).
-    let o = with_ctd("stops", |t| {
+    // The CTD stops at 55 % of the cast, deep: it does not cover the
+    // LADCP's in-water period, and the cast fails naming the file and why.
+    let stops = |t: &str| {
         let n = t.lines().count();
         t.lines()
             .take(n * 55 / 100)
             .map(|l| format!("{l}\n"))
-            .collect()
-    });
-    match &o.result {
-        Ok(r) => {
-            assert!(r.summary.max_depth_m <= clean_r.summary.max_depth_m + 1.0);
-            assert!(r.final_profile().u_m_s.iter().all(|u| u.is_finite()));
-        }
-        Err(e) => assert!(!e.is_empty()),
+            .collect::<String>()
+    };
+    let o = with_ctd("stops", stops);
+    let Err(e) = &o.result else {
+        panic!("a CTD that stops mid-cast fails the cast")
+    };
+    assert!(
+        e.contains("ctd/002.csv") && e.contains("does not cover the LADCP's in-water period"),
+        "{e}"
+    );
+    assert!(e.contains("ends at") && e.contains("[checks] force"), "{e}");
+}
+
+/// `[checks] force = true`: the CTD that stops mid-cast is processed where
+/// it covers the cast, the coverage failure a warning naming the file.
+#[test]
+fn a_forced_ctd_that_stops_mid_cast_is_processed_with_a_warning() {
+    let dir = scratch("ctd-forced");
+    let cruise = example_copy(&dir, &["002"], false);
+    let clean = run(&cruise).remove(0);
+    let clean_r = ok(&clean);
+    let mut toml = std::fs::read_to_string(&cruise).unwrap();
+    toml.push_str("[checks]\nforce = true\n");
+    std::fs::write(&cruise, toml).unwrap();
+    let path = dir.join("ctd/002.csv");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let n = text.lines().count();
+    let cut: String = text
+        .lines()
+        .take(n * 55 / 100)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&path, cut).unwrap();
+    let o = run(&cruise).remove(0);
+    let r = ok(&o);
+    // The deepest point comes from the CTD, so it cannot exceed the clean
+    // one (1 m: the clock offset estimated from a shorter record).
+    assert!(r.summary.max_depth_m <= clean_r.summary.max_depth_m + 1.0);
+    assert_eq!(o.sources.warnings.len(), 1, "{:?}", o.sources.warnings);
+    let w = &o.sources.warnings[0];
+    assert!(
+        w.contains("ctd/002.csv") && w.contains("does not cover"),
+        "{w}"
+    );
+}
+
+/// A binned CTD profile (the real AB1705 `*_profile_*.cnv`: 1 dbar bins of
+/// the down- and up-cast) in place of the time series fails its cast, and
+/// only its cast: the run exits 3, naming the file.
+#[test]
+fn a_binned_ctd_profile_fails_its_cast() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/casts/AB1705_004");
+    if !data.join("AB1705_profile_004.cnv").exists() {
+        eprintln!("skipped: {} not found", data.display());
+        return;
     }
+    let dir = scratch("binned");
+    let d = data.display();
+    let toml = format!(
+        "[cruise]\nname = \"AB\"\n[output]\nnetcdf = false\nfigures = false\n\
+         [[cast]]\nid = \"good\"\ndown = \"{d}/AB1705_004_01m.000\"\nctd = \"{d}/AB1705_time_004.cnv\"\n\
+         [[cast]]\nid = \"binned\"\ndown = \"{d}/AB1705_004_01m.000\"\nctd = \"{d}/AB1705_profile_004.cnv\"\n"
+    );
+    std::fs::write(dir.join("cruise.toml"), toml).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_ladcp"))
+        .args(["process", "cruise.toml", "--out", out.to_str().unwrap()])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let binned = summary.lines().find(|l| l.starts_with("binned,")).unwrap();
+    assert!(
+        binned.contains("failed")
+            && binned.contains("AB1705_profile_004.cnv")
+            && binned.contains("looks binned"),
+        "{binned}"
+    );
+    assert!(
+        summary
+            .lines()
+            .any(|l| l.starts_with("good,") && l.contains(",ok,"))
+    );
+}
+
+/// Navigation that ends before a cast does: the cast is processed (bottom
+/// track) with a warning naming the file and the uncovered end.
+#[test]
+fn navigation_that_ends_before_the_cast_is_a_warning() {
+    let dir = scratch("navshort");
+    let cruise = example_copy(&dir, &["001"], false);
+    let clean = run(&cruise).remove(0);
+    let end = ok(&clean).summary.end_time;
+    let nav = std::fs::read_to_string(dir.join("nav/nav.csv")).unwrap();
+    let kept: String = nav
+        .lines()
+        .filter(
+            |l| match ladcp_units::UtcTime::parse_iso8601(l.split(',').next().unwrap()) {
+                Ok(t) => t.0 < end.0 - 300.0,
+                Err(_) => true,
+            },
+        )
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("nav/nav.csv"), kept).unwrap();
+    let o = run(&cruise).remove(0);
+    ok(&o);
+    let w: Vec<&String> = o
+        .sources
+        .warnings
+        .iter()
+        .filter(|w| w.contains("navigation file"))
+        .collect();
+    assert_eq!(w.len(), 1, "{:?}", o.sources.warnings);
+    assert!(
+        w[0].contains("nav/nav.csv") && w[0].contains("before the cast end"),
+        "{}",
+        w[0]
+    );
 }
 
 #[test]

@@ -52,7 +52,7 @@ fn cast_netcdf_reads_back_with_cf_attributes_and_exact_values() {
     let ds = r.data_set();
     assert_eq!(
         ds.get_global_attr_as_string("Conventions").as_deref(),
-        Some("CF-1.8")
+        Some("CF-1.8, ACDD-1.3")
     );
     assert_eq!(
         ds.get_global_attr_as_string("cast_id").as_deref(),
@@ -156,27 +156,20 @@ fn cast_netcdf_reads_back_with_cf_attributes_and_exact_values() {
         vec![cast.start.0, cast.end.0]
     );
 
-    // The error field is stored (a, b), A slow: the value at (a[i], b[j])
-    // is the closed-form field there (smoothed = field + 0.001 sin(a/6) cos(b/9)).
+    // The chosen (A, B) and the comparison are global attributes; the
+    // (A, B) misfit fields are in fields/*.csv, not in the file.
     let f = cast.error_field.as_ref().unwrap();
+    assert!(r.data_set().get_var("err_smoothed").is_none());
     assert_eq!(
-        r.data_set().get_var("err_smoothed").unwrap().dim_names(),
-        vec!["a".to_string(), "b".to_string()]
+        r.data_set().get_global_attr_f64("heading_fit_chosen_a_deg"),
+        Some(&[f.chosen_a_deg][..])
     );
-    let (a, b) = (read_f64(&mut r, "a"), read_f64(&mut r, "b"));
-    let sm = read_f64(&mut r, "err_smoothed");
-    let (i, j) = (7, 20);
-    let expected = synthetic::field_value(a[i], b[j], f.chosen_a_deg, f.chosen_b_deg)
-        + 0.001 * (a[i] / 6.0).sin() * (b[j] / 9.0).cos();
-    // Tolerance: the same arithmetic in the same order; only the sum order
-    // of the closed form could differ by a few ulps.
-    assert!(
-        (sm[i * b.len() + j] - expected).abs() < 1e-15,
-        "{} vs {expected}",
-        sm[i * b.len() + j]
+    assert_eq!(
+        r.data_set()
+            .get_global_attr_f64("comparison_after_n_compared"),
+        Some(&[48.0][..])
     );
-    assert_eq!(read_f64(&mut r, "a_chosen"), vec![f.chosen_a_deg]);
-    assert_eq!(r.read_var_i32("n_compared_after").unwrap(), vec![48]);
+
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -193,6 +186,7 @@ fn cruise_netcdf_puts_casts_on_a_common_grid() {
         v_m_s: vec![0.1; 20],
         u_err_m_s: vec![0.01; 20],
         v_err_m_s: vec![f64::NAN; 20],
+        n_samples: vec![7; 20],
         depth_m,
     });
     // Cast 3 has no heading result.
@@ -224,8 +218,8 @@ fn cruise_netcdf_puts_casts_on_a_common_grid() {
         r.data_set().get_var("u").unwrap().dim_names(),
         vec!["cast".to_string(), "depth".to_string()]
     );
-    assert_eq!(text_attr(&r, "cast_id", "cf_role"), "profile_id");
-    let ids = r.read_var_u8("cast_id").unwrap();
+    assert_eq!(text_attr(&r, "cast", "cf_role"), "profile_id");
+    let ids = r.read_var_u8("cast").unwrap();
     let width = ids.len() / 4;
     let id_of = |k: usize| {
         String::from_utf8(
@@ -281,6 +275,10 @@ fn cruise_netcdf_puts_casts_on_a_common_grid() {
         vec![48, 48, 48, 0]
     );
     assert_eq!(text_attr(&r, "dip_pole_distance", "units"), "km");
+    // Cast 2's sample counts are on its own 40 m levels: every other grid
+    // depth (20 m grid) has a count of 7, the ones between have 0.
+    let n = r.read_var_i32("n_samples").unwrap();
+    assert_eq!(&n[2 * nz..2 * nz + 4], &[7, 0, 7, 0]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -302,6 +300,7 @@ fn inconsistent_products_are_errors_and_leave_no_file() {
         casts: vec![],
         heading: vec![],
         table2: vec![],
+        provenance: Default::default(),
     };
     let err = write_cruise(&dir.join("cruise.nc"), &empty)
         .unwrap_err()

@@ -63,6 +63,7 @@ fn profile(i: usize, depth_m: Vec<f64>, du: impl Fn(f64) -> f64, err: f64) -> Pr
         v_m_s: depth_m.iter().map(|&z| v_true(i, z) - du(z)).collect(),
         u_err_m_s: depth_m.iter().map(|&z| err * (1.0 + z / max)).collect(),
         v_err_m_s: depth_m.iter().map(|&z| err * (1.0 + z / max)).collect(),
+        n_samples: vec![],
         depth_m,
     }
 }
@@ -196,6 +197,8 @@ pub fn cast(i: usize, n: usize, grid_step_deg: f64) -> CastProduct {
         before: Some(before),
         after: Some(after),
         diagnostics: vec![("barotropic_final_u_m_s".into(), 0.1)],
+        provenance: Default::default(),
+        warnings: vec![],
     }
 }
 
@@ -281,5 +284,6 @@ pub fn cruise(n: usize, grid_step_deg: f64) -> CruiseProduct {
         casts,
         heading,
         table2,
+        provenance: Default::default(),
     }
 }

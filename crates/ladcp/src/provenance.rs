@@ -1,0 +1,379 @@
+//! What the products say about their inputs: checksums, instruments, the
+//! input coverage checks, and processing results in words for the logs,
+//! the report and the NetCDF attributes.
+
+use std::fmt::Write as _;
+use std::io::Read;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use ladcp_shear::CastResult;
+use ladcp_shear::ctd::CtdSeries;
+use ladcp_shear::nav::NavSeries;
+use ladcp_units::UtcTime;
+
+use crate::products::{InputFile, Instrument};
+
+/// A cast's inputs as the products record them, and the warnings found
+/// while checking them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sources {
+    /// The cast's own files (PD0 heads, CTD), with their checksums.
+    pub inputs: Vec<InputFile>,
+    /// The ADCP heads.
+    pub instruments: Vec<Instrument>,
+    /// Warnings in words (coverage of the inputs), for the log and report.
+    pub warnings: Vec<String>,
+}
+
+/// SHA-256 of a file's bytes, lowercase hex, read in 64 KiB blocks.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    let mut file =
+        std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut hasher = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = file
+            .read(&mut buf)
+            .with_context(|| format!("reading {}", path.display()))?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buf[..n]);
+    }
+    Ok(hasher
+        .finalize()
+        .iter()
+        .fold(String::with_capacity(64), |mut s, b| {
+            let _ = write!(s, "{b:02x}");
+            s
+        }))
+}
+
+/// One input file record (role, path as given, checksum).
+pub fn input_file(role: &str, path: &Path) -> Result<InputFile> {
+    Ok(InputFile {
+        role: role.to_string(),
+        path: path.display().to_string(),
+        sha256: sha256_file(path)?,
+    })
+}
+
+/// The instrument of one head from its first ensemble's fixed leader.
+pub fn instrument(head: &str, ensembles: &[ladcp_rdi::Ensemble]) -> Instrument {
+    let Some(e) = ensembles.first() else {
+        return Instrument {
+            head: head.to_string(),
+            frequency_khz: f64::NAN,
+            ..Instrument::default()
+        };
+    };
+    let f = &e.fixed;
+    Instrument {
+        head: head.to_string(),
+        serial: f.serial_number.map(|s| s.to_string()).unwrap_or_default(),
+        frequency_khz: f.frequency_khz().map_or(f64::NAN, f64::from),
+        setup: format!(
+            "{} cells of {:.2} m, blank {:.2} m, first cell at {:.2} m, {} pings per ensemble, {} beams at {} degrees, firmware {:.2}",
+            f.n_cells,
+            f.cell_size_m(),
+            f.blank_m(),
+            f.bin1_distance_m(),
+            f.pings_per_ensemble,
+            f.n_beams,
+            f.beam_angle_deg()
+                .map_or("unknown".into(), |a| format!("{a:.0}")),
+            f.firmware()
+        ),
+    }
+}
+
+/// Why a CTD record looks binned: a profile averaged onto uniform pressure
+/// steps (an SBE `*_profile_*.cnv`: the down-cast, sometimes followed by
+/// the up-cast, each in one direction), not the scan time series the clock
+/// offset and the package depth need. `None` when it looks like a time
+/// series.
+///
+/// A time series of a lowered package has irregular pressure steps (ship
+/// heave, winch speed); a binned profile has (nearly) every step of one
+/// size. The test: at least 20 scans, and 90 % of the step sizes within
+/// 2 % of the median step size (a bin's mean pressure scatters by a few
+/// millibar about its nominal value).
+pub fn binned_ctd(ctd: &CtdSeries) -> Option<String> {
+    let p = &ctd.pressure_dbar;
+    if p.len() < 20 {
+        return None;
+    }
+    let steps: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    if median == 0.0 {
+        return None;
+    }
+    let uniform = steps
+        .iter()
+        .filter(|s| (*s - median).abs() <= 0.02 * median.abs())
+        .count();
+    (10 * uniform >= 9 * steps.len()).then(|| {
+        format!(
+            "looks binned, not a time series: {uniform} of {} pressure steps are {median:.3} dbar (a `*_profile_*.cnv`-like file; give the scan time series)",
+            steps.len()
+        )
+    })
+}
+
+/// Deepest pressure at which a record may begin or end and still count as
+/// covering the cast from the surface, dbar: 10 % of the cast's deepest
+/// pressure, at least 20 dbar (a CTD switched on at the surface soak).
+fn surface_limit_dbar(max_dbar: f64) -> f64 {
+    (0.1 * max_dbar).max(20.0)
+}
+
+/// Why the CTD record does not cover the LADCP's in-water period, or
+/// `None` when it does. The LADCP records from deck to deck; on the CTD
+/// clock (the cast's clock offset applied) its record must not outlast a
+/// CTD record that begins or ends with the package still deep.
+pub fn ctd_coverage(
+    ctd: &CtdSeries,
+    r: &CastResult,
+    down: &[ladcp_rdi::Ensemble],
+) -> Option<String> {
+    let (Some(&t0), Some(&t1)) = (ctd.time.first(), ctd.time.last()) else {
+        return Some("holds no scan".into());
+    };
+    let (p0, p1) = (ctd.pressure_dbar[0], *ctd.pressure_dbar.last()?);
+    let max = ctd.pressure_dbar.iter().copied().fold(0.0, f64::max);
+    let limit = surface_limit_dbar(max);
+    let offset = r.clock.offset_s;
+    let times = down.iter().filter_map(|e| e.time().unix_seconds());
+    let (first, last) = times.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+        (a.min(t - offset), b.max(t - offset))
+    });
+    let mut why = Vec::new();
+    if p0 > limit && first < t0.0 {
+        why.push(format!(
+            "it begins at {} at {p0:.0} dbar, {:.0} s after the LADCP record",
+            t0.to_iso8601(),
+            t0.0 - first
+        ));
+    }
+    if p1 > limit && last > t1.0 {
+        why.push(format!(
+            "it ends at {} at {p1:.0} dbar, {:.0} s before the LADCP record",
+            t1.to_iso8601(),
+            last - t1.0
+        ));
+    }
+    (!why.is_empty()).then(|| {
+        format!(
+            "does not cover the LADCP's in-water period: {} (deepest {max:.0} dbar)",
+            why.join("; ")
+        )
+    })
+}
+
+/// Why the navigation does not cover a cast, or `None`: its fixes must
+/// reach from the cast's start to its end (the ship displacement over the
+/// cast references the profile).
+pub fn nav_coverage(nav: &NavSeries, start: UtcTime, end: UtcTime) -> Option<String> {
+    let (Some(&a), Some(&b)) = (nav.time.first(), nav.time.last()) else {
+        return Some(format!(
+            "no fix from {} to {}",
+            start.to_iso8601(),
+            end.to_iso8601()
+        ));
+    };
+    let mut why = Vec::new();
+    if a.0 > start.0 {
+        why.push(format!(
+            "first fix {} after the cast start {}",
+            a.to_iso8601(),
+            start.to_iso8601()
+        ));
+    }
+    if b.0 < end.0 {
+        why.push(format!(
+            "last fix {} before the cast end {}",
+            b.to_iso8601(),
+            end.to_iso8601()
+        ));
+    }
+    (!why.is_empty()).then(|| why.join("; "))
+}
+
+/// Why the SADCP record does not cover a comparison window `[from, to]`,
+/// or `None` when it does: its first and last profile times (end stamps)
+/// must bracket the window.
+pub fn sadcp_coverage(first: UtcTime, last: UtcTime, from: UtcTime, to: UtcTime) -> Option<String> {
+    (first.0 > from.0 || last.0 < to.0).then(|| {
+        format!(
+            "the SADCP record ({} to {}) does not cover the window {} to {}",
+            first.to_iso8601(),
+            last.to_iso8601(),
+            from.to_iso8601(),
+            to.to_iso8601()
+        )
+    })
+}
+
+/// A heading-fit flag (by its [`flag_name`]) in words (`docs/heading.md`).
+pub fn flag_words(flag: &str) -> String {
+    let words = match flag {
+        "NoComparison" => "no SADCP comparison for this cast",
+        "LowHeadingCoverage" => "the package sampled too few headings",
+        "LowFlow" => "too little flow past the package to see the compass error",
+        "FlatField" => "the misfit is flat at its minimum: A and B are poorly determined",
+        "ValleyField" => "the misfit is a valley: one combination of A and B is poorly determined",
+        "NoContrast" => "the correction improves the fit by less than its noise",
+        "OnGridEdge" => "the minimum lies on the edge of the (A, B) grid",
+        "InconsistentField" => "the casts are inconsistent with one spurious field",
+        other => return other.to_string(),
+    };
+    words.to_string()
+}
+
+/// The documented name of a heading-fit flag (`LowFlow`, `docs/heading.md`
+/// and the `flags` column of `heading.csv`).
+pub fn flag_name(flag: &ladcp_gridopt::Flag) -> String {
+    let snake = serde_json::to_value(flag)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    snake
+        .split('_')
+        .map(|w| {
+            let mut c = w.chars();
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+/// What the editing removed, in words.
+pub fn edit_counts(c: &ladcp_shear::EditCounts) -> String {
+    let removed = [
+        ("first bins", c.first_bins),
+        ("low correlation", c.correlation),
+        ("low percent good", c.percent_good),
+        ("missing", c.missing),
+        ("error velocity", c.error_velocity),
+        ("speed", c.max_speed),
+        ("tilt", c.tilt),
+        ("tilt change", c.tilt_change),
+        ("side lobes near the bottom", c.side_lobe_bottom),
+        ("side lobes near the surface", c.side_lobe_surface),
+        ("previous-ping interference", c.previous_ping),
+        ("outliers", c.outlier),
+    ];
+    let listed: Vec<String> = removed
+        .iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(what, n)| format!("{n} {what}"))
+        .collect();
+    format!(
+        "{} bins kept; removed: {}; bottom track {} kept, {} rejected",
+        c.kept,
+        if listed.is_empty() {
+            "none".to_string()
+        } else {
+            listed.join(", ")
+        },
+        c.bottom_track_kept,
+        c.bottom_track_rejected
+    )
+}
+
+/// The inversion's diagnostics in words.
+pub fn inversion_words(d: &ladcp_shear::InversionDiagnostics) -> String {
+    let referencing = match d.referencing {
+        ladcp_shear::Referencing::Navigation { bottom_track: true } => {
+            "navigation and bottom track"
+        }
+        ladcp_shear::Referencing::Navigation {
+            bottom_track: false,
+        } => "navigation",
+        ladcp_shear::Referencing::BottomTrack => "bottom track alone",
+        ladcp_shear::Referencing::Reference => "reference velocities alone",
+        ladcp_shear::Referencing::Relative => "nothing (relative profile)",
+    };
+    let mut s = format!(
+        "{} cells, {} ensembles, {} bin rows, {} bottom-track rows, referenced by {referencing}, reciprocal condition {:.2e}, bin residual rms {:.3} m/s, chi2 per degree of freedom {:.2}",
+        d.n_cells,
+        d.n_ensembles,
+        d.n_bin_rows,
+        d.n_bottom_track_rows,
+        d.rcond,
+        d.bin_residual_rms_m_s,
+        d.chi2_per_dof
+    );
+    if let Some(bt) = d.bottom_track_residual_rms_m_s {
+        let _ = write!(s, ", bottom-track residual rms {bt:.4} m/s");
+    }
+    if let Some((e, n)) = d.barotropic_residual_m {
+        let _ = write!(s, ", navigation residual {e:+.1} m east, {n:+.1} m north");
+    }
+    s
+}
+
+/// The clock offset's method in words and its correlation (`NaN` when
+/// configured).
+pub fn clock_words(r: &CastResult) -> (String, f64) {
+    match &r.clock.estimate {
+        Some(e) => (
+            match e.method {
+                ladcp_shear::lag::LagMethod::Windows => format!(
+                    "estimated from package w against -dp/dt of the CTD, median of {} windows (spread {:.2} s)",
+                    e.n_windows_used, e.spread_s
+                ),
+                ladcp_shear::lag::LagMethod::FullCast => {
+                    "estimated from package w against -dp/dt of the CTD over the full cast".into()
+                }
+            },
+            e.correlation,
+        ),
+        None => ("configured (or no CTD)".into(), f64::NAN),
+    }
+}
+
+/// The SADCP warnings of a heading fit's casts, added to each processed
+/// cast's [`Sources::warnings`]: a comparison window the SADCP record does
+/// not cover, or a cast without a comparison, naming the file and window.
+pub fn add_sadcp_warnings(
+    path: &Path,
+    data: &ladcp_sadcp::SadcpData,
+    windows: &[std::result::Result<ladcp_sadcp::CastSadcp, String>],
+    outcomes: &mut [crate::pipeline::CastOutcome],
+) {
+    let (first, last) = data
+        .profiles
+        .iter()
+        .map(|p| p.time.0)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
+            (a.min(t), b.max(t))
+        });
+    for (o, w) in outcomes.iter_mut().zip(windows) {
+        if o.result.is_err() {
+            continue;
+        }
+        let file = path.display();
+        match w {
+            Ok(w) => {
+                for (name, win) in [("start", &w.start), ("end", &w.end)] {
+                    if let Some(why) =
+                        sadcp_coverage(UtcTime(first), UtcTime(last), win.from, win.to)
+                    {
+                        o.sources.warnings.push(format!(
+                            "SADCP file {file}, window at the cast {name}: {why}"
+                        ));
+                    }
+                }
+            }
+            Err(e) => o.sources.warnings.push(format!(
+                "SADCP file {file}: no comparison for this cast: {e}"
+            )),
+        }
+    }
+}
