@@ -21,7 +21,9 @@ struct Cli {
     /// Print only errors.
     #[arg(short, long, global = true)]
     quiet: bool,
-    /// Print more detail: each cast's processing steps.
+    /// Print more detail: with process, heading and report, each cast's
+    /// processing steps and the time of each stage (other commands have
+    /// nothing more to say).
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
     verbose: u8,
     /// Worker threads (default: one per core).
@@ -111,7 +113,8 @@ fn main() -> ExitCode {
         }
         Err(e) => {
             eprintln!("error: {e:#}");
-            let usage = e.downcast_ref::<process::NothingProcessed>().is_some();
+            let usage = e.downcast_ref::<process::NothingProcessed>().is_some()
+                || e.downcast_ref::<magnetic::BadArguments>().is_some();
             ExitCode::from(if usage { exit::USAGE } else { exit::FAILED })
         }
     }

@@ -5,6 +5,20 @@ use clap::Args;
 use ladcp_compass::{GeoPoint, geomagnetic_field, great_circle_distance_km, north_dip_pole};
 use ladcp_units::UtcTime;
 
+/// The arguments of `ladcp magnetic` cannot be evaluated (a bad date, a
+/// position or date outside IGRF-14): a command-line error, exit code
+/// [`crate::exit::USAGE`].
+#[derive(Debug)]
+pub struct BadArguments;
+
+impl std::fmt::Display for BadArguments {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("bad command-line arguments")
+    }
+}
+
+impl std::error::Error for BadArguments {}
+
 /// `ladcp magnetic`.
 #[derive(Debug, Args)]
 pub struct MagneticArgs {
@@ -112,7 +126,7 @@ impl MagneticReport {
 
 /// Run `ladcp magnetic`.
 pub fn run(args: &MagneticArgs) -> anyhow::Result<()> {
-    let report = MagneticReport::compute(args)?;
+    let report = MagneticReport::compute(args).context(BadArguments)?;
     if args.json {
         println!("{}", report.to_json());
     } else {

@@ -579,6 +579,60 @@ fn config_template_and_help() {
     assert!(v["declination_deg"].is_number() && v["dip_pole_distance_km"].is_number());
 }
 
+/// The README's exit codes: bad command-line input exits 2, for `magnetic`
+/// too; `heading` without SADCP stops before processing anything (2); the
+/// `-v` help says what it does and where.
+#[test]
+fn exit_codes_and_help_match_the_readme() {
+    for (args, says) in [
+        (
+            ["--lat", "95", "--lon", "10", "--date", "2000-01-01"],
+            "latitude 95",
+        ),
+        (
+            ["--lat", "10", "--lon", "10", "--date", "1997-13-01"],
+            "--date",
+        ),
+        (
+            ["--lat", "10", "--lon", "10", "--date", "1850-01-01"],
+            "IGRF-14",
+        ),
+    ] {
+        let o = run(&[&["magnetic"][..], &args[..]].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    let dir = temp("nosadcp");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(example())
+        .unwrap()
+        .replace("[sadcp]\npath = \"sadcp/sadcp.nc\"\n", "");
+    let base = example().parent().unwrap().to_path_buf();
+    let text = text
+        .replace("\"raw/", &format!("\"{}/raw/", base.display()))
+        .replace("\"ctd/", &format!("\"{}/ctd/", base.display()))
+        .replace("\"nav/", &format!("\"{}/nav/", base.display()));
+    assert!(!text.contains("[sadcp]"));
+    let cfg = dir.join("cruise.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let o = run(&[
+        "heading",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("[sadcp]") && !err.contains("[1/"), "{err}");
+    assert!(!out.join("summary.csv").exists());
+    let help = run(&["magnetic", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    let v = help.lines().find(|l| l.contains("--verbose")).unwrap();
+    assert!(v.contains("process, heading and report"), "{help}");
+}
+
 /// `ladcp report --self-contained` embeds every figure (one page is
 /// enough to share) and writes no figure files; without it the report
 /// links the PNG files it writes beside itself.
