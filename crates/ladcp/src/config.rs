@@ -35,6 +35,78 @@ pub struct Cruise {
     pub checks: ChecksConfig,
 }
 
+/// `[lag]`: the CTD-lag (clock offset) search, field for field
+/// [`ladcp_shear::lag::LagConfig`], whose documentation says what each
+/// does; the defaults are its defaults.
+macro_rules! lag_settings {
+    ($($(#[$doc:meta])* $name:ident: $ty:ty,)*) => {
+        /// `[lag]`: the CTD-lag (clock offset) search settings
+        /// ([`ladcp_shear::lag::LagConfig`]).
+        #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct LagSettings {
+            $($(#[$doc])* pub $name: $ty,)*
+        }
+
+        impl Default for LagSettings {
+            fn default() -> Self {
+                LagSettings::from(&ladcp_shear::lag::LagConfig::default())
+            }
+        }
+
+        impl From<&ladcp_shear::lag::LagConfig> for LagSettings {
+            fn from(c: &ladcp_shear::lag::LagConfig) -> Self {
+                LagSettings { $($name: c.$name,)* }
+            }
+        }
+
+        impl From<&LagSettings> for ladcp_shear::lag::LagConfig {
+            fn from(s: &LagSettings) -> Self {
+                ladcp_shear::lag::LagConfig { $($name: s.$name,)* }
+            }
+        }
+    };
+}
+
+lag_settings! {
+    /// Grid step of the resampled series, s.
+    grid_s: f64,
+    /// Centre of the search range (a prior guess of the offset), s.
+    search_center_s: f64,
+    /// Half-width of the search range, s.
+    search_half_width_s: f64,
+    /// Step of the coarse search, s.
+    coarse_step_s: f64,
+    /// Running-mean length separating profile shape from heave, s.
+    smoothing_s: f64,
+    /// Running-median length for despiking pressure, s.
+    despike_window_s: f64,
+    /// A scan further than this from the running median is a spike, dbar.
+    spike_threshold_dbar: f64,
+    /// Longest gap interpolated across, s.
+    max_gap_s: f64,
+    /// Least overlap of the two series at an accepted offset, s.
+    min_overlap_s: f64,
+    /// Number of windows of the fine search.
+    n_windows: usize,
+    /// Half-width of the per-window search, s.
+    window_search_s: f64,
+    /// Least coarse and full-cast correlation.
+    min_correlation: f64,
+    /// Least correlation of a used window.
+    min_window_correlation: f64,
+    /// Largest lag standard error of a used window, s.
+    max_window_sigma_s: f64,
+    /// Least number of used windows.
+    min_windows: usize,
+    /// Largest spread of the used windows' offsets, s.
+    tolerance_s: f64,
+    /// Whether calm seas may fall back to the full-cast offset.
+    allow_profile_shape: bool,
+    /// Least full-cast correlation for that fallback.
+    min_profile_correlation: f64,
+}
+
 /// `[checks]`: the input coverage checks (`docs/reliability.md`).
 #[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(default, deny_unknown_fields)]
@@ -205,6 +277,8 @@ struct RawCruise {
     output: OutputConfig,
     #[serde(default)]
     checks: ChecksConfig,
+    #[serde(default)]
+    lag: LagSettings,
 }
 
 #[derive(Deserialize)]
@@ -305,6 +379,7 @@ struct Effective<'a> {
     processing: &'a ProcessingConfig,
     editing: &'a EditConfig,
     inversion: &'a InversionConfig,
+    lag: LagSettings,
     heading: &'a HeadingConfig,
     output: &'a OutputConfig,
     checks: &'a ChecksConfig,
@@ -353,6 +428,7 @@ impl Cruise {
             processing: &self.shear.processing,
             editing: &self.shear.editing,
             inversion: &self.shear.inversion,
+            lag: LagSettings::from(&self.shear.lag),
             heading: &self.heading,
             output: &self.output,
             checks: &self.checks,
@@ -482,7 +558,7 @@ impl Cruise {
                 processing: raw.processing,
                 editing: raw.editing,
                 inversion: raw.inversion,
-                lag: Default::default(),
+                lag: (&raw.lag).into(),
             },
             heading: raw.heading,
             output: raw.output,
@@ -543,7 +619,7 @@ mod tests {
     #[test]
     fn effective_configuration_round_trips() {
         let dir = dir_with(&["m.000", "c.cnv"]);
-        let text = "[cruise]\nname = \"X\"\n[editing]\nmax_tilt_deg = 15.0\n[heading]\nmodel = \"field\"\n[heading.search]\nwindow = 3\n[[cast]]\nid = \"1\"\ndown = \"m.000\"\nctd = \"c.cnv\"\ngroup = \"g\"\nclock_offset_s = 2.5\n";
+        let text = "[cruise]\nname = \"X\"\n[editing]\nmax_tilt_deg = 15.0\n[heading]\nmodel = \"field\"\n[heading.search]\nwindow = 3\n[lag]\nsearch_half_width_s = 120.0\nmin_windows = 2\n[checks]\nforce = true\n[[cast]]\nid = \"1\"\ndown = \"m.000\"\nctd = \"c.cnv\"\ngroup = \"g\"\nclock_offset_s = 2.5\n";
         let a = Cruise::parse(&dir.join("cruise.toml"), text).unwrap();
         let eff = a.effective_toml();
         let b = Cruise::parse(&dir.join("effective.toml"), &eff).unwrap();
@@ -551,6 +627,12 @@ mod tests {
         assert_eq!(a.shear.editing.max_tilt_deg, 15.0);
         assert_eq!(a.heading, b.heading);
         assert_eq!(b.heading.search.window, 3);
+        // The lag search settings reach the shear crate's configuration.
+        assert_eq!(a.shear.lag, b.shear.lag);
+        assert_eq!(b.shear.lag.search_half_width_s, 120.0);
+        assert_eq!(b.shear.lag.min_windows, 2);
+        assert_eq!(b.shear.lag.grid_s, 1.0);
+        assert!(b.checks.force);
         assert_eq!(a.shear.inversion, b.shear.inversion);
         assert_eq!(a.shear.processing, b.shear.processing);
         assert_eq!(a.casts[0].down, b.casts[0].down);

@@ -606,12 +606,14 @@ fn cast_parameters(cruise: &Cruise, cast: &CastConfig) -> String {
         processing: &'a ladcp_shear::ProcessingConfig,
         editing: &'a ladcp_shear::EditConfig,
         inversion: &'a ladcp_shear::InversionConfig,
+        lag: crate::config::LagSettings,
     }
     let cfg = shear_config(cruise, cast);
     toml::to_string(&Params {
         processing: &cfg.processing,
         editing: &cfg.editing,
         inversion: &cfg.inversion,
+        lag: (&cfg.lag).into(),
     })
     .unwrap_or_else(|e| format!("# parameters could not be written: {e}\n"))
 }
