@@ -114,6 +114,16 @@ impl Layout {
         self.path(&["nc"], name, ".nc")
     }
 
+    /// `lad/<cast>.lad`: the LDEO-style ASCII profile.
+    pub fn lad(&self, cast: &str) -> Result<PathBuf, OutputError> {
+        self.path(&["lad"], cast, ".lad")
+    }
+
+    /// `odv/<cruise>.txt`: the ODV spreadsheet of the cruise.
+    pub fn odv(&self, cruise: &str) -> Result<PathBuf, OutputError> {
+        self.path(&["odv"], cruise, ".txt")
+    }
+
     /// `figures/<cast>/` (and `figures/cruise/`).
     pub fn figures(&self, name: &str) -> Result<PathBuf, OutputError> {
         self.path(&["figures"], name, "")

@@ -19,6 +19,7 @@ pub mod atomic;
 pub mod cmd;
 pub mod config;
 pub mod convert;
+pub mod exports;
 pub mod layout;
 pub mod netcdf;
 pub mod pipeline;

@@ -15,7 +15,7 @@ use crate::pipeline::{
     write_inputs_log,
 };
 use crate::products::CruiseProduct;
-use crate::{exit, netcdf, plot, report};
+use crate::{exit, exports, netcdf, plot, report};
 
 /// Arguments shared by the cruise commands.
 #[derive(Debug, Args)]
@@ -160,6 +160,14 @@ fn write_products(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Res
         &out.root().join("config.effective.toml"),
         cruise.effective_toml().as_bytes(),
     )?;
+    create_dir(&out.folder(&["lad"])?)?;
+    for cast in &product.casts {
+        if let Some(text) = exports::lad(cast) {
+            write_bytes_atomic(&out.lad(&cast.id)?, text.as_bytes())?;
+        }
+    }
+    create_dir(&out.folder(&["odv"])?)?;
+    write_bytes_atomic(&out.odv(&cruise.name)?, exports::odv(product).as_bytes())?;
     if cruise.output.netcdf {
         create_dir(&out.folder(&["nc"])?)?;
         for cast in &product.casts {

@@ -579,6 +579,89 @@ fn config_template_and_help() {
     assert!(v["declination_deg"].is_number() && v["dip_pole_distance_km"].is_number());
 }
 
+/// The `.lad` and ODV exports read back with parsers written here from
+/// `docs/products.md` alone, against `profiles/<cast>.csv` and
+/// `summary.csv` (the contract) and the cast NetCDF's sample counts.
+#[test]
+fn lad_and_odv_exports_read_back() {
+    let out = heading_out();
+    let (sh, srows) = csv(&out.join("summary.csv"));
+    let odv = std::fs::read_to_string(out.join("odv/EXAMPLE.txt")).unwrap();
+    let mut odv_lines = odv.lines().filter(|l| !l.starts_with("//"));
+    let odv_head: Vec<&str> = odv_lines.next().unwrap().split('\t').collect();
+    assert_eq!(
+        odv_head[..4],
+        ["Cruise", "Station", "Type", "yyyy-mm-ddThh:mm:ss.sss"]
+    );
+    let odv_rows: Vec<Vec<&str>> = odv_lines.map(|l| l.split('\t').collect()).collect();
+    let ocol = |name: &str| odv_head.iter().position(|h| *h == name).unwrap();
+    let mut n_levels = 0;
+    for row in &srows {
+        let id = &row[0];
+        let text = std::fs::read_to_string(out.join(format!("lad/{id}.lad"))).unwrap();
+        let header: std::collections::HashMap<&str, &str> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# ")?.split_once(" = "))
+            .collect();
+        assert_eq!(header["cast"], id);
+        assert_eq!(header["cruise"], "EXAMPLE");
+        // summary.csv has 6 decimals, the .lad header too.
+        assert!((num(header["lat_deg"]) - num(&row[col(&sh, "lat")])).abs() < 1e-6);
+        assert!((num(header["lon_deg"]) - num(&row[col(&sh, "lon")])).abs() < 1e-6);
+        let bottom = num(&row[col(&sh, "bottom_depth_m")]);
+        assert!(
+            (num(header["bottom_depth_m"]) - bottom).abs() <= 0.05,
+            "{id}"
+        );
+        let start = ladcp_units::UtcTime::parse_iso8601(header["start_time"]).unwrap();
+        let start_csv = ladcp_units::UtcTime::parse_iso8601(&row[col(&sh, "start_time")]).unwrap();
+        assert!((start.0 - start_csv.0).abs() < 1.0, "{id}: whole seconds");
+        let columns = text.lines().find(|l| l.starts_with("# columns:")).unwrap();
+        assert_eq!(columns, "# columns: depth_m u_m_s v_m_s err_m_s samples");
+        let data: Vec<Vec<f64>> = text
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split_whitespace().map(num).collect())
+            .collect();
+        let (ph, prows) = csv(&out.join(format!("profiles/{id}.csv")));
+        assert_eq!(data.len(), prows.len(), "{id}");
+        let mut r = netcdf3::FileReader::open(out.join(format!("nc/{id}.nc"))).unwrap();
+        let counts = r.read_var_i32("n_samples").unwrap();
+        for ((d, p), n) in data.iter().zip(&prows).zip(&counts) {
+            assert_eq!(d.len(), 5);
+            let at = |c: &str| num(&p[col(&ph, c)]);
+            // .lad rounds depth to 0.1 m and velocities to 0.1 mm/s.
+            assert!((d[0] - at("depth_m")).abs() <= 0.05 + 1e-9);
+            assert!((d[1] - at("u_m_s")).abs() <= 5e-5 + 1e-9);
+            assert!((d[2] - at("v_m_s")).abs() <= 5e-5 + 1e-9);
+            let err = (0.5 * (at("u_err_m_s").powi(2) + at("v_err_m_s").powi(2))).sqrt();
+            assert!((d[3] - err).abs() <= 5e-5 + 1e-9);
+            assert_eq!(d[4], f64::from(*n));
+        }
+        // The ODV rows of this station are the same levels.
+        let rows: Vec<&Vec<&str>> = odv_rows.iter().filter(|r| r[1] == id).collect();
+        assert_eq!(rows.len(), prows.len(), "{id}");
+        for (o, p) in rows.iter().zip(&prows) {
+            assert_eq!(o.len(), odv_head.len());
+            assert_eq!(o[0], "EXAMPLE");
+            assert!(
+                (num(o[ocol("Depth [m]")]) - num(&p[col(&ph, "depth_m")])).abs() <= 0.05 + 1e-9
+            );
+            assert!((num(o[ocol("U [m/s]")]) - num(&p[col(&ph, "u_m_s")])).abs() <= 5e-5 + 1e-9);
+            assert!(
+                (num(o[ocol("V error [m/s]")]) - num(&p[col(&ph, "v_err_m_s")])).abs()
+                    <= 5e-5 + 1e-9
+            );
+            assert!(
+                (num(o[ocol("Latitude [degrees_north]")]) - num(&row[col(&sh, "lat")])).abs()
+                    < 1e-6
+            );
+        }
+        n_levels += prows.len();
+    }
+    assert_eq!(odv_rows.len(), n_levels);
+}
+
 /// The README's exit codes: bad command-line input exits 2, for `magnetic`
 /// too; `heading` without SADCP stops before processing anything (2); the
 /// `-v` help says what it does and where.
