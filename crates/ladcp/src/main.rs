@@ -35,7 +35,7 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Absolute velocity profiles of every cast (summary.csv, profiles/, logs/, nc/, figures/).
+    /// Absolute velocity profiles of every cast (summary.csv, profiles/, lad/, odv/, logs/, nc/, figures/).
     #[command(
         after_help = "Examples:\n  ladcp process cruise.toml --out out/AB1705\n  ladcp process cruise.toml --out out/one --cast 004"
     )]

@@ -204,8 +204,8 @@ pub fn nav_coverage(nav: &NavSeries, start: UtcTime, end: UtcTime) -> Option<Str
 }
 
 /// Why the SADCP record does not cover a comparison window `[from, to]`,
-/// or `None` when it does: its first and last profile times (end stamps)
-/// must bracket the window.
+/// or `None` when it does: the averaging intervals of its first and last
+/// profiles must bracket the window.
 pub fn sadcp_coverage(first: UtcTime, last: UtcTime, from: UtcTime, to: UtcTime) -> Option<String> {
     (first.0 > from.0 || last.0 < to.0).then(|| {
         format!(
@@ -347,12 +347,20 @@ pub fn add_sadcp_warnings(
     windows: &[std::result::Result<ladcp_sadcp::CastSadcp, String>],
     outcomes: &mut [crate::pipeline::CastOutcome],
 ) {
+    // Each profile averages `duration_s` centred on its time.
     let (first, last) = data
         .profiles
         .iter()
-        .map(|p| p.time.0)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), t| {
-            (a.min(t), b.max(t))
+        .map(|p| {
+            let half = if p.duration_s.is_finite() {
+                0.5 * p.duration_s
+            } else {
+                0.0
+            };
+            (p.time.0 - half, p.time.0 + half)
+        })
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (lo, hi)| {
+            (a.min(lo), b.max(hi))
         });
     for (o, w) in outcomes.iter_mut().zip(windows) {
         if o.result.is_err() {

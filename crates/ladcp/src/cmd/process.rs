@@ -311,10 +311,19 @@ impl Run {
     }
 
     /// The SADCP coverage warnings of the fit, added to the casts of the
-    /// corrected pass.
-    fn sadcp_warnings(&self, fit: &HeadingFit, after: &mut [CastOutcome]) {
-        if let (Some(path), Some(data)) = (&self.cruise.sadcp, &self.inputs.sadcp) {
-            crate::provenance::add_sadcp_warnings(path, data, &fit.windows, after);
+    /// corrected pass and said on standard error (unless quiet).
+    fn sadcp_warnings(&self, fit: &HeadingFit, after: &mut [CastOutcome], verbosity: Verbosity) {
+        let (Some(path), Some(data)) = (&self.cruise.sadcp, &self.inputs.sadcp) else {
+            return;
+        };
+        let before: Vec<usize> = after.iter().map(|o| o.sources.warnings.len()).collect();
+        crate::provenance::add_sadcp_warnings(path, data, &fit.windows, after);
+        if verbosity != Verbosity::Quiet {
+            for (o, n) in after.iter().zip(before) {
+                for w in &o.sources.warnings[n..] {
+                    eprintln!("warning: cast {}: {w}", o.config.id);
+                }
+            }
         }
     }
 
@@ -376,7 +385,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process");
     let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
-    run.sadcp_warnings(&fit, &mut after);
+    run.sadcp_warnings(&fit, &mut after, verbosity);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
     write_cast_tables(&out, &run.cruise, &after, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
@@ -432,7 +441,7 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {
         let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
-        run.sadcp_warnings(&fit, &mut after);
+        run.sadcp_warnings(&fit, &mut after, verbosity);
         let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
         cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)))
     } else {

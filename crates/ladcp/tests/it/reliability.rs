@@ -512,6 +512,60 @@ fn a_damaged_sadcp_csv_row_is_skipped_and_named() {
     assert!(log.ends_with("1 input defects\n"), "{log}");
 }
 
+/// SADCP that ends 5 minutes before the cast does, inside the comparison
+/// windows (the cast's first and last `window_minutes`): `ladcp heading`
+/// fits with what there is and warns, naming the file and the window, in
+/// the cast's log.
+#[test]
+fn sadcp_that_does_not_cover_a_window_is_a_warning() {
+    let dir = scratch("sadcp-short");
+    let cruise_path = example_copy(&dir, &["001"], false);
+    let end = ok(&run(&cruise_path).remove(0)).summary.end_time;
+    let nc = std::fs::read(dir.join("sadcp/sadcp.nc")).unwrap();
+    let mut data = ladcp_sadcp::read_codas_nc(&nc, "sadcp.nc").unwrap();
+    data.profiles.retain(|p| p.time.0 <= end.0 - 300.0);
+    let mut csv = Vec::new();
+    ladcp_sadcp::write_csv(&data, &mut csv).unwrap();
+    std::fs::write(dir.join("sadcp/sadcp.csv"), csv).unwrap();
+    let toml = std::fs::read_to_string(&cruise_path)
+        .unwrap()
+        .replace("sadcp/sadcp.nc", "sadcp/sadcp.csv");
+    std::fs::write(&cruise_path, toml).unwrap();
+    let out = dir.join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_ladcp"))
+        .arg("heading")
+        .arg(&cruise_path)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(out.join("logs/001.log")).unwrap();
+    let warnings = log.split_once("# warnings (").unwrap().1;
+    let line = warnings
+        .lines()
+        .find(|l| l.contains("SADCP file") && l.contains("window at the cast end"))
+        .unwrap_or_else(|| panic!("{log}"));
+    assert!(
+        line.contains("sadcp/sadcp.csv")
+            && line.contains("window at the cast end")
+            && line.contains("does not cover"),
+        "{line}"
+    );
+    // The example's 20-minute casts are shorter than two windows, so the
+    // window at the start reaches into the missing minutes as well.
+    assert_eq!(
+        warnings
+            .lines()
+            .filter(|l| l.contains("SADCP file"))
+            .count(),
+        2,
+        "{warnings}"
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("warning: cast 001: SADCP file"), "{stderr}");
+}
+
 // ---- cruise.toml ----
 
 #[test]
