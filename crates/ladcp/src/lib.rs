@@ -19,11 +19,13 @@ pub mod atomic;
 pub mod cmd;
 pub mod config;
 pub mod convert;
+pub mod exports;
 pub mod layout;
 pub mod netcdf;
 pub mod pipeline;
 pub mod plot;
 pub mod products;
+pub mod provenance;
 pub mod report;
 
 /// Exit codes that scripts can rely on.

@@ -315,6 +315,150 @@ fn netcdf_and_figures_are_written() {
     assert!(eff.contains("[heading.search]") && eff.contains("max_tilt_deg"));
 }
 
+/// SHA-256 of a file by the system's `sha256sum` (coreutils), an
+/// implementation independent of ours; `None` where it is not installed.
+fn sha256sum(path: &Path) -> Option<String> {
+    let o = Command::new("sha256sum").arg(path).output().ok()?;
+    let text = String::from_utf8(o.stdout).ok()?;
+    Some(text.split_whitespace().next()?.to_string())
+}
+
+/// Every cast NetCDF of the heading run carries its provenance: the input
+/// files with checksums that `sha256sum` confirms, the clock offset and
+/// declination of `summary.csv`, the correction of `heading.csv`, and the
+/// per-cell sample counts; the cruise file's `cast` holds the ids.
+#[test]
+fn netcdf_provenance_matches_the_other_products() {
+    let out = heading_out();
+    let (sh, srows) = csv(&out.join("summary.csv"));
+    let (hh, hrows) = csv(&out.join("heading.csv"));
+    for row in &srows {
+        let id = &row[0];
+        let mut r = netcdf3::FileReader::open(out.join(format!("nc/{id}.nc"))).unwrap();
+        let n = r.read_var_i32("n_samples").unwrap();
+        let ds = r.data_set();
+        let text = |k: &str| {
+            ds.get_global_attr_as_string(k)
+                .unwrap_or_else(|| panic!("{id}: no attribute {k}"))
+        };
+        let num_attr = |k: &str| {
+            ds.get_global_attr_f64(k)
+                .unwrap_or_else(|| panic!("{id}: no attribute {k}"))[0]
+        };
+        assert_eq!(text("Conventions"), "CF-1.8, ACDD-1.3");
+        assert_eq!(text("software_version"), env!("CARGO_PKG_VERSION"));
+        let inputs = text("input_files");
+        for role in ["down", "ctd", "nav", "sadcp"] {
+            let line = inputs
+                .lines()
+                .find(|l| l.starts_with(&format!("{role}: ")))
+                .unwrap_or_else(|| panic!("{id}: no {role} in {inputs}"));
+            let (path, sum) = line[role.len() + 2..].rsplit_once(" sha256:").unwrap();
+            if let Some(expected) = sha256sum(Path::new(path)) {
+                assert_eq!(sum, expected, "{id}: {path}");
+            }
+        }
+        // summary.csv writes 6 decimals.
+        let clock = num(&row[col(&sh, "clock_offset_s")]);
+        assert!((num_attr("clock_offset_s") - clock).abs() < 1e-6, "{id}");
+        let corr = num_attr("clock_offset_correlation");
+        assert!((0.0..=1.0).contains(&corr), "{id}: {corr}");
+        let decl = num(&row[col(&sh, "declination_deg")]);
+        assert!((num_attr("magnetic_declination_deg") - decl).abs() < 1e-6);
+        assert!(text("magnetic_declination_model").contains("IGRF-14"));
+        assert!(!text("instrument_downlooker_serial_number").is_empty());
+        assert!(num_attr("instrument_downlooker_frequency_khz") > 0.0);
+        assert!(text("editing_settings").contains("max_tilt_deg"));
+        assert!(text("configuration").contains("[heading.search]"));
+        let h = hrows.iter().find(|h| &h[0] == id).unwrap();
+        let applied = &h[col(&hh, "applied")];
+        assert_eq!(&text("heading_correction_applied"), applied, "{id}");
+        assert_eq!(text("heading_correction_model"), h[col(&hh, "model")]);
+        // `a_deg` is the coefficient applied (0 when not applied); the
+        // columns after `why` are not read, as `why` may hold a comma.
+        // heading.csv writes 6 decimals.
+        if applied == "true" {
+            let a = num(&h[col(&hh, "a_deg")]);
+            assert!(
+                (num_attr("heading_correction_a_deg") - a).abs() < 1e-6,
+                "{id}"
+            );
+        }
+        let flags = &h[col(&hh, "flags")];
+        let nc_flags = text("heading_correction_flags");
+        if flags.is_empty() {
+            assert_eq!(nc_flags, "none");
+        } else {
+            assert_eq!(nc_flags, flags.replace(';', " "));
+        }
+        // Every cell of the final profile rests on at least one bin, and
+        // the counts add up to no more than the bins the editing kept.
+        assert!(n.iter().all(|&c| c > 0), "{id}: {n:?}");
+        let kept: i64 = text("editing_counts")
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(n.iter().map(|&c| i64::from(c)).sum::<i64>() <= kept);
+    }
+    let mut r = netcdf3::FileReader::open(out.join("nc/EXAMPLE.nc")).unwrap();
+    let width = r.data_set().dim_size("cast_strlen").unwrap();
+    let ids = r.read_var_u8("cast").unwrap();
+    let got: Vec<String> = ids
+        .chunks(width)
+        .map(|c| String::from_utf8(c.iter().copied().filter(|&b| b != 0).collect()).unwrap())
+        .collect();
+    let want: Vec<String> = srows.iter().map(|r| r[0].clone()).collect();
+    assert_eq!(got, want);
+}
+
+/// The logs are for people: no debug dumps, no line twice (outside the
+/// parameters section), the heading decision after `heading`, a warnings
+/// section last; a flagged cast's flags are in its log and in the report's
+/// notes, in words.
+#[test]
+fn logs_are_readable_and_warnings_reach_the_report() {
+    let out = heading_out();
+    let (hh, hrows) = csv(&out.join("heading.csv"));
+    let index = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let mut flagged = 0;
+    for h in &hrows {
+        let id = &h[0];
+        let log = std::fs::read_to_string(out.join(format!("logs/{id}.log"))).unwrap();
+        for bad in ["{ ", "Some(", "None", "}"] {
+            assert!(!log.contains(bad), "{id}.log holds {bad:?}:\n{log}");
+        }
+        let (steps, rest) = log.split_once("# parameters used").unwrap();
+        let mut seen = std::collections::HashSet::new();
+        for line in steps.lines().filter(|l| !l.is_empty()) {
+            assert!(seen.insert(line), "{id}.log: twice: {line}");
+        }
+        assert_eq!(
+            steps.lines().filter(|l| l.starts_with("heading: ")).count(),
+            1,
+            "{log}"
+        );
+        let warnings = rest.split_once("\n# warnings (").unwrap().1;
+        assert!(!warnings.contains("\n["), "warnings come last: {log}");
+        let flags = &h[col(&hh, "flags")];
+        for flag in flags.split(';').filter(|f| !f.is_empty()) {
+            flagged += 1;
+            let line = format!("heading fit flag {flag}: ");
+            assert!(warnings.contains(&line), "{id}: {flag} not in\n{warnings}");
+            let cell = index
+                .lines()
+                .find(|l| l.contains(&format!("casts/{id}.html")))
+                .unwrap();
+            assert!(
+                cell.contains(&line),
+                "{id}: {flag} not in the notes: {cell}"
+            );
+        }
+    }
+    assert!(flagged > 0, "the example cruise has flagged casts");
+}
+
 #[test]
 fn one_broken_cast_does_not_stop_the_others() {
     let dir = temp("broken");
@@ -433,6 +577,143 @@ fn config_template_and_help() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!(v["declination_deg"].is_number() && v["dip_pole_distance_km"].is_number());
+}
+
+/// The `.lad` and ODV exports read back with parsers written here from
+/// `docs/products.md` alone, against `profiles/<cast>.csv` and
+/// `summary.csv` (the contract) and the cast NetCDF's sample counts.
+#[test]
+fn lad_and_odv_exports_read_back() {
+    let out = heading_out();
+    let (sh, srows) = csv(&out.join("summary.csv"));
+    let odv = std::fs::read_to_string(out.join("odv/EXAMPLE.txt")).unwrap();
+    let mut odv_lines = odv.lines().filter(|l| !l.starts_with("//"));
+    let odv_head: Vec<&str> = odv_lines.next().unwrap().split('\t').collect();
+    assert_eq!(
+        odv_head[..4],
+        ["Cruise", "Station", "Type", "yyyy-mm-ddThh:mm:ss.sss"]
+    );
+    let odv_rows: Vec<Vec<&str>> = odv_lines.map(|l| l.split('\t').collect()).collect();
+    let ocol = |name: &str| odv_head.iter().position(|h| *h == name).unwrap();
+    let mut n_levels = 0;
+    for row in &srows {
+        let id = &row[0];
+        let text = std::fs::read_to_string(out.join(format!("lad/{id}.lad"))).unwrap();
+        let header: std::collections::HashMap<&str, &str> = text
+            .lines()
+            .filter_map(|l| l.strip_prefix("# ")?.split_once(" = "))
+            .collect();
+        assert_eq!(header["cast"], id);
+        assert_eq!(header["cruise"], "EXAMPLE");
+        // summary.csv has 6 decimals, the .lad header too.
+        assert!((num(header["lat_deg"]) - num(&row[col(&sh, "lat")])).abs() < 1e-6);
+        assert!((num(header["lon_deg"]) - num(&row[col(&sh, "lon")])).abs() < 1e-6);
+        let bottom = num(&row[col(&sh, "bottom_depth_m")]);
+        assert!(
+            (num(header["bottom_depth_m"]) - bottom).abs() <= 0.05,
+            "{id}"
+        );
+        let start = ladcp_units::UtcTime::parse_iso8601(header["start_time"]).unwrap();
+        let start_csv = ladcp_units::UtcTime::parse_iso8601(&row[col(&sh, "start_time")]).unwrap();
+        assert!((start.0 - start_csv.0).abs() < 1.0, "{id}: whole seconds");
+        let columns = text.lines().find(|l| l.starts_with("# columns:")).unwrap();
+        assert_eq!(columns, "# columns: depth_m u_m_s v_m_s err_m_s samples");
+        let data: Vec<Vec<f64>> = text
+            .lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.split_whitespace().map(num).collect())
+            .collect();
+        let (ph, prows) = csv(&out.join(format!("profiles/{id}.csv")));
+        assert_eq!(data.len(), prows.len(), "{id}");
+        let mut r = netcdf3::FileReader::open(out.join(format!("nc/{id}.nc"))).unwrap();
+        let counts = r.read_var_i32("n_samples").unwrap();
+        for ((d, p), n) in data.iter().zip(&prows).zip(&counts) {
+            assert_eq!(d.len(), 5);
+            let at = |c: &str| num(&p[col(&ph, c)]);
+            // .lad rounds depth to 0.1 m and velocities to 0.1 mm/s.
+            assert!((d[0] - at("depth_m")).abs() <= 0.05 + 1e-9);
+            assert!((d[1] - at("u_m_s")).abs() <= 5e-5 + 1e-9);
+            assert!((d[2] - at("v_m_s")).abs() <= 5e-5 + 1e-9);
+            let err = (0.5 * (at("u_err_m_s").powi(2) + at("v_err_m_s").powi(2))).sqrt();
+            assert!((d[3] - err).abs() <= 5e-5 + 1e-9);
+            assert_eq!(d[4], f64::from(*n));
+        }
+        // The ODV rows of this station are the same levels.
+        let rows: Vec<&Vec<&str>> = odv_rows.iter().filter(|r| r[1] == id).collect();
+        assert_eq!(rows.len(), prows.len(), "{id}");
+        for (o, p) in rows.iter().zip(&prows) {
+            assert_eq!(o.len(), odv_head.len());
+            assert_eq!(o[0], "EXAMPLE");
+            assert!(
+                (num(o[ocol("Depth [m]")]) - num(&p[col(&ph, "depth_m")])).abs() <= 0.05 + 1e-9
+            );
+            assert!((num(o[ocol("U [m/s]")]) - num(&p[col(&ph, "u_m_s")])).abs() <= 5e-5 + 1e-9);
+            assert!(
+                (num(o[ocol("V error [m/s]")]) - num(&p[col(&ph, "v_err_m_s")])).abs()
+                    <= 5e-5 + 1e-9
+            );
+            assert!(
+                (num(o[ocol("Latitude [degrees_north]")]) - num(&row[col(&sh, "lat")])).abs()
+                    < 1e-6
+            );
+        }
+        n_levels += prows.len();
+    }
+    assert_eq!(odv_rows.len(), n_levels);
+}
+
+/// The README's exit codes: bad command-line input exits 2, for `magnetic`
+/// too; `heading` without SADCP stops before processing anything (2); the
+/// `-v` help says what it does and where.
+#[test]
+fn exit_codes_and_help_match_the_readme() {
+    for (args, says) in [
+        (
+            ["--lat", "95", "--lon", "10", "--date", "2000-01-01"],
+            "latitude 95",
+        ),
+        (
+            ["--lat", "10", "--lon", "10", "--date", "1997-13-01"],
+            "--date",
+        ),
+        (
+            ["--lat", "10", "--lon", "10", "--date", "1850-01-01"],
+            "IGRF-14",
+        ),
+    ] {
+        let o = run(&[&["magnetic"][..], &args[..]].concat());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    let dir = temp("nosadcp");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(example())
+        .unwrap()
+        .replace("[sadcp]\npath = \"sadcp/sadcp.nc\"\n", "");
+    let base = example().parent().unwrap().to_path_buf();
+    let text = text
+        .replace("\"raw/", &format!("\"{}/raw/", base.display()))
+        .replace("\"ctd/", &format!("\"{}/ctd/", base.display()))
+        .replace("\"nav/", &format!("\"{}/nav/", base.display()));
+    assert!(!text.contains("[sadcp]"));
+    let cfg = dir.join("cruise.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = dir.join("out");
+    let o = run(&[
+        "heading",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("[sadcp]") && !err.contains("[1/"), "{err}");
+    assert!(!out.join("summary.csv").exists());
+    let help = run(&["magnetic", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    let v = help.lines().find(|l| l.contains("--verbose")).unwrap();
+    assert!(v.contains("process, heading and report"), "{help}");
 }
 
 /// `ladcp report --self-contained` embeds every figure (one page is
