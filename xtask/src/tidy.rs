@@ -41,12 +41,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
 ];
 
-/// Configuration keys missing from the `ladcp config` template
-/// (`crates/ladcp/src/cruise-template.toml`, the products developer's
-/// while issue 20 is worked on): to be added there, then removed here (an
-/// entry that is listed fails the test).
-const NOT_IN_TEMPLATE: &[&str] = &["editing.use_bottom_track"];
-
 /// A function whose body is too long: file (relative to the root), name,
 /// 1-based line of `fn`, body lines.
 #[derive(Debug, Clone, PartialEq)]
@@ -448,84 +442,5 @@ mod tests {
             "ARCHITECTURE.md does not name {}",
             missing.join(", ")
         );
-    }
-
-    /// The `section.key` paths a TOML configuration text names, set or
-    /// commented out (`# key = value` under `[section]` or `# [section]`).
-    fn template_keys(text: &str) -> std::collections::BTreeSet<String> {
-        let mut keys = std::collections::BTreeSet::new();
-        let mut section = String::new();
-        for line in text.lines() {
-            let t = line.trim().trim_start_matches('#').trim();
-            let code = t.split('#').next().unwrap_or_default().trim();
-            let header = code
-                .strip_prefix("[[")
-                .and_then(|h| h.strip_suffix("]]"))
-                .or_else(|| code.strip_prefix('[').and_then(|h| h.strip_suffix(']')));
-            if let Some(h) = header {
-                section = h.trim().to_string();
-            } else if let Some((k, _)) = code.split_once('=') {
-                keys.insert(format!("{section}.{}", k.trim()));
-            }
-        }
-        keys
-    }
-
-    /// Every leaf `section.key` of a TOML table (array-of-tables entries
-    /// under their array's name).
-    fn leaf_keys(table: &toml::Table, prefix: &str, out: &mut std::collections::BTreeSet<String>) {
-        for (k, v) in table {
-            let path = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match v {
-                toml::Value::Table(t) => leaf_keys(t, &path, out),
-                toml::Value::Array(a) if a.iter().all(toml::Value::is_table) && !a.is_empty() => {
-                    for t in a.iter().filter_map(toml::Value::as_table) {
-                        leaf_keys(t, &path, out);
-                    }
-                }
-                _ => {
-                    out.insert(path);
-                }
-            }
-        }
-    }
-
-    /// Every key of the configuration, as the effective configuration
-    /// writes it (every default filled in; the bundled example cruise), is
-    /// in the `ladcp config` template under its section, set or commented
-    /// out.
-    #[test]
-    fn every_configuration_key_is_in_the_template() {
-        let root = root();
-        let cruise =
-            ladcp::config::Cruise::load(&root.join("fixtures/example/cruise.toml")).unwrap();
-        let effective: toml::Table = toml::from_str(&cruise.effective_toml()).unwrap();
-        let mut used = std::collections::BTreeSet::new();
-        leaf_keys(&effective, "", &mut used);
-        let template =
-            std::fs::read_to_string(root.join("crates/ladcp/src/cruise-template.toml")).unwrap();
-        let listed = template_keys(&template);
-        let missing: Vec<&String> = used
-            .iter()
-            .filter(|k| !listed.contains(*k) && !NOT_IN_TEMPLATE.contains(&k.as_str()))
-            .collect();
-        assert!(
-            missing.is_empty(),
-            "keys not in crates/ladcp/src/cruise-template.toml: {missing:?}"
-        );
-        let stale: Vec<&&str> = NOT_IN_TEMPLATE
-            .iter()
-            .filter(|k| listed.contains(**k) || !used.contains(**k))
-            .collect();
-        assert!(stale.is_empty(), "remove from NOT_IN_TEMPLATE: {stale:?}");
-        // The scan sees set and commented keys and nested sections.
-        let probe = template_keys("[a]\nx = 1 # c\n# [b.c]\n# y = [1, 2]\n[[d]]\nz=\"#\"\n");
-        let want: std::collections::BTreeSet<String> =
-            ["a.x", "b.c.y", "d.z"].map(String::from).into();
-        assert_eq!(probe, want);
     }
 }

@@ -7,9 +7,9 @@ use std::io::Read;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use ladcp_io::ctd::CtdSeries;
+use ladcp_io::nav::NavSeries;
 use ladcp_shear::CastResult;
-use ladcp_shear::ctd::CtdSeries;
-use ladcp_shear::nav::NavSeries;
 use ladcp_units::UtcTime;
 
 use crate::products::{InputFile, Instrument};
