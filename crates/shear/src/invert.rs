@@ -76,7 +76,7 @@ pub struct InversionConfig {
     /// Standard error of one bin's velocity, m/s. Default 0.05 (single-ping
     /// Workhorse noise of a few cm/s plus the package's motion within an
     /// ensemble). Only ratios of the sigmas change the profile; the errors
-    /// are rescaled by the residual chi-square.
+    /// are rescaled by the residual chi-square of their own component.
     pub bin_sigma_m_s: f64,
     /// Weight each bin by its correlation, as LDEO IX does (weights
     /// proportional to correlation): the bin's standard error is
@@ -925,6 +925,9 @@ pub(crate) fn solve(
     // Residuals and chi-square.
     let mut res = Vec::with_capacity(sys.rows.len());
     let mut chi2 = 0.0;
+    // The east and north problems share the design and the weights: each
+    // has its own residual chi-square, over half the degrees of freedom.
+    let mut chi2_uv = [0.0f64; 2];
     let mut bin_ss = 0.0;
     for ((r, u), v) in sys.rows.iter().zip(&data.u).zip(&data.v) {
         let ru = cu.x[r.cell] - cu.p[r.ens] - u;
@@ -932,6 +935,8 @@ pub(crate) fn solve(
         res.push((ru, rv));
         bin_ss += ru * ru + rv * rv;
         chi2 += r.w2 * (ru * ru + rv * rv);
+        chi2_uv[0] += r.w2 * ru * ru;
+        chi2_uv[1] += r.w2 * rv * rv;
     }
     let mut bt_ss = 0.0;
     let (mut bt_su, mut bt_sv) = (0.0, 0.0);
@@ -941,6 +946,8 @@ pub(crate) fn solve(
             let ru = cu.p[a] + data.bt_u[a];
             let rv = cv.p[a] + data.bt_v[a];
             bt_ss += ru * ru + rv * rv;
+            chi2_uv[0] += sys.w_bt2 * ru * ru;
+            chi2_uv[1] += sys.w_bt2 * rv * rv;
             bt_su += ru;
             bt_sv += rv;
             n_bt += 1;
@@ -954,6 +961,8 @@ pub(crate) fn solve(
     });
     if let Some((ru, rv)) = baro {
         chi2 += sys.w_g2 * (ru * ru + rv * rv);
+        chi2_uv[0] += sys.w_g2 * ru * ru;
+        chi2_uv[1] += sys.w_g2 * rv * rv;
     }
     let mut ref_ss = 0.0;
     for &(c, w2, u, v) in &sys.refs {
@@ -961,19 +970,23 @@ pub(crate) fn solve(
         let rv = cv.x[c] - v;
         ref_ss += ru * ru + rv * rv;
         chi2 += w2 * (ru * ru + rv * rv);
+        chi2_uv[0] += w2 * ru * ru;
+        chi2_uv[1] += w2 * rv * rv;
     }
     let mut smooth_ss = 0.0;
     for &(k, coef) in &sys.smooth {
-        for x in [&cu.x, &cv.x] {
+        for (c2, x) in chi2_uv.iter_mut().zip([&cu.x, &cv.x]) {
             let s: f64 = coef.iter().zip(&x[k..]).map(|(c, x)| c * x).sum();
             smooth_ss += s * s;
+            *c2 += sys.w_s2 * s * s;
         }
     }
     chi2 += sys.w_s2 * smooth_ss;
     if sys.w_rel2 > 0.0 {
-        for x in [&cu.x, &cv.x] {
+        for (c2, x) in chi2_uv.iter_mut().zip([&cu.x, &cv.x]) {
             let mean = x.iter().sum::<f64>() / sys.m as f64;
             chi2 += sys.w_rel2 * mean * mean;
+            *c2 += sys.w_rel2 * mean * mean;
         }
     }
     let n_rows = 2 * (sys.rows.len() + n_bt + sys.refs.len() + sys.smooth.len())
@@ -981,7 +994,8 @@ pub(crate) fn solve(
     let n_unknowns = 2 * (sys.m + sys.used.len());
     let dof = n_rows.saturating_sub(n_unknowns).max(1);
     let chi2_per_dof = chi2 / dof as f64;
-    let scale = chi2_per_dof.max(1e-30).sqrt();
+    let half_dof = (dof as f64 / 2.0).max(1.0);
+    let [scale_u, scale_v] = chi2_uv.map(|c| (c / half_dof).max(1e-30).sqrt());
 
     let mut combined = Profile::with_capacity(sys.m);
     let mut acc_d = vec![Acc::default(); sys.m];
@@ -999,8 +1013,15 @@ pub(crate) fn solve(
         counts[r.cell] += 1;
     }
     for (k, &count) in counts.iter().enumerate() {
-        let e = scale * sys.s_inv[(k, k)].max(0.0).sqrt();
-        combined.push(sys.cell_depth_m(k), cu.x[k], cv.x[k], e, e, count);
+        let e = sys.s_inv[(k, k)].max(0.0).sqrt();
+        combined.push(
+            sys.cell_depth_m(k),
+            cu.x[k],
+            cv.x[k],
+            scale_u * e,
+            scale_v * e,
+            count,
+        );
     }
     let half = |acc: &[Acc]| {
         let mut p = Profile::with_capacity(sys.m);

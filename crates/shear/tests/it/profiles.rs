@@ -529,3 +529,56 @@ fn ill_conditioning_is_an_error() {
         ),
     }
 }
+
+// Each component's error is its own: extra noise of 6 cm/s on the east
+// component of every bin (a sign from a fixed pseudo-random sequence, so
+// zero mean, independent between bins) on top of the synthetic cast's 3
+// cm/s in both makes the bins' east scatter sqrt(3^2 + 6^2) = 6.7 cm/s
+// against 3 north, and the east errors about 6.7 / 3 = 2.2 times the north
+// ones (the bins dominate the chi-square). Bounds 1.8-2.7 leave room for
+// the other constraints' share; without the extra noise the ratio is 1
+// (bounds 0.8-1.25).
+#[test]
+fn the_east_and_north_errors_are_each_their_own() {
+    let spec = Spec::default();
+    let ratio = |cast: &ladcp_shear::Cast| {
+        let d = Deltas::uniform(cast, 0.0);
+        let p = process_profiles(
+            cast,
+            &EditConfig::default(),
+            &InversionConfig::default(),
+            &d,
+        )
+        .expect("synthetic cast processes");
+        let c = &p.inversion.combined;
+        let median = |x: &[f64]| {
+            let mut x = x.to_vec();
+            x.sort_by(f64::total_cmp);
+            x[x.len() / 2]
+        };
+        median(&c.u_err_m_s) / median(&c.v_err_m_s)
+    };
+    let mut cast = synth::cast(&spec);
+    let plain = ratio(&cast);
+    assert!(
+        (0.8..=1.25).contains(&plain),
+        "without extra noise: {plain}"
+    );
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    for e in &mut cast.ensembles {
+        for h in [e.down.as_mut(), e.up.as_mut()].into_iter().flatten() {
+            for b in &mut h.bins {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                b.u_m_s += if state >> 63 == 1 { 0.06 } else { -0.06 };
+            }
+        }
+    }
+    let noisy = ratio(&cast);
+    eprintln!("median u_err / v_err: {plain:.3} plain, {noisy:.3} with east noise");
+    assert!(
+        (1.8..=2.7).contains(&noisy),
+        "with 6 cm/s more east noise: {noisy}"
+    );
+}
