@@ -15,6 +15,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod api;
 pub mod atomic;
 pub mod cmd;
 pub mod config;
