@@ -146,7 +146,7 @@ def read_pd0(path, *, dump: bool = False, strict: bool = False):
         "beam": ("beam", np.arange(1, nb + 1, dtype=np.int32), {"long_name": "beam number"}),
         "range": ("cell", bin1 + cell_size * np.arange(nc), {
             "units": "m", "long_name": "distance from the transducer to the cell centre (first ensemble's setup)"}),
-        "component": ("beam", np.array(components, dtype=object), {
+        "component": ("beam", np.array(components), {
             "long_name": f"velocity component in {frame} coordinates"}),
     }
     data = {
@@ -166,7 +166,8 @@ def read_pd0(path, *, dump: bool = False, strict: bool = False):
         attrs = dict(_BOTTOM_TRACK[key])
         if key == "bt_velocity":
             attrs.update(long_name=f"bottom-track velocity in {frame} coordinates", coordinate_system=frame)
-        data[key] = (("time", "beam"), values.reshape(nt, nb), attrs)
+        # The bottom-track block has 4 beams: on `beam` when the profiles have 4.
+        data[key] = (("time", "beam" if nb == 4 else "bt_beam"), values.reshape(nt, 4), attrs)
     diagnostics = list(raw["diagnostics"])
     attrs = {
         "Conventions": "CF-1.8",
@@ -178,7 +179,13 @@ def read_pd0(path, *, dump: bool = False, strict: bool = False):
         "other_records": sum(1 for d in diagnostics if not d["defect"]),
         "bytes": raw["bytes"],
     }
-    ds = xr.Dataset(data_vars=data, coords=coords, attrs=attrs)
+    # Variables made here are taken as they are (no conversion pass in the
+    # Dataset constructor): most of read_pd0's Python time otherwise.
+    ds = xr.Dataset(
+        data_vars={k: xr.Variable(*v) for k, v in data.items()},
+        coords={k: xr.Variable(*v) for k, v in coords.items()},
+        attrs=attrs,
+    )
     return (ds, diagnostics) if dump else ds
 
 

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use ladcp::api::{self, ApiError, Dataset, Value};
 use ladcp::config::ConfigError as RustConfigError;
-use ladcp_rdi::{Decoded, DefectKind, FixedLeader};
+use ladcp_rdi::{DefectKind, FixedLeader};
 use numpy::IntoPyArray;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
@@ -140,68 +140,40 @@ fn setup<'py>(py: Python<'py>, f: &FixedLeader) -> PyResult<Bound<'py, PyDict>> 
 #[pyfunction]
 #[pyo3(signature = (path, strict=false))]
 fn read_pd0<'py>(py: Python<'py>, path: PathBuf, strict: bool) -> PyResult<Bound<'py, PyDict>> {
-    let decoded: Result<(Decoded, pd0::Pd0Arrays), ladcp_rdi::FileError> = py.detach(|| {
-        let decoded = ladcp_rdi::decode_file(&path)?;
-        let arrays = pd0::arrays(&decoded);
-        Ok((decoded, arrays))
-    });
-    let (decoded, a) =
-        decoded.map_err(|e| input_error(py, e.to_string(), Some(path.clone()), None))?;
+    let a = py
+        .detach(|| pd0::read(&path))
+        .map_err(|e| input_error(py, e.to_string(), Some(path.clone()), None))?;
     let name = path.display();
-    if strict {
-        if let Some(d) = decoded.first_defect() {
-            return Err(input_error(
-                py,
-                format!("{name}: {d}"),
-                Some(path.clone()),
-                Some(d.offset),
-            ));
-        }
+    let first_defect = a.diagnostics.iter().find(|d| d.kind.is_defect());
+    if let (true, Some(d)) = (strict, first_defect) {
+        return Err(input_error(
+            py,
+            format!("{name}: {d}"),
+            Some(path.clone()),
+            Some(d.offset),
+        ));
     }
-    let Some(first) = decoded.ensembles.first() else {
-        let why = decoded
-            .first_defect()
-            .map_or("the file is empty".to_string(), |d| {
-                format!("first defect: {d}")
-            });
-        let offset = decoded.first_defect().map(|d| d.offset);
+    let Some(first) = &a.first else {
+        let why = first_defect.map_or("the file is empty".to_string(), |d| {
+            format!("first defect: {d}")
+        });
         return Err(input_error(
             py,
             format!(
                 "{name}: no PD0 ensemble in {} bytes ({} defects; {why})",
-                decoded.bytes,
-                decoded.counts.defects()
+                a.bytes,
+                a.counts.defects()
             ),
             Some(path.clone()),
-            offset,
+            first_defect.map(|d| d.offset),
         ));
     };
     let out = PyDict::new(py);
     out.set_item("shape", (a.n_time, a.n_cell, a.n_beam))?;
-    out.set_item("time_s", a.time_s.into_pyarray(py))?;
-    out.set_item("offset", a.offset.into_pyarray(py))?;
-    out.set_item("number", a.number.into_pyarray(py))?;
-    out.set_item("up_looking", a.up_looking.into_pyarray(py))?;
-    let series = PyDict::new(py);
-    for s in a.series {
-        series.set_item(s.name, s.values.into_pyarray(py))?;
-    }
-    out.set_item("series", series)?;
-    let profiles = PyDict::new(py);
-    for g in a.profiles {
-        profiles.set_item(g.name, g.values.into_pyarray(py))?;
-    }
-    out.set_item("profiles", profiles)?;
-    let bt = PyDict::new(py);
-    for g in a.bottom_track {
-        bt.set_item(g.name, g.values.into_pyarray(py))?;
-    }
-    out.set_item("bottom_track", bt)?;
-    out.set_item("coordinate_system", a.coordinate_system)?;
-    out.set_item("config_varies", a.config_varies)?;
-    out.set_item("setup", setup(py, &first.fixed)?)?;
+    out.set_item("setup", setup(py, first)?)?;
+    out.set_item("coordinate_system", first.coordinate_system().name())?;
     let diagnostics = PyList::empty(py);
-    for d in &decoded.diagnostics {
+    for d in &a.diagnostics {
         let item = PyDict::new(py);
         item.set_item("offset", d.offset)?;
         item.set_item("length", d.len)?;
@@ -211,7 +183,27 @@ fn read_pd0<'py>(py: Python<'py>, path: PathBuf, strict: bool) -> PyResult<Bound
         diagnostics.append(item)?;
     }
     out.set_item("diagnostics", diagnostics)?;
-    out.set_item("bytes", decoded.bytes)?;
+    out.set_item("bytes", a.bytes)?;
+    out.set_item("config_varies", a.config_varies)?;
+    out.set_item("time_s", a.time_s.into_pyarray(py))?;
+    out.set_item("offset", a.offset.into_pyarray(py))?;
+    out.set_item("number", a.number.into_pyarray(py))?;
+    out.set_item("up_looking", a.up_looking.into_pyarray(py))?;
+    let series = PyDict::new(py);
+    for (name, values) in pd0::SERIES.iter().zip(a.series) {
+        series.set_item(*name, values.into_pyarray(py))?;
+    }
+    out.set_item("series", series)?;
+    let profiles = PyDict::new(py);
+    for (name, values) in pd0::PROFILES.iter().zip(a.profiles) {
+        profiles.set_item(*name, values.into_pyarray(py))?;
+    }
+    out.set_item("profiles", profiles)?;
+    let bt = PyDict::new(py);
+    for (name, values) in pd0::BOTTOM_TRACK.iter().zip(a.bottom_track) {
+        bt.set_item(*name, values.into_pyarray(py))?;
+    }
+    out.set_item("bottom_track", bt)?;
     Ok(out)
 }
 

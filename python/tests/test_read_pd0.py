@@ -152,3 +152,14 @@ def test_layout_and_cf_names(shared):
     np.testing.assert_allclose(np.diff(r), ds.attrs["cell_size_m"], rtol=0, atol=1e-12)
     assert r[0] == ds.attrs["bin1_distance_m"]
     assert ds.attrs["orientation"] == "down"
+
+
+def test_arrays_are_the_decoders_own_memory(shared):
+    """The profile arrays are the Rust vectors handed to numpy (no copy):
+    their memory belongs to a Rust container, not to numpy."""
+    ds = ladcp.read_pd0(shared / "casts" / "AB1705_004" / "AB1705_004_01m.000")
+    for name in ("velocity", "echo", "heading"):
+        base = ds[name].values
+        while isinstance(base.base, np.ndarray):
+            base = base.base
+        assert not base.flags.owndata and type(base.base).__name__ == "PySliceContainer", name
