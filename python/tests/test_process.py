@@ -86,6 +86,9 @@ def test_cast_selection_and_overrides(processed_cli):
 def test_heading_matches_cli(ladcp_bin, tmp_path):
     run_cli(ladcp_bin, "heading", tmp_path)
     datasets, table = ladcp.heading(EXAMPLE)
+    assert sorted(datasets) == sorted(f.stem for f in (tmp_path / "nc").glob("*.nc") if f.stem != "EXAMPLE")
+    # The corrected pass carries what only a heading fit writes.
+    assert any("err_raw" in ds and "u_sadcp_start" in ds for ds in datasets.values()), list(datasets["001"].data_vars)
     for cast, ds in datasets.items():
         with xr.open_dataset(tmp_path / "nc" / f"{cast}.nc", engine="scipy") as cli:
             assert_same_dataset(ds, cli.load(), cast)
