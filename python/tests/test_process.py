@@ -27,11 +27,13 @@ def run_cli(ladcp_bin, command, out, *extra):
                    check=True, capture_output=True)
 
 
-def assert_same_dataset(ours: xr.Dataset, cli: xr.Dataset, cast: str):
+def assert_same_dataset(ours: xr.Dataset, cli: xr.Dataset, cast: str, skip_attrs=()):
     assert set(ours.data_vars) | set(ours.coords) == set(cli.data_vars) | set(cli.coords), cast
     assert dict(ours.sizes) == dict(cli.sizes), cast
-    mine = {k: v for k, v in ours.attrs.items() if k not in ("history", "input_defects")}
-    theirs = {k: v for k, v in cli.attrs.items() if k != "history"}
+    # The run's own time stamps differ between the two runs.
+    stamps = ("history", "date_created") + tuple(skip_attrs)
+    mine = {k: v for k, v in ours.attrs.items() if k not in stamps + ("input_defects",)}
+    theirs = {k: v for k, v in cli.attrs.items() if k not in stamps}
     assert mine.keys() == theirs.keys(), cast
     for k, v in theirs.items():
         np.testing.assert_equal(np.asarray(mine[k]), np.asarray(v), err_msg=f"{cast}: attribute {k}")
@@ -72,7 +74,12 @@ def test_cast_selection_and_overrides(processed_cli):
     one = ladcp.process(EXAMPLE, casts="003")
     assert list(one) == ["003"]
     with xr.open_dataset(processed_cli / "nc" / "003.nc", engine="scipy") as cli:
-        assert_same_dataset(one["003"], cli.load(), "003")
+        cli = cli.load()
+    # The configuration records the casts processed: here only 003.
+    assert_same_dataset(one["003"], cli, "003", skip_attrs=("configuration",))
+    ours_config = one["003"].attrs["configuration"]
+    assert 'id = "003"' in ours_config and 'id = "001"' not in ours_config
+    assert ours_config.split("[[cast]]")[0] == cli.attrs["configuration"].split("[[cast]]")[0]
     # A tilt limit below every ensemble's tilt edits everything: the cast
     # then fails, and with it every cast asked for.
     with pytest.raises(ladcp.InputError), pytest.warns(RuntimeWarning, match="cast 003 failed"):
@@ -87,8 +94,11 @@ def test_heading_matches_cli(ladcp_bin, tmp_path):
     run_cli(ladcp_bin, "heading", tmp_path)
     datasets, table = ladcp.heading(EXAMPLE)
     assert sorted(datasets) == sorted(f.stem for f in (tmp_path / "nc").glob("*.nc") if f.stem != "EXAMPLE")
-    # The corrected pass carries what only a heading fit writes.
-    assert any("err_raw" in ds and "u_sadcp_start" in ds for ds in datasets.values()), list(datasets["001"].data_vars)
+    # The corrected pass carries what only a heading fit writes: the fitted
+    # correction and the SADCP windows (the (A, B) error fields are in
+    # fields/*.csv, not in the per-cast NetCDF).
+    assert any("heading_correction_model" in ds.attrs and "u_sadcp_start" in ds
+               for ds in datasets.values()), list(datasets["001"].data_vars)
     for cast, ds in datasets.items():
         with xr.open_dataset(tmp_path / "nc" / f"{cast}.nc", engine="scipy") as cli:
             assert_same_dataset(ds, cli.load(), cast)
