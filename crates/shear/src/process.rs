@@ -542,21 +542,6 @@ fn package_w(h: &HeadEnsemble) -> f64 {
     }
 }
 
-/// Linear interpolation in a strictly increasing series; `None` outside.
-fn interp(t: &[f64], y: &[f64], x: f64) -> Option<f64> {
-    if t.len() < 2 || y.len() != t.len() {
-        return None;
-    }
-    let (&t0, &t1) = (t.first()?, t.last()?);
-    if !(t0..=t1).contains(&x) {
-        return None;
-    }
-    let k = t.partition_point(|&v| v < x).clamp(1, t.len() - 1);
-    let (a, b) = (t[k - 1], t[k]);
-    let f = if b > a { (x - a) / (b - a) } else { 0.0 };
-    Some(y[k - 1] + f * (y[k] - y[k - 1]))
-}
-
 fn running_median5(y: &[f64]) -> Vec<f64> {
     (0..y.len())
         .map(|i| {
@@ -663,7 +648,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
             let lat = ctd.header_position.map_or(0.0, |p| p.0);
             true_t
                 .iter()
-                .map(|&t| match interp(&ct, &p, t) {
+                .map(|&t| match ladcp_units::interp::linear(&ct, &p, t) {
                     Some(pr) => {
                         let lat = nav
                             .and_then(|n| n.interpolate(UtcTime(t)))
