@@ -34,8 +34,8 @@
 //!    heads that remains is estimated after
 //!    both heads' heading changes (step 7): the uplooker's bins against the
 //!    ocean and package velocity of a downlooker-only inversion (at the
-//!    uplooker's ping time), and removed from the uplooker (its velocities
-//!    and its heading).
+//!    uplooker's ping time), and removed from the uplooker's velocities
+//!    (its heading stays the compass reading whose error they carry).
 //! 6. Navigation (a navigation file, else the CTD's per-scan positions)
 //!    gives the ship displacement over the cast and the position; without
 //!    it, or with a gap at the start or end of the cast, the profile is
@@ -89,10 +89,10 @@ pub struct ProcessingConfig {
     /// differ and depend on heading, so one constant offset between them
     /// leaves opposite rotations where the package holds different
     /// headings (TEST_CAST_004: 20 degrees on the down-cast, 200 on the
-    /// up-cast). Default false: the heading fit's linear response and the
-    /// corrected pass still treat each head's heading as its own, so with
-    /// this on a fitted correction is inconsistent with the processing
-    /// (docs/validation.md, "Real-cast offset" and the injection test).
+    /// up-cast). Default false: with it on, only the downlooker's headings
+    /// inform a heading fit, and whether that or the uplooker on its own
+    /// compass fits real casts better is not yet settled
+    /// (docs/validation.md, "Real-cast offset", session 6).
     pub up_compass_from_down: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
