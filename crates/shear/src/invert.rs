@@ -924,9 +924,9 @@ pub(crate) fn solve(
 
     // Residuals and chi-square.
     let mut res = Vec::with_capacity(sys.rows.len());
-    let mut chi2 = 0.0;
     // The east and north problems share the design and the weights: each
-    // has its own residual chi-square, over half the degrees of freedom.
+    // has its own residual chi-square, over half the degrees of freedom;
+    // their sum is the inversion's.
     let mut chi2_uv = [0.0f64; 2];
     let mut bin_ss = 0.0;
     for ((r, u), v) in sys.rows.iter().zip(&data.u).zip(&data.v) {
@@ -934,7 +934,6 @@ pub(crate) fn solve(
         let rv = cv.x[r.cell] - cv.p[r.ens] - v;
         res.push((ru, rv));
         bin_ss += ru * ru + rv * rv;
-        chi2 += r.w2 * (ru * ru + rv * rv);
         chi2_uv[0] += r.w2 * ru * ru;
         chi2_uv[1] += r.w2 * rv * rv;
     }
@@ -953,14 +952,12 @@ pub(crate) fn solve(
             n_bt += 1;
         }
     }
-    chi2 += sys.w_bt2 * bt_ss;
     let baro = (sys.w_g2 > 0.0).then(|| {
         let ru = sys.dt.iter().zip(&cu.p).map(|(t, p)| t * p).sum::<f64>() - dx;
         let rv = sys.dt.iter().zip(&cv.p).map(|(t, p)| t * p).sum::<f64>() - dy;
         (ru, rv)
     });
     if let Some((ru, rv)) = baro {
-        chi2 += sys.w_g2 * (ru * ru + rv * rv);
         chi2_uv[0] += sys.w_g2 * ru * ru;
         chi2_uv[1] += sys.w_g2 * rv * rv;
     }
@@ -969,7 +966,6 @@ pub(crate) fn solve(
         let ru = cu.x[c] - u;
         let rv = cv.x[c] - v;
         ref_ss += ru * ru + rv * rv;
-        chi2 += w2 * (ru * ru + rv * rv);
         chi2_uv[0] += w2 * ru * ru;
         chi2_uv[1] += w2 * rv * rv;
     }
@@ -981,11 +977,9 @@ pub(crate) fn solve(
             *c2 += sys.w_s2 * s * s;
         }
     }
-    chi2 += sys.w_s2 * smooth_ss;
     if sys.w_rel2 > 0.0 {
         for (c2, x) in chi2_uv.iter_mut().zip([&cu.x, &cv.x]) {
             let mean = x.iter().sum::<f64>() / sys.m as f64;
-            chi2 += sys.w_rel2 * mean * mean;
             *c2 += sys.w_rel2 * mean * mean;
         }
     }
@@ -993,6 +987,7 @@ pub(crate) fn solve(
         + if baro.is_some() { 2 } else { 0 };
     let n_unknowns = 2 * (sys.m + sys.used.len());
     let dof = n_rows.saturating_sub(n_unknowns).max(1);
+    let chi2 = chi2_uv[0] + chi2_uv[1];
     let chi2_per_dof = chi2 / dof as f64;
     let half_dof = (dof as f64 / 2.0).max(1.0);
     let [scale_u, scale_v] = chi2_uv.map(|c| (c / half_dof).max(1e-30).sqrt());
