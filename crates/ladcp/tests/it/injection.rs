@@ -95,7 +95,10 @@ fn rewrite(name: &str, injection: Injection) -> Vec<u8> {
 /// A cruise folder for the cast with headings injected by `(A, B)`
 /// (`(0, 0)`: re-encoded untouched), its CTD, navigation and SADCP the
 /// shared ones; `up_on_down` sets `[processing] up_compass_from_down`
-/// (None: the default).
+/// (None: the default). `[heading] apply = "always"`: a one-cast cruise
+/// has fewer compared casts than the running-mean window, so the default
+/// rule records its fit without applying it, and the misfit after
+/// correction would be the uncorrected cast's.
 fn cruise_dir(tag: &str, injection: Injection, up_on_down: Option<bool>) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("ladcp-injection-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -108,8 +111,8 @@ fn cruise_dir(tag: &str, injection: Injection, up_on_down: Option<bool>) -> Path
         None => String::new(),
     };
     let toml = format!(
-        "[cruise]\nname = \"WS1501\"\n\n{}[nav]\npath = \"{}\"\n\n[sadcp]\npath = \"{}\"\n\n\
-         [[cast]]\nid = \"004\"\ndown = \"{DOWN}\"\nup = \"{UP}\"\nctd = \"{}\"\n",
+        "[cruise]\nname = \"WS1501\"\n\n{}[heading]\napply = \"always\"\n\n[nav]\npath = \"{}\"\n\n\
+         [sadcp]\npath = \"{}\"\n\n[[cast]]\nid = \"004\"\ndown = \"{DOWN}\"\nup = \"{UP}\"\nctd = \"{}\"\n",
         processing,
         data.join("WS1501_nav.csv").display(),
         data.join("WS1501_sadcp.nc").display(),
@@ -213,7 +216,7 @@ fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
 /// so this test also measures how the real error composes.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 5.6 deg in A, 9.3 in B; misfit up to 1.10 x untouched); run with --ignored"]
+            spreads 5.6 deg in A, 9.3 in B; misfit up to 1.10 x untouched, with apply = always); run with --ignored"]
 fn injected_compass_errors_come_back_on_a_real_cast() {
     check("plain", false, None);
 }
@@ -224,7 +227,7 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 /// second order) can spread fitted - injected.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met); run with --ignored"]
+            spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met; the two heads' compasses disagree, see docs/validation.md); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true, None);
 }
@@ -316,7 +319,7 @@ fn corrected_by_the_injected_error_a_real_cast_comes_back() {
 /// and 200 degrees), so one combination of (A, B) is poorly determined.
 #[test]
 #[ignore = "issue 16 item 7 with up_compass_from_down, NOT MET (2026-12-17: fitted - injected \
-            spreads 4.6 deg in A, 4.8 in B); run with --ignored"]
+            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched); run with --ignored"]
 fn injected_sinusoids_with_the_uplooker_on_the_downlooker_compass() {
     check("up-on-down-relative", true, Some(true));
 }
