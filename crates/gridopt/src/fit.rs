@@ -17,9 +17,10 @@ use crate::search::{CastProblem, CastSearch, Flag, Scratch, SearchConfig, search
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Model {
-    /// Per group, the model of lowest leave-one-cast-out misfit among the
-    /// three below; the field model only where the casts are consistent
-    /// with one field.
+    /// Per group, the most parsimonious of the three below whose
+    /// leave-one-cast-out misfit is within one standard error of the
+    /// lowest; the field model only where the casts are consistent with
+    /// one field.
     #[default]
     Auto,
     /// The seed's first-order `A sin H + B cos H`, per running-mean window.
@@ -529,8 +530,15 @@ pub fn fit(
     })
 }
 
-/// A group's model: the one asked for, or for `auto` the one with the
-/// least leave-one-cast-out misfit, never a field the casts reject.
+/// The models `auto` chooses among, the most parsimonious first: one field
+/// for the group (two parameters), then one field per running-mean window
+/// (two per window, physical), then the seed's sinusoid per window (two per
+/// window, first order).
+const PARSIMONY: [Model; 3] = [Model::Field, Model::Exact, Model::Sinusoid];
+
+/// A group's model: the one asked for, or for `auto` the most parsimonious
+/// whose leave-one-cast-out misfit is within one standard error of the
+/// least, never a field the casts reject.
 struct Choice {
     chosen: Model,
     held_out_m_s: Vec<(Model, f64)>,
@@ -591,11 +599,39 @@ fn choose(
         _ => None,
     };
     let chosen = match model {
-        Model::Auto => held_out_m_s
-            .iter()
-            .filter(|(m, _)| *m != Model::Field || one_field != Some(false))
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map_or(Model::Sinusoid, |(m, _)| *m),
+        Model::Auto => {
+            let admissible = |m: Model| m != Model::Field || one_field != Some(false);
+            let best = held_out_m_s
+                .iter()
+                .filter(|(m, _)| admissible(*m))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(m, _)| *m);
+            // The one-standard-error rule: the most parsimonious model
+            // whose held-out misfit is within one standard error (paired,
+            // over the same casts) of the best's.
+            let within = |m: Model| {
+                let (Some(b), Some((_, cm)), Some((_, cb))) = (
+                    best,
+                    fitted.iter().find(|(x, _)| *x == m),
+                    fitted.iter().find(|(x, _)| Some(*x) == best),
+                ) else {
+                    return false;
+                };
+                if m == b {
+                    return true;
+                }
+                let d: Vec<f64> = common
+                    .iter()
+                    .filter_map(|&k| Some(oos(cm, k)? - oos(cb, k)?))
+                    .collect();
+                mean_and_error(&d).is_some_and(|(mean, se)| mean <= se)
+            };
+            PARSIMONY
+                .into_iter()
+                .find(|&m| admissible(m) && within(m))
+                .or(best)
+                .unwrap_or(Model::Sinusoid)
+        }
         m => m,
     };
     if model == Model::Auto {
@@ -607,7 +643,7 @@ fn choose(
             format!("group {g}: model sinusoid (no cast predicted out of sample by every model)")
         } else {
             format!(
-                "group {g}: model {chosen} by leave-one-cast-out misfit over {} casts (mm/s: {})",
+                "group {g}: model {chosen}, the most parsimonious within one standard error of the least leave-one-cast-out misfit over {} casts (mm/s: {})",
                 common.len(),
                 table.join(", ")
             )
@@ -684,5 +720,69 @@ fn decide(
             Apply::Supported if corr.flags.contains(&Flag::NoContrast) => Why::NoContrast,
             Apply::Supported => Why::Supported,
         };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Candidates whose held-out misfits are `base[k] + offset + wiggle[k]`.
+    fn cands(base: &[f64], offset: f64, wiggle: &[f64]) -> Vec<Option<Candidate>> {
+        base.iter()
+            .zip(wiggle)
+            .map(|(b, w)| {
+                Some(Candidate {
+                    a_deg: 0.0,
+                    b_deg: 0.0,
+                    planar: None,
+                    sigma_deg: None,
+                    flags: Vec::new(),
+                    held_out_m_s: Some(b + offset + w),
+                })
+            })
+            .collect()
+    }
+
+    /// Twelve casts' held-out misfits (m/s) and a zero-mean wiggle whose
+    /// standard error of the mean is `0.001 / sqrt(12) * sqrt(12 / 11)`,
+    /// about 0.3 mm/s.
+    fn setup() -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+        let base: Vec<f64> = (0..12).map(|k| 0.02 + 0.002 * (k % 5) as f64).collect();
+        let wiggle: Vec<f64> = (0..12)
+            .map(|k| if k % 2 == 0 { 0.001 } else { -0.001 })
+            .collect();
+        (base, wiggle, (0..12).collect())
+    }
+
+    fn chosen(sin: f64, exact: f64, field: f64, field_wiggle: bool) -> Model {
+        let (base, wiggle, compared) = setup();
+        let none = vec![0.0; 12];
+        let s = cands(&base, sin, &none);
+        let e = cands(&base, exact, &none);
+        let f = cands(&base, field, if field_wiggle { &wiggle } else { &none });
+        let fitted = [(Model::Sinusoid, &s), (Model::Exact, &e), (Model::Field, &f)];
+        choose("A", Model::Auto, &fitted, &compared, &mut Vec::new()).chosen
+    }
+
+    /// The standard error of the paired differences is about 0.3 mm/s:
+    /// one field 0.1 mm/s worse than the best per-window model on average
+    /// is within it and chosen (parsimony); 1 mm/s worse (3 standard
+    /// errors) is not, and loses both to the best model and, failing the
+    /// one-field test against the exact model, for good; between the two
+    /// per-window models, the exact one within one standard error wins.
+    #[test]
+    fn auto_takes_the_most_parsimonious_model_within_one_standard_error() {
+        assert_eq!(chosen(0.0, 0.0, 0.0001, true), Model::Field);
+        assert_eq!(chosen(0.0, 0.0005, 0.001, true), Model::Sinusoid);
+        assert_eq!(chosen(0.0, 0.0, 0.001, true), Model::Exact);
+        // Without scatter in the differences, any systematic excess is
+        // beyond its (zero) standard error: one field 0.1 mm/s worse fails
+        // the one-field test too, and of the two tied per-window models the
+        // exact one is taken.
+        assert_eq!(chosen(0.0, 0.0, 0.0001, false), Model::Exact);
+        assert_eq!(chosen(0.0, 0.0001, 0.0001, false), Model::Sinusoid);
+        // The best model is chosen when it is also the most parsimonious.
+        assert_eq!(chosen(0.001, 0.001, 0.0, true), Model::Field);
     }
 }
