@@ -761,7 +761,11 @@ mod tests {
         let s = cands(&base, sin, &none);
         let e = cands(&base, exact, &none);
         let f = cands(&base, field, if field_wiggle { &wiggle } else { &none });
-        let fitted = [(Model::Sinusoid, &s), (Model::Exact, &e), (Model::Field, &f)];
+        let fitted = [
+            (Model::Sinusoid, &s),
+            (Model::Exact, &e),
+            (Model::Field, &f),
+        ];
         choose("A", Model::Auto, &fitted, &compared, &mut Vec::new()).chosen
     }
 
