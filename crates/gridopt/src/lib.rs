@@ -11,7 +11,8 @@
 //!   [`CastProblem`], the cast's compared cells as a function of any
 //!   heading correction.
 //! - [`fit()`]: the one heading-model call: a cruise's cast problems and a
-//!   [`Model`] (`auto` chooses per group by leave-one-cast-out misfit, the most parsimonious within one standard error) to a
+//!   [`Model`] (`auto` chooses per group by leave-one-cast-out misfit:
+//!   the most parsimonious within one standard error of the least) to a
 //!   [`CruiseFit`]: each cast's [`Correction`], its sigma, [`Flag`]s and
 //!   whether it is applied ([`Apply`], [`Why`]), per group a [`GroupFit`],
 //!   and the field of the `field` model ([`FieldFit`]).
