@@ -281,6 +281,27 @@ impl Candidate {
     }
 }
 
+/// `sigma` (of `own`) widened per component to at least `own`'s distance
+/// from a better-founded model's first harmonic (`other`), and with
+/// `and_other_sigma` to at least `other`'s sigma: the model error enters
+/// the sigma. `None` stays `None`.
+fn with_model_error(
+    sigma: Option<(f64, f64)>,
+    own: &Candidate,
+    other: &Candidate,
+    and_other_sigma: bool,
+) -> Option<(f64, f64)> {
+    let (sa, sb) = sigma?;
+    let (oa, ob) = match (and_other_sigma, other.sigma_deg) {
+        (true, Some(s)) => s,
+        _ => (0.0, 0.0),
+    };
+    Some((
+        sa.max(oa).max((own.a_deg - other.a_deg).abs()),
+        sb.max(ob).max((own.b_deg - other.b_deg).abs()),
+    ))
+}
+
 /// A sigma that leaves A or B less certain than `max_sigma_deg`.
 fn flat(sigma: Option<(f64, f64)>, cfg: &SearchConfig) -> bool {
     sigma.is_none_or(|s| s.0.max(s.1) > cfg.max_sigma_deg)
@@ -495,15 +516,21 @@ pub fn fit(
                 flags: c.flags.clone(),
                 why: Why::Supported,
             };
+            // The first-order model's own error: as far as the exact
+            // model's first harmonic is, where that was fitted.
+            if chosen == Model::Sinusoid
+                && let Some(e) = exact_of(k)
+            {
+                corr.sigma_deg = with_model_error(corr.sigma_deg, c, e, false);
+                if flat(corr.sigma_deg, cfg) && !corr.flags.contains(&Flag::FlatField) {
+                    corr.flags.push(Flag::FlatField);
+                }
+            }
             if chosen == Model::Field && one_field == Some(false) {
                 corr.flags.push(Flag::InconsistentField);
                 // The model error: as far as the window's own field is.
-                if let (Some(e), Some(s)) = (exact_of(k), corr.sigma_deg) {
-                    let se = e.sigma_deg.unwrap_or((0.0, 0.0));
-                    corr.sigma_deg = Some((
-                        s.0.max(se.0).max((c.a_deg - e.a_deg).abs()),
-                        s.1.max(se.1).max((c.b_deg - e.b_deg).abs()),
-                    ));
+                if let Some(e) = exact_of(k) {
+                    corr.sigma_deg = with_model_error(corr.sigma_deg, c, e, true);
                 }
             }
             out[k] = Some(corr);
@@ -767,6 +794,40 @@ mod tests {
             (Model::Field, &f),
         ];
         choose("A", Model::Auto, &fitted, &compared, &mut Vec::new()).chosen
+    }
+
+    /// The sigma covers the distance from the better-founded model, per
+    /// component, and (if asked) that model's own sigma; a small distance
+    /// leaves it alone.
+    #[test]
+    fn model_error_enters_the_sigma() {
+        let cand = |a_deg, b_deg, sigma_deg| Candidate {
+            a_deg,
+            b_deg,
+            planar: None,
+            sigma_deg,
+            flags: Vec::new(),
+            held_out_m_s: None,
+        };
+        let own = cand(10.0, -5.0, Some((0.5, 0.6)));
+        let other = cand(12.5, -5.2, Some((0.9, 0.4)));
+        let w = with_model_error(own.sigma_deg, &own, &other, false).unwrap();
+        assert!(
+            (w.0 - 2.5).abs() < 1e-12 && (w.1 - 0.6).abs() < 1e-12,
+            "{w:?}"
+        );
+        let w = with_model_error(own.sigma_deg, &own, &other, true).unwrap();
+        assert!(
+            (w.0 - 2.5).abs() < 1e-12 && (w.1 - 0.6).abs() < 1e-12,
+            "{w:?}"
+        );
+        let near = cand(10.1, -5.0, Some((0.9, 0.7)));
+        let w = with_model_error(own.sigma_deg, &own, &near, true).unwrap();
+        assert!(
+            (w.0 - 0.9).abs() < 1e-12 && (w.1 - 0.7).abs() < 1e-12,
+            "{w:?}"
+        );
+        assert_eq!(with_model_error(None, &own, &other, true), None);
     }
 
     /// The standard error of the paired differences is about 0.3 mm/s:
