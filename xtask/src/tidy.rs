@@ -34,11 +34,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "solve",
         "invert.rs is the lead's",
     ),
-    (
-        "crates/shear/src/process.rs",
-        "process_cast",
-        "process.rs is the lead's: to read as its seven steps",
-    ),
 ];
 
 /// A function whose body is too long: file (relative to the root), name,

@@ -343,6 +343,8 @@ struct HeadSeries {
     time_s: Vec<f64>,
     sound_speed_m_s: Vec<f64>,
     heads: Vec<HeadEnsemble>,
+    /// Package vertical velocity (up) of each ensemble, m/s ([`package_w`]).
+    package_w_m_s: Vec<f64>,
     setup: HeadSetup,
 }
 
@@ -519,6 +521,7 @@ fn convert_head(
     Ok(HeadSeries {
         time_s,
         sound_speed_m_s: sound,
+        package_w_m_s: heads.iter().map(package_w).collect(),
         heads,
         setup,
     })
@@ -553,10 +556,89 @@ fn running_median5(y: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Process one cast from its decoded files (see the module documentation).
+/// Process one cast from its decoded files: the seven steps of the module
+/// documentation, each a function below.
 pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, CastError> {
     let pc = &cfg.processing;
     let mut log = Vec::new();
+    let heads = convert_heads(inputs, pc, &mut log)?; // 1
+    let clocks = clock_offsets(&heads, inputs.ctd, cfg, &mut log)?; // 2
+    let ctd_nav = ctd_navigation(inputs, &mut log);
+    let nav = inputs.nav.or(ctd_nav.as_ref());
+    let depth = package_depth(
+        &heads.down,
+        clocks.down.offset_s,
+        inputs.ctd,
+        nav,
+        pc,
+        &mut log,
+    )?; // 3
+    let sound = sound_speed_factors(&heads.down, &depth, inputs.ctd, pc); // 4
+    let matched = match_uplooker(&heads, &depth, &sound, clocks.up_offset_s); // 5
+    let span = matched.span().ok_or(CastError::NoCtdOverlap {
+        offset_s: clocks.down.offset_s,
+        min_pressure_dbar: pc.min_pressure_dbar,
+    })?;
+    log.push(format!(
+        "cast {} to {}: {} ensembles, {} with an uplooker ensemble",
+        span.0,
+        span.1,
+        matched.ensembles.len(),
+        matched.ensembles.iter().filter(|e| e.up.is_some()).count()
+    ));
+    let navigation = navigate(nav, inputs.ctd, span, pc, &mut log); // 6
+    let declination_deg = declination(pc, &navigation)?; // 7
+    log.push(format!("declination {declination_deg:.2} deg"));
+    let mut cast = Cast {
+        down_setup: heads.down.setup.clone(),
+        up_setup: heads.up.as_ref().map(|u| u.setup.clone()),
+        ensembles: matched.ensembles,
+        ship_displacement: navigation.ship_displacement,
+        reference: inputs.reference.to_vec(),
+    };
+    let headings = HeadingChanges {
+        correction: inputs.correction,
+        declination_deg,
+    };
+    let up_down_offset_deg =
+        align_uplooker(&mut cast, &matched.up_time_s, &headings, cfg, &mut log);
+    let deltas = headings.of(&cast);
+    let computed = compute_profiles(&cast, &deltas, cfg, &mut log)?;
+    let summary = Summary {
+        start_time: span.0,
+        end_time: span.1,
+        lat_deg: navigation.position.map_or(f64::NAN, |p| p.0),
+        lon_deg: navigation.position.map_or(f64::NAN, |p| p.1),
+        max_depth_m: cast.max_depth_m(),
+        bottom_depth_m: cast.bottom_depth_m(),
+        n_ensembles: cast.ensembles.len(),
+        clock_offset_s: clocks.down.offset_s,
+        declination_deg,
+    };
+    Ok(CastResult {
+        summary,
+        cast,
+        deltas,
+        profiles: computed.profiles,
+        bottom_track_profile: computed.bottom_track_profile,
+        clock: clocks.down,
+        up_down_offset_deg,
+        barotropic: computed.barotropic,
+        log,
+    })
+}
+
+/// Step 1: both heads' ensembles converted.
+struct Heads {
+    down: HeadSeries,
+    up: Option<HeadSeries>,
+}
+
+fn convert_heads(
+    inputs: &CastInputs,
+    pc: &ProcessingConfig,
+    log: &mut Vec<String>,
+) -> Result<Heads, CastError> {
     let down = convert_head(inputs.down, Looking::Down, pc)?;
     log.push(format!(
         "downlooker: {} ensembles, beam angle {} deg, cell {} m, ensemble interval {:.2} s",
@@ -577,17 +659,38 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         }
         None => None,
     };
+    Ok(Heads { down, up })
+}
 
-    // Clock offset.
-    let pkg_w: Vec<f64> = down.heads.iter().map(package_w).collect();
-    let clock = match (pc.clock_offset_s, inputs.ctd) {
+/// Step 2: each head's clock offset, LADCP minus CTD.
+struct Clocks {
+    /// The downlooker's, and how it was found.
+    down: ClockOffset,
+    /// The uplooker's, seconds (the downlooker's when not estimated).
+    up_offset_s: f64,
+}
+
+fn clock_offsets(
+    heads: &Heads,
+    ctd: Option<&CtdSeries>,
+    cfg: &Config,
+    log: &mut Vec<String>,
+) -> Result<Clocks, CastError> {
+    let down = &heads.down;
+    let down_clock = match (cfg.processing.clock_offset_s, ctd) {
         (Some(o), _) => {
             log.push(format!("clock offset configured: {o} s"));
             ClockOffset::configured(o)
         }
         (None, Some(ctd)) => {
             let ct: Vec<f64> = ctd.time.iter().map(|t| t.0).collect();
-            let c = estimate_clock_offset(&down.time_s, &pkg_w, &ct, &ctd.pressure_dbar, &cfg.lag)?;
+            let c = estimate_clock_offset(
+                &down.time_s,
+                &down.package_w_m_s,
+                &ct,
+                &ctd.pressure_dbar,
+                &cfg.lag,
+            )?;
             if let Some(est) = &c.estimate {
                 log.push(format!(
                     "clock offset {:.2} s ({:?}, correlation {:.3}, {} windows used, spread {:.2} s)",
@@ -601,15 +704,20 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
             ClockOffset::configured(0.0)
         }
     };
-    let offset = clock.offset_s;
+    let offset = down_clock.offset_s;
     // The uplooker's own clock: from its w against the CTD as well (its
     // clock drifts independently); configured or without a CTD, the
     // downlooker's.
-    let up_offset = match (&up, pc.clock_offset_s, inputs.ctd) {
+    let up_offset_s = match (&heads.up, cfg.processing.clock_offset_s, ctd) {
         (Some(u), None, Some(ctd)) => {
             let ct: Vec<f64> = ctd.time.iter().map(|t| t.0).collect();
-            let w: Vec<f64> = u.heads.iter().map(package_w).collect();
-            match estimate_clock_offset(&u.time_s, &w, &ct, &ctd.pressure_dbar, &cfg.lag) {
+            match estimate_clock_offset(
+                &u.time_s,
+                &u.package_w_m_s,
+                &ct,
+                &ctd.pressure_dbar,
+                &cfg.lag,
+            ) {
                 Ok(c) => {
                     log.push(format!("uplooker clock offset {:.2} s", c.offset_s));
                     c.offset_s
@@ -624,24 +732,45 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         }
         _ => offset,
     };
+    Ok(Clocks {
+        down: down_clock,
+        up_offset_s,
+    })
+}
 
-    // Position.
-    let ctd_nav;
-    let nav = match (inputs.nav, inputs.ctd) {
-        (Some(n), _) => Some(n),
-        (None, Some(ctd)) if ctd.lat_deg.is_some() && ctd.lon_deg.is_some() => {
-            ctd_nav = NavSeries::from_ctd(ctd).ok();
-            if ctd_nav.is_some() {
-                log.push("navigation: the CTD's per-scan positions".into());
-            }
-            ctd_nav.as_ref()
-        }
-        _ => None,
-    };
+/// Without a navigation file, the CTD's per-scan positions as navigation
+/// (when it has them).
+fn ctd_navigation(inputs: &CastInputs, log: &mut Vec<String>) -> Option<NavSeries> {
+    let ctd = inputs.ctd.filter(|_| inputs.nav.is_none())?;
+    if ctd.lat_deg.is_none() || ctd.lon_deg.is_none() {
+        return None;
+    }
+    let nav = NavSeries::from_ctd(ctd).ok()?;
+    log.push("navigation: the CTD's per-scan positions".into());
+    Some(nav)
+}
 
-    // Package depth and the cast's ensembles.
-    let true_t: Vec<f64> = down.time_s.iter().map(|t| t - offset).collect();
-    let (depth, keep): (Vec<f64>, Vec<bool>) = match inputs.ctd {
+/// Step 3: the package depth at each downlooker ensemble and the
+/// ensembles of the cast.
+struct PackageDepth {
+    /// Each downlooker ensemble's time on the CTD clock, seconds.
+    true_time_s: Vec<f64>,
+    /// Package depth at each, metres (NaN outside the CTD record).
+    depth_m: Vec<f64>,
+    /// The ensembles of the cast, in order.
+    in_cast: Vec<usize>,
+}
+
+fn package_depth(
+    down: &HeadSeries,
+    offset_s: f64,
+    ctd: Option<&CtdSeries>,
+    nav: Option<&NavSeries>,
+    pc: &ProcessingConfig,
+    log: &mut Vec<String>,
+) -> Result<PackageDepth, CastError> {
+    let true_t: Vec<f64> = down.time_s.iter().map(|t| t - offset_s).collect();
+    let (depth, keep): (Vec<f64>, Vec<bool>) = match ctd {
         Some(ctd) => {
             let ct: Vec<f64> = ctd.time.iter().map(|t| t.0).collect();
             let p = running_median5(&ctd.pressure_dbar);
@@ -663,20 +792,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
                 .unzip()
         }
         None => {
-            let mut z = vec![0.0; true_t.len()];
-            for i in 1..z.len() {
-                let w = 0.5 * (pkg_w[i].clamp(-5.0, 5.0) + pkg_w[i - 1].clamp(-5.0, 5.0));
-                let w = if w.is_finite() { w } else { 0.0 };
-                z[i] = z[i - 1] - w * (true_t[i] - true_t[i - 1]);
-            }
-            let (t0, t1) = (
-                true_t.first().copied().unwrap_or(0.0),
-                true_t.last().copied().unwrap_or(0.0),
-            );
-            let end = z.last().copied().unwrap_or(0.0);
-            for (zi, t) in z.iter_mut().zip(&true_t) {
-                *zi -= end * (t - t0) / (t1 - t0).max(1.0);
-            }
+            let (z, end) = integrated_depth(&down.package_w_m_s, &true_t);
             log.push(format!(
                 "no CTD: depth from integrated w, end drift {end:.1} m removed"
             ));
@@ -688,15 +804,54 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
     // The cast: from the first to the last ensemble in the water.
     let (Some(&first), Some(&last)) = (idx.first(), idx.last()) else {
         return Err(CastError::NoCtdOverlap {
-            offset_s: offset,
+            offset_s,
             min_pressure_dbar: pc.min_pressure_dbar,
         });
     };
-    let idx: Vec<usize> = (first..=last).filter(|&i| depth[i].is_finite()).collect();
+    let in_cast: Vec<usize> = (first..=last).filter(|&i| depth[i].is_finite()).collect();
+    Ok(PackageDepth {
+        true_time_s: true_t,
+        depth_m: depth,
+        in_cast,
+    })
+}
 
-    // Sound speed at the package.
-    let sound_factor = |i: usize| -> f64 {
-        let Some(ctd) = inputs.ctd.filter(|_| pc.sound_speed_correction) else {
+/// Depth from the integral of the package's vertical velocity `pkg_w`
+/// (up, m/s) at times `t` (s), less the linear drift that brings it back to
+/// the surface at the end; and that end drift, metres.
+fn integrated_depth(pkg_w: &[f64], t: &[f64]) -> (Vec<f64>, f64) {
+    let mut z = vec![0.0; t.len()];
+    for i in 1..z.len() {
+        let w = 0.5 * (pkg_w[i].clamp(-5.0, 5.0) + pkg_w[i - 1].clamp(-5.0, 5.0));
+        let w = if w.is_finite() { w } else { 0.0 };
+        z[i] = z[i - 1] - w * (t[i] - t[i - 1]);
+    }
+    let (t0, t1) = (
+        t.first().copied().unwrap_or(0.0),
+        t.last().copied().unwrap_or(0.0),
+    );
+    let end = z.last().copied().unwrap_or(0.0);
+    for (zi, t) in z.iter_mut().zip(t) {
+        *zi -= end * (t - t0) / (t1 - t0).max(1.0);
+    }
+    (z, end)
+}
+
+/// Step 4: the sound-speed factor `c_CTD / c_instrument` of each ensemble
+/// of the cast (1 without a correction).
+struct SoundSpeed {
+    /// One per [`PackageDepth::in_cast`] ensemble.
+    factor: Vec<f64>,
+}
+
+fn sound_speed_factors(
+    down: &HeadSeries,
+    depth: &PackageDepth,
+    ctd: Option<&CtdSeries>,
+    pc: &ProcessingConfig,
+) -> SoundSpeed {
+    let factor_at = |i: usize| -> f64 {
+        let Some(ctd) = ctd.filter(|_| pc.sound_speed_correction) else {
             return 1.0;
         };
         let (Some(tt), Some(ss)) = (&ctd.temperature_deg_c, &ctd.salinity_psu) else {
@@ -704,7 +859,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         };
         let k = ctd
             .time
-            .partition_point(|x| x.0 < true_t[i])
+            .partition_point(|x| x.0 < depth.true_time_s[i])
             .min(ctd.time.len().saturating_sub(1));
         let (Some(&t), Some(&sp), Some(&p)) = (tt.get(k), ss.get(k), ctd.pressure_dbar.get(k))
         else {
@@ -722,73 +877,106 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
             _ => 1.0,
         }
     };
+    SoundSpeed {
+        factor: depth.in_cast.iter().map(|&i| factor_at(i)).collect(),
+    }
+}
 
-    // Uplooker matching.
+/// Step 5: the cast's ensembles, each head placed at its depth with the
+/// sound-speed factor, the uplooker matched on the true clock.
+struct Matched {
+    ensembles: Vec<Ensemble>,
+    /// True time of each ensemble's uplooker ping (NaN without one).
+    up_time_s: Vec<f64>,
+}
+
+impl Matched {
+    /// The first and last ensemble's times.
+    fn span(&self) -> Option<(UtcTime, UtcTime)> {
+        Some((self.ensembles.first()?.time, self.ensembles.last()?.time))
+    }
+}
+
+fn match_uplooker(
+    heads: &Heads,
+    depth: &PackageDepth,
+    sound: &SoundSpeed,
+    up_offset_s: f64,
+) -> Matched {
+    let down = &heads.down;
     let half_dt = 0.5 * down.setup.ping_interval_s.unwrap_or(1.0);
-    let mut ensembles = Vec::with_capacity(idx.len());
-    // True time of each ensemble's uplooker ping (NaN without one).
-    let mut up_time: Vec<f64> = Vec::with_capacity(idx.len());
-    for &i in &idx {
-        let f = sound_factor(i);
-        let z = depth[i];
-        let place = |mut h: HeadEnsemble, sign: f64| {
-            for b in &mut h.bins {
-                b.range_m *= f;
-                b.depth_m = z + sign * b.range_m;
-                b.u_m_s *= f;
-                b.v_m_s *= f;
-                b.w_m_s *= f;
-                b.err_m_s *= f;
-            }
-            if let Some(bt) = &mut h.bottom_track {
-                bt.u_m_s *= f;
-                bt.v_m_s *= f;
-                bt.w_m_s *= f;
-                bt.range_m *= f;
-            }
-            h
-        };
+    let n = depth.in_cast.len();
+    let mut ensembles = Vec::with_capacity(n);
+    let mut up_time: Vec<f64> = Vec::with_capacity(n);
+    for (&i, &f) in depth.in_cast.iter().zip(&sound.factor) {
+        let z = depth.depth_m[i];
+        let t_true = depth.true_time_s[i];
         // On the true clock: the heads' clocks differ by seconds.
-        let up_head = up.as_ref().and_then(|u| {
-            let t = true_t[i] + up_offset;
+        let up_head = heads.up.as_ref().and_then(|u| {
+            let t = t_true + up_offset_s;
             let k = u.time_s.partition_point(|&x| x < t);
             let best = [k.wrapping_sub(1), k]
                 .into_iter()
                 .filter(|&j| j < u.time_s.len())
                 .min_by(|&a, &b| (u.time_s[a] - t).abs().total_cmp(&(u.time_s[b] - t).abs()))?;
             ((u.time_s[best] - t).abs() <= half_dt).then(|| {
-                up_time.push(u.time_s[best] - up_offset);
-                place(u.heads[best].clone(), -1.0)
+                up_time.push(u.time_s[best] - up_offset_s);
+                place(u.heads[best].clone(), z, -1.0, f)
             })
         });
         if up_head.is_none() {
             up_time.push(f64::NAN);
         }
         ensembles.push(Ensemble {
-            time: UtcTime(true_t[i]),
+            time: UtcTime(t_true),
             depth_m: z,
-            down: Some(place(down.heads[i].clone(), 1.0)),
+            down: Some(place(down.heads[i].clone(), z, 1.0, f)),
             up: up_head,
         });
     }
-    let (t_start, t_end) = match (ensembles.first(), ensembles.last()) {
-        (Some(a), Some(b)) => (a.time, b.time),
-        _ => {
-            return Err(CastError::NoCtdOverlap {
-                offset_s: offset,
-                min_pressure_dbar: pc.min_pressure_dbar,
-            });
-        }
-    };
-    log.push(format!(
-        "cast {} to {}: {} ensembles, {} with an uplooker ensemble",
-        t_start,
-        t_end,
-        ensembles.len(),
-        ensembles.iter().filter(|e| e.up.is_some()).count()
-    ));
+    Matched {
+        ensembles,
+        up_time_s: up_time,
+    }
+}
 
-    // Navigation and position.
+/// A head's ensemble at package depth `z` (m), its bins `sign` (+1 down)
+/// along its ranges, velocities and ranges scaled by the sound-speed
+/// factor `f`.
+fn place(mut h: HeadEnsemble, z: f64, sign: f64, f: f64) -> HeadEnsemble {
+    for b in &mut h.bins {
+        b.range_m *= f;
+        b.depth_m = z + sign * b.range_m;
+        b.u_m_s *= f;
+        b.v_m_s *= f;
+        b.w_m_s *= f;
+        b.err_m_s *= f;
+    }
+    if let Some(bt) = &mut h.bottom_track {
+        bt.u_m_s *= f;
+        bt.v_m_s *= f;
+        bt.w_m_s *= f;
+        bt.range_m *= f;
+    }
+    h
+}
+
+/// Step 6: the ship displacement over the cast and the cast's position.
+struct Navigation {
+    ship_displacement: Option<ShipDisplacement>,
+    /// Latitude and longitude, degrees.
+    position: Option<(f64, f64)>,
+    /// The middle of the cast.
+    t_mid: UtcTime,
+}
+
+fn navigate(
+    nav: Option<&NavSeries>,
+    ctd: Option<&CtdSeries>,
+    (t_start, t_end): (UtcTime, UtcTime),
+    pc: &ProcessingConfig,
+    log: &mut Vec<String>,
+) -> Navigation {
     let mut ship_displacement = None;
     if let Some(n) = nav {
         match n.ship_velocity(t_start, t_end, pc.nav_max_gap_s) {
@@ -813,69 +1001,103 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
     let t_mid = UtcTime(0.5 * (t_start.0 + t_end.0));
     let position = nav
         .and_then(|n| n.interpolate_within(t_mid, pc.nav_max_gap_s))
-        .or_else(|| inputs.ctd.and_then(|c| c.header_position));
-    let declination_deg = match (pc.declination_deg, position) {
-        (Some(d), _) => d,
-        (None, Some((lat, lon))) => {
-            geomagnetic_field(lat, lon, 0.0, t_mid.decimal_year())
-                .map_err(|e| CastError::Declination(e.to_string()))?
-                .declination_deg
-        }
-        (None, None) => return Err(CastError::NoPosition),
-    };
-    log.push(format!("declination {declination_deg:.2} deg"));
-
-    let mut cast = Cast {
-        down_setup: down.setup.clone(),
-        up_setup: up.as_ref().map(|u| u.setup.clone()),
-        ensembles,
+        .or_else(|| ctd.and_then(|c| c.header_position));
+    Navigation {
         ship_displacement,
-        reference: inputs.reference.to_vec(),
-    };
+        position,
+        t_mid,
+    }
+}
 
-    // Up/down compass offset, between the CORRECTED velocities: the raw
-    // ones of the two heads differ by the heading-dependent compass error
-    // at their own (different) ping times, which is not an offset.
-    let corr = inputs.correction;
-    let deltas_of = |cast: &Cast| {
-        Deltas::from_fn(cast, declination_deg, |h| {
-            corr.correction_deg(&Attitude {
+/// Step 7, first: the declination, degrees east, configured or IGRF-14's
+/// at the cast's position and time.
+fn declination(pc: &ProcessingConfig, nav: &Navigation) -> Result<f64, CastError> {
+    match (pc.declination_deg, nav.position) {
+        (Some(d), _) => Ok(d),
+        (None, Some((lat, lon))) => Ok(geomagnetic_field(lat, lon, 0.0, nav.t_mid.decimal_year())
+            .map_err(|e| CastError::Declination(e.to_string()))?
+            .declination_deg),
+        (None, None) => Err(CastError::NoPosition),
+    }
+}
+
+/// The heading change of each head and ensemble: the compass correction of
+/// its measured attitude plus the declination.
+struct HeadingChanges<'a> {
+    correction: &'a dyn HeadingCorrection,
+    declination_deg: f64,
+}
+
+impl HeadingChanges<'_> {
+    fn of(&self, cast: &Cast) -> Deltas {
+        Deltas::from_fn(cast, self.declination_deg, |h| {
+            self.correction.correction_deg(&Attitude {
                 heading_deg: h.heading_deg,
                 pitch_deg: h.pitch_deg,
                 roll_deg: h.roll_deg,
             })
         })
-    };
+    }
+}
+
+/// The second half of step 5, after the heading changes: the uplooker put on
+/// the downlooker's compass (if configured), and the compass offset between
+/// the heads that remains estimated and removed from the uplooker's
+/// velocities. Returns that offset, degrees.
+fn align_uplooker(
+    cast: &mut Cast,
+    up_time_s: &[f64],
+    headings: &HeadingChanges,
+    cfg: &Config,
+    log: &mut Vec<String>,
+) -> Option<f64> {
+    let pc = &cfg.processing;
+    // Up/down compass offset, between the CORRECTED velocities: the raw
+    // ones of the two heads differ by the heading-dependent compass error
+    // at their own (different) ping times, which is not an offset.
     if pc.up_compass_from_down
-        && let Some(m) = up_compass_from_down(&mut cast, &up_time)
+        && let Some(m) = up_compass_from_down(cast, up_time_s)
     {
         log.push(format!(
             "uplooker on the downlooker's compass: mean heading difference up - down {:.2} deg (mounting), ping-by-ping deviation from it rms {:.2} deg, {} pings",
             m.mean_deg, m.rms_deg, m.n
         ));
     }
-    let mut up_down_offset_deg = None;
-    if pc.up_down_offset && cast.up_setup.is_some() {
-        let mask = edit(&cast, &cfg.editing);
-        // The offset rotates the uplooker's velocities only: its heading
-        // stays the compass reading whose error they carry, so the heading
-        // correction is still evaluated at that reading and one estimate is
-        // exact (a corrected cast is then the same whatever compass error
-        // the correction removes: `tests/it/injection.rs` in `ladcp`).
-        up_down_offset_deg =
-            up_down_offset(&cast, &mask, &deltas_of(&cast), &up_time, &cfg.inversion);
-        if let Some(d) = up_down_offset_deg {
-            let (c, s) = (d.to_radians().cos(), d.to_radians().sin());
-            for h in cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
-                for b in &mut h.bins {
-                    (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
-                }
-            }
-            log.push(format!("uplooker compass offset {d:.2} deg removed"));
+    if !pc.up_down_offset || cast.up_setup.is_none() {
+        return None;
+    }
+    let mask = edit(cast, &cfg.editing);
+    // The offset rotates the uplooker's velocities only: its heading
+    // stays the compass reading whose error they carry, so the heading
+    // correction is still evaluated at that reading and one estimate is
+    // exact (a corrected cast is then the same whatever compass error
+    // the correction removes: `tests/it/injection.rs` in `ladcp`).
+    let d = up_down_offset(cast, &mask, &headings.of(cast), up_time_s, &cfg.inversion)?;
+    let (c, s) = (d.to_radians().cos(), d.to_radians().sin());
+    for h in cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
+        for b in &mut h.bins {
+            (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
         }
     }
-    let deltas = deltas_of(&cast);
-    let profiles = process_profiles(&cast, &cfg.editing, &cfg.inversion, &deltas)?;
+    log.push(format!("uplooker compass offset {d:.2} deg removed"));
+    Some(d)
+}
+
+/// Step 7, last: editing, the inversion, the shear method, the barotropic
+/// velocity from each reference and the bottom-track profile.
+struct Computed {
+    profiles: Profiles,
+    barotropic: BarotropicReferences,
+    bottom_track_profile: Option<Profile>,
+}
+
+fn compute_profiles(
+    cast: &Cast,
+    deltas: &Deltas,
+    cfg: &Config,
+    log: &mut Vec<String>,
+) -> Result<Computed, CastError> {
+    let profiles = process_profiles(cast, &cfg.editing, &cfg.inversion, deltas)?;
     let d = &profiles.inversion.diagnostics;
     log.push(format!("editing: {:?}", profiles.mask.counts));
     log.push(format!(
@@ -886,40 +1108,23 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         log.push("WARNING: neither navigation nor bottom track: relative profile only".into());
     }
     let barotropic = BarotropicReferences::new(
-        &cast,
+        cast,
         &profiles.mask,
-        &deltas,
+        deltas,
         &cfg.inversion,
         &profiles.inversion.combined,
     );
     log.push(constraint_log(d, &barotropic));
     let bottom_track_profile = bottom_track_profile(
-        &cast,
+        cast,
         &profiles.mask,
-        &deltas,
+        deltas,
         profiles.inversion.combined.depth_m.as_slice(),
     );
-    let summary = Summary {
-        start_time: t_start,
-        end_time: t_end,
-        lat_deg: position.map_or(f64::NAN, |p| p.0),
-        lon_deg: position.map_or(f64::NAN, |p| p.1),
-        max_depth_m: cast.max_depth_m(),
-        bottom_depth_m: cast.bottom_depth_m(),
-        n_ensembles: cast.ensembles.len(),
-        clock_offset_s: offset,
-        declination_deg,
-    };
-    Ok(CastResult {
-        summary,
-        cast,
-        deltas,
+    Ok(Computed {
         profiles,
-        bottom_track_profile,
-        clock,
-        up_down_offset_deg,
         barotropic,
-        log,
+        bottom_track_profile,
     })
 }
 
