@@ -123,7 +123,7 @@ fn cast_provenance(
         },
         instruments: sources.instruments.clone(),
         editing_settings: toml::to_string(&cfg.editing).unwrap_or_default(),
-        editing_counts: provenance::edit_counts(&r.profiles.mask.counts),
+        editing_counts: r.profiles.mask.counts.to_string(),
         heading: None,
     }
 }
@@ -149,8 +149,8 @@ pub fn cast_product(
     let mut notes: Vec<String> = r
         .log
         .iter()
-        .filter(|l| l.contains("bottom track alone") || l.contains("relative"))
-        .cloned()
+        .filter(|e| e.warning().is_some())
+        .map(ToString::to_string)
         .collect();
     if let Some(w) = sadcp.and_then(|w| w.position_warning.as_ref()) {
         notes.push(format!(

@@ -656,8 +656,8 @@ pub fn cast_warnings(o: &CastOutcome, applied: Option<&Applied>) -> Vec<String> 
         w.extend(
             r.log
                 .iter()
-                .filter_map(|l| l.strip_prefix("WARNING: "))
-                .map(str::to_string),
+                .filter_map(|e| e.warning())
+                .map(|w| w.to_string()),
         );
     }
     if let Some(app) = applied {
@@ -681,27 +681,13 @@ fn cast_log(cruise: &Cruise, o: &CastOutcome, applied: Option<&Applied>) -> Stri
     match &o.result {
         Ok(r) => {
             let mut seen = std::collections::HashSet::new();
-            // The shear crate's own editing and inversion lines are
-            // replaced by the fuller ones in words below.
-            for line in r.log.iter().filter(|l| {
-                !l.starts_with("editing: ")
-                    && !l.starts_with("inversion: ")
-                    && !l.starts_with("WARNING: ")
-            }) {
-                if seen.insert(line.as_str()) {
+            // The warnings are listed at the end.
+            for line in r.log.iter().filter(|e| e.warning().is_none()) {
+                let line = line.to_string();
+                if seen.insert(line.clone()) {
                     let _ = writeln!(s, "{line}");
                 }
             }
-            let _ = writeln!(
-                s,
-                "editing: {}",
-                provenance::edit_counts(&r.profiles.mask.counts)
-            );
-            let _ = writeln!(
-                s,
-                "inversion: {}",
-                provenance::inversion_words(&r.profiles.inversion.diagnostics)
-            );
         }
         Err(e) => {
             let _ = writeln!(s, "FAILED: {e}");

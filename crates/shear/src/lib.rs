@@ -79,6 +79,7 @@
 
 mod cast;
 mod edit;
+mod events;
 mod invert;
 pub mod lag;
 mod process;
@@ -90,6 +91,7 @@ pub use cast::{
     ShipDisplacement, rotate,
 };
 pub use edit::{EditConfig, EditCounts, Mask, edit};
+pub use events::{CastWarning, LogEvent};
 pub use invert::{
     InversionConfig, InversionDiagnostics, InversionError, InversionSolution, PackageVelocity,
     Profile, Referencing, invert,

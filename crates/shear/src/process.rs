@@ -56,6 +56,7 @@ use crate::cast::{
     ShipDisplacement, median, rotate,
 };
 use crate::edit::{EditConfig, Mask, edit};
+use crate::events::{CastWarning, LogEvent};
 use crate::invert::{InversionConfig, InversionError, Profile};
 use crate::lag::{ClockOffset, LagConfig, LagError, estimate_clock_offset};
 use crate::{Profiles, process_profiles};
@@ -326,8 +327,9 @@ pub struct CastResult {
     pub up_down_offset_deg: Option<f64>,
     /// The barotropic velocity from each reference separately.
     pub barotropic: BarotropicReferences,
-    /// The steps taken and their diagnostics, one line each.
-    pub log: Vec<String>,
+    /// The steps taken and their diagnostics, in order (rendered one line
+    /// each by their `Display`).
+    pub log: Vec<LogEvent>,
 }
 
 impl CastResult {
@@ -346,6 +348,19 @@ struct HeadSeries {
     /// Package vertical velocity (up) of each ensemble, m/s ([`package_w`]).
     package_w_m_s: Vec<f64>,
     setup: HeadSetup,
+}
+
+impl HeadSeries {
+    /// The log event of this head's conversion.
+    fn event(&self, looking: Looking) -> LogEvent {
+        LogEvent::Head {
+            looking,
+            n_ensembles: self.heads.len(),
+            beam_angle_deg: self.setup.beam_angle_deg,
+            cell_m: self.setup.cell_m,
+            ensemble_interval_s: self.setup.ping_interval_s,
+        }
+    }
 }
 
 fn check_instrument(ens: &[ladcp_rdi::Ensemble], head: Looking) -> Result<(), CastError> {
@@ -579,16 +594,15 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         offset_s: clocks.down.offset_s,
         min_pressure_dbar: pc.min_pressure_dbar,
     })?;
-    log.push(format!(
-        "cast {} to {}: {} ensembles, {} with an uplooker ensemble",
-        span.0,
-        span.1,
-        matched.ensembles.len(),
-        matched.ensembles.iter().filter(|e| e.up.is_some()).count()
-    ));
+    log.push(LogEvent::Span {
+        start: span.0,
+        end: span.1,
+        n_ensembles: matched.ensembles.len(),
+        n_with_up: matched.ensembles.iter().filter(|e| e.up.is_some()).count(),
+    });
     let navigation = navigate(nav, inputs.ctd, span, pc, &mut log); // 6
     let declination_deg = declination(pc, &navigation)?; // 7
-    log.push(format!("declination {declination_deg:.2} deg"));
+    log.push(LogEvent::Declination { declination_deg });
     let mut cast = Cast {
         down_setup: heads.down.setup.clone(),
         up_setup: heads.up.as_ref().map(|u| u.setup.clone()),
@@ -637,24 +651,14 @@ struct Heads {
 fn convert_heads(
     inputs: &CastInputs,
     pc: &ProcessingConfig,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Result<Heads, CastError> {
     let down = convert_head(inputs.down, Looking::Down, pc)?;
-    log.push(format!(
-        "downlooker: {} ensembles, beam angle {} deg, cell {} m, ensemble interval {:.2} s",
-        down.heads.len(),
-        down.setup.beam_angle_deg,
-        down.setup.cell_m,
-        down.setup.ping_interval_s.unwrap_or(f64::NAN)
-    ));
+    log.push(down.event(Looking::Down));
     let up = match inputs.up {
         Some(u) => {
             let h = convert_head(u, Looking::Up, pc)?;
-            log.push(format!(
-                "uplooker: {} ensembles, cell {} m",
-                h.heads.len(),
-                h.setup.cell_m
-            ));
+            log.push(h.event(Looking::Up));
             Some(h)
         }
         None => None,
@@ -674,12 +678,12 @@ fn clock_offsets(
     heads: &Heads,
     ctd: Option<&CtdSeries>,
     cfg: &Config,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Result<Clocks, CastError> {
     let down = &heads.down;
     let down_clock = match (cfg.processing.clock_offset_s, ctd) {
         (Some(o), _) => {
-            log.push(format!("clock offset configured: {o} s"));
+            log.push(LogEvent::ClockConfigured { offset_s: o });
             ClockOffset::configured(o)
         }
         (None, Some(ctd)) => {
@@ -692,15 +696,18 @@ fn clock_offsets(
                 &cfg.lag,
             )?;
             if let Some(est) = &c.estimate {
-                log.push(format!(
-                    "clock offset {:.2} s ({:?}, correlation {:.3}, {} windows used, spread {:.2} s)",
-                    c.offset_s, est.method, est.correlation, est.n_windows_used, est.spread_s
-                ));
+                log.push(LogEvent::ClockEstimated {
+                    offset_s: c.offset_s,
+                    method: est.method,
+                    correlation: est.correlation,
+                    n_windows_used: est.n_windows_used,
+                    spread_s: est.spread_s,
+                });
             }
             c
         }
         (None, None) => {
-            log.push("no CTD: LADCP clock taken as true".into());
+            log.push(LogEvent::NoCtdClock);
             ClockOffset::configured(0.0)
         }
     };
@@ -719,13 +726,13 @@ fn clock_offsets(
                 &cfg.lag,
             ) {
                 Ok(c) => {
-                    log.push(format!("uplooker clock offset {:.2} s", c.offset_s));
+                    log.push(LogEvent::UpClockEstimated {
+                        offset_s: c.offset_s,
+                    });
                     c.offset_s
                 }
                 Err(e) => {
-                    log.push(format!(
-                        "uplooker clock offset not estimated ({e}): the downlooker's used"
-                    ));
+                    log.push(LogEvent::UpClockNotEstimated { error: e });
                     offset
                 }
             }
@@ -740,13 +747,13 @@ fn clock_offsets(
 
 /// Without a navigation file, the CTD's per-scan positions as navigation
 /// (when it has them).
-fn ctd_navigation(inputs: &CastInputs, log: &mut Vec<String>) -> Option<NavSeries> {
+fn ctd_navigation(inputs: &CastInputs, log: &mut Vec<LogEvent>) -> Option<NavSeries> {
     let ctd = inputs.ctd.filter(|_| inputs.nav.is_none())?;
     if ctd.lat_deg.is_none() || ctd.lon_deg.is_none() {
         return None;
     }
     let nav = NavSeries::from_ctd(ctd).ok()?;
-    log.push("navigation: the CTD's per-scan positions".into());
+    log.push(LogEvent::NavigationFromCtd);
     Some(nav)
 }
 
@@ -767,7 +774,7 @@ fn package_depth(
     ctd: Option<&CtdSeries>,
     nav: Option<&NavSeries>,
     pc: &ProcessingConfig,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Result<PackageDepth, CastError> {
     let true_t: Vec<f64> = down.time_s.iter().map(|t| t - offset_s).collect();
     let (depth, keep): (Vec<f64>, Vec<bool>) = match ctd {
@@ -793,9 +800,7 @@ fn package_depth(
         }
         None => {
             let (z, end) = integrated_depth(&down.package_w_m_s, &true_t);
-            log.push(format!(
-                "no CTD: depth from integrated w, end drift {end:.1} m removed"
-            ));
+            log.push(LogEvent::DepthFromW { end_drift_m: end });
             let n = z.len();
             (z, vec![true; n])
         }
@@ -975,7 +980,7 @@ fn navigate(
     ctd: Option<&CtdSeries>,
     (t_start, t_end): (UtcTime, UtcTime),
     pc: &ProcessingConfig,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Navigation {
     let mut ship_displacement = None;
     if let Some(n) = nav {
@@ -986,16 +991,15 @@ fn navigate(
                     east_m: sv.u_m_s * dur,
                     north_m: sv.v_m_s * dur,
                 });
-                log.push(format!(
-                    "ship displacement {:.0} m east, {:.0} m north ({} fixes)",
-                    sv.u_m_s * dur,
-                    sv.v_m_s * dur,
-                    sv.n_fixes
-                ));
+                log.push(LogEvent::ShipDisplacement {
+                    east_m: sv.u_m_s * dur,
+                    north_m: sv.v_m_s * dur,
+                    n_fixes: sv.n_fixes,
+                });
             }
-            Err(e) => log.push(format!(
-                "navigation not usable ({e}): referencing without it"
-            )),
+            Err(e) => log.push(LogEvent::NavigationUnusable {
+                reason: e.to_string(),
+            }),
         }
     }
     let t_mid = UtcTime(0.5 * (t_start.0 + t_end.0));
@@ -1049,7 +1053,7 @@ fn align_uplooker(
     up_time_s: &[f64],
     headings: &HeadingChanges,
     cfg: &Config,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Option<f64> {
     let pc = &cfg.processing;
     // Up/down compass offset, between the CORRECTED velocities: the raw
@@ -1058,10 +1062,11 @@ fn align_uplooker(
     if pc.up_compass_from_down
         && let Some(m) = up_compass_from_down(cast, up_time_s)
     {
-        log.push(format!(
-            "uplooker on the downlooker's compass: mean heading difference up - down {:.2} deg (mounting), ping-by-ping deviation from it rms {:.2} deg, {} pings",
-            m.mean_deg, m.rms_deg, m.n
-        ));
+        log.push(LogEvent::UpOnDownCompass {
+            mean_deg: m.mean_deg,
+            rms_deg: m.rms_deg,
+            n_pings: m.n,
+        });
     }
     if !pc.up_down_offset || cast.up_setup.is_none() {
         return None;
@@ -1079,7 +1084,7 @@ fn align_uplooker(
             (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
         }
     }
-    log.push(format!("uplooker compass offset {d:.2} deg removed"));
+    log.push(LogEvent::UpDownOffset { offset_deg: d });
     Some(d)
 }
 
@@ -1095,17 +1100,14 @@ fn compute_profiles(
     cast: &Cast,
     deltas: &Deltas,
     cfg: &Config,
-    log: &mut Vec<String>,
+    log: &mut Vec<LogEvent>,
 ) -> Result<Computed, CastError> {
     let profiles = process_profiles(cast, &cfg.editing, &cfg.inversion, deltas)?;
     let d = &profiles.inversion.diagnostics;
-    log.push(format!("editing: {:?}", profiles.mask.counts));
-    log.push(format!(
-        "inversion: {} cells, {} ensembles, {:?}, rcond {:.2e}, bin residual {:.3} m/s, bottom-track residual {:?}, barotropic residual {:?} m",
-        d.n_cells, d.n_ensembles, d.referencing, d.rcond, d.bin_residual_rms_m_s, d.bottom_track_residual_rms_m_s, d.barotropic_residual_m
-    ));
+    log.push(LogEvent::Editing(profiles.mask.counts));
+    log.push(LogEvent::Inversion(Box::new(d.clone())));
     if d.referencing == crate::Referencing::Relative {
-        log.push("WARNING: neither navigation nor bottom track: relative profile only".into());
+        log.push(LogEvent::Warning(CastWarning::RelativeOnly));
     }
     let barotropic = BarotropicReferences::new(
         cast,
@@ -1114,7 +1116,10 @@ fn compute_profiles(
         &cfg.inversion,
         &profiles.inversion.combined,
     );
-    log.push(constraint_log(d, &barotropic));
+    log.push(LogEvent::Constraints {
+        diagnostics: Box::new(d.clone()),
+        barotropic,
+    });
     let bottom_track_profile = bottom_track_profile(
         cast,
         &profiles.mask,
@@ -1126,30 +1131,6 @@ fn compute_profiles(
         barotropic,
         bottom_track_profile,
     })
-}
-
-/// The residual of each constraint and the barotropic velocity of each
-/// reference, as one log line (m/s and m).
-fn constraint_log(d: &crate::InversionDiagnostics, b: &BarotropicReferences) -> String {
-    let pair = |p: Option<(f64, f64)>, unit: &str| {
-        p.map_or("none".to_string(), |(x, y)| {
-            format!("({x:+.4}, {y:+.4}) {unit}")
-        })
-    };
-    let one =
-        |x: Option<f64>, unit: &str| x.map_or("none".to_string(), |x| format!("{x:.4} {unit}"));
-    format!(
-        "constraints: navigation displacement residual (east, north) {}; bottom-track residual mean (u, v) {}, rms {}; smoothness residual rms {}; down - up cast mean (u, v) {}, rms {}; barotropic velocity (u, v): final {}, navigation only {}, bottom track only {}",
-        pair(d.barotropic_residual_m, "m"),
-        pair(d.bottom_track_residual_mean_m_s, "m/s"),
-        one(d.bottom_track_residual_rms_m_s, "m/s"),
-        one(d.smoothness_residual_rms_m_s, "m/s"),
-        pair(d.down_up_mean_m_s, "m/s"),
-        one(d.down_up_rms_m_s, "m/s"),
-        pair(Some(b.final_m_s), "m/s"),
-        pair(b.navigation_only_m_s, "m/s"),
-        pair(b.bottom_track_only_m_s, "m/s"),
-    )
 }
 
 /// What [`up_compass_from_down`] found.

@@ -405,7 +405,9 @@ fn a_navigation_gap_over_the_cast_is_reported_and_bottom_track_used() {
     let o = run(&cruise).remove(0);
     let r = ok(&o);
     assert!(
-        r.log.iter().any(|l| l.contains("navigation not usable")),
+        r.log
+            .iter()
+            .any(|e| matches!(e, ladcp_shear::LogEvent::NavigationUnusable { .. })),
         "the log names the navigation problem: {:?}",
         r.log
     );

@@ -6,9 +6,9 @@ use ladcp_compass::NoCorrection;
 use ladcp_io::ctd::{CtdSeries, read_ctd};
 use ladcp_io::nav::{NavSeries, read_nav};
 use ladcp_shear::{
-    CastError, CastInputs, CastResult, Config, EditConfig, InversionConfig, Looking,
-    ProcessingConfig, Profile, ProfileKind, Referencing, ResponseSpec, heading_response, invert,
-    process_cast,
+    CastError, CastInputs, CastResult, CastWarning, Config, EditConfig, InversionConfig, LogEvent,
+    Looking, ProcessingConfig, Profile, ProfileKind, Referencing, ResponseSpec, heading_response,
+    invert, process_cast,
 };
 use ladcp_units::UtcTime;
 
@@ -257,7 +257,12 @@ fn test_cast_004_florida_current_with_and_without_navigation() {
         without.profiles.inversion.diagnostics.referencing,
         Referencing::BottomTrack
     );
-    assert!(without.log.iter().any(|l| l.contains("declination")));
+    assert!(
+        without
+            .log
+            .iter()
+            .any(|e| matches!(e, LogEvent::Declination { .. }))
+    );
     let bottom = with.summary.bottom_depth_m.expect("bottom seen");
     assert!((bottom - 653.0).abs() < 15.0, "bottom {bottom}");
     let c = with.final_profile();
@@ -391,7 +396,9 @@ fn bad_inputs_error_or_fall_back() {
         Referencing::BottomTrack
     );
     assert!(
-        r.log.iter().any(|l| l.contains("navigation not usable")),
+        r.log
+            .iter()
+            .any(|e| matches!(e, LogEvent::NavigationUnusable { .. })),
         "{:?}",
         r.log
     );
@@ -445,7 +452,11 @@ fn test_cast_004_relative_profile_without_navigation_or_bottom_track() {
         Referencing::Relative
     );
     assert_eq!(r.profiles.shear_referencing, Referencing::Relative);
-    assert!(r.log.iter().any(|l| l.contains("relative profile only")));
+    assert!(
+        r.log
+            .iter()
+            .any(|e| e.warning() == Some(CastWarning::RelativeOnly))
+    );
     assert!(finite(r.final_profile()));
     let demean = |p: &Profile| {
         let n = p.u_m_s.len() as f64;

@@ -198,16 +198,14 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     eprintln!("cast 018: up/down offset {offset:.3} deg, inverse rms {inv:.4} m/s");
     // The uplooker's clock offset is estimated (log) and within one
     // ensemble of the truth; the clock of the downlooker as before.
-    let up_line = r
+    let up_clock = r
         .log
         .iter()
-        .find_map(|l| l.strip_prefix("uplooker clock offset "))
+        .find_map(|e| match e {
+            ladcp_shear::LogEvent::UpClockEstimated { offset_s } => Some(*offset_s),
+            _ => None,
+        })
         .expect("uplooker clock logged");
-    let up_clock: f64 = up_line
-        .split_whitespace()
-        .next()
-        .and_then(|x| x.parse().ok())
-        .expect("number");
     assert!(
         (up_clock - spec.clock_offset_up_s).abs() < 0.65,
         "{up_clock}"
