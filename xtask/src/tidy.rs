@@ -24,16 +24,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "profiles",
         "the driver is the products developer's",
     ),
-    (
-        "crates/shear/src/invert.rs",
-        "new",
-        "System::new: invert.rs is the lead's",
-    ),
-    (
-        "crates/shear/src/invert.rs",
-        "solve",
-        "invert.rs is the lead's",
-    ),
 ];
 
 /// A function whose body is too long: file (relative to the root), name,

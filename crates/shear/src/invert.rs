@@ -452,152 +452,327 @@ fn positive(key: &'static str, value: f64) -> Result<(), InversionError> {
     }
 }
 
+/// The global cell of depth `z_m` with cells `dz_m` thick.
+fn cell_of(z_m: f64, dz_m: f64) -> i64 {
+    (z_m / dz_m).floor() as i64
+}
+
+/// The cell thickness, after the configuration and the mask are checked.
+fn checked_dz_m(cast: &Cast, mask: &Mask, cfg: &InversionConfig) -> Result<f64, InversionError> {
+    let dz_m = cfg.dz_m.unwrap_or(cast.down_setup.cell_m);
+    positive("dz_m", dz_m)?;
+    positive("bin_sigma_m_s", cfg.bin_sigma_m_s)?;
+    positive("bottom_track_sigma_m_s", cfg.bottom_track_sigma_m_s)?;
+    positive("barotropic_sigma_m", cfg.barotropic_sigma_m)?;
+    positive("smoothness_sigma_m_s", cfg.smoothness_sigma_m_s)?;
+    let n_ens = cast.ensembles.len();
+    if mask.down.len() != n_ens || mask.up.len() != n_ens || mask.bottom_track.len() != n_ens {
+        return Err(InversionError::MaskMismatch {
+            ensemble: mask
+                .down
+                .len()
+                .min(mask.up.len())
+                .min(mask.bottom_track.len()),
+        });
+    }
+    Ok(dz_m)
+}
+
+/// The global cells the kept bins span: the first, and how many.
+fn cell_range(cast: &Cast, mask: &Mask, dz_m: f64) -> Result<(i64, usize), InversionError> {
+    let mut kmin = i64::MAX;
+    let mut kmax = i64::MIN;
+    for (i, e) in cast.ensembles.iter().enumerate() {
+        for looking in [Looking::Down, Looking::Up] {
+            let Some(h) = e.head(looking) else { continue };
+            let keep = mask.bins(i, looking);
+            if keep.len() != h.bins.len() {
+                return Err(InversionError::MaskMismatch { ensemble: i });
+            }
+            for (b, &k) in h.bins.iter().zip(keep) {
+                if k {
+                    let c = cell_of(b.depth_m, dz_m);
+                    kmin = kmin.min(c);
+                    kmax = kmax.max(c);
+                }
+            }
+        }
+    }
+    if kmin > kmax {
+        return Err(InversionError::NoData);
+    }
+    let m = usize::try_from(kmax - kmin + 1).map_err(|_| InversionError::NoData)?;
+    if m > MAX_CELLS {
+        return Err(InversionError::DepthRange {
+            min_m: kmin as f64 * dz_m,
+            max_m: (kmax + 1) as f64 * dz_m,
+        });
+    }
+    Ok((kmin, m))
+}
+
+/// The kept bins as rows, grouped by the ensembles used (those with a kept
+/// bin or bottom-track value).
+struct Rows {
+    /// Cast indices of the used ensembles.
+    used: Vec<usize>,
+    rows: Vec<BinRow>,
+    /// Start of each used ensemble's rows (CSR), and the end.
+    row_start: Vec<usize>,
+    /// Whether each used ensemble has a kept bottom-track value.
+    bt: Vec<bool>,
+}
+
+fn bin_rows(cast: &Cast, mask: &Mask, cfg: &InversionConfig, kmin: i64, dz_m: f64) -> Rows {
+    let w_bin2 = cfg.bin_sigma_m_s.powi(-2);
+    let bottom = cast.bottom_index();
+    let mut used = Vec::new();
+    let mut rows = Vec::new();
+    let mut row_start = vec![0];
+    let mut bt = Vec::new();
+    for (i, e) in cast.ensembles.iter().enumerate() {
+        let ens = used.len();
+        let before = rows.len();
+        for looking in [Looking::Down, Looking::Up] {
+            let Some(h) = e.head(looking) else { continue };
+            for (j, (b, &k)) in h.bins.iter().zip(mask.bins(i, looking)).enumerate() {
+                if k {
+                    let w2 = if cfg.weight_by_correlation {
+                        w_bin2 * (f64::from(b.correlation.max(32)) / 128.0).powi(2)
+                    } else {
+                        w_bin2
+                    };
+                    rows.push(BinRow {
+                        cell: (cell_of(b.depth_m, dz_m) - kmin) as usize,
+                        ens,
+                        looking,
+                        bin: j,
+                        down_cast: i <= bottom,
+                        w2,
+                    });
+                }
+            }
+        }
+        let has_bt = mask.bottom_track.get(i).copied().unwrap_or(false);
+        if rows.len() > before || has_bt {
+            used.push(i);
+            bt.push(has_bt);
+            row_start.push(rows.len());
+        }
+    }
+    Rows {
+        used,
+        rows,
+        row_start,
+        bt,
+    }
+}
+
+/// The time each used ensemble stands for, seconds: from halfway to the
+/// previous to halfway to the next (the cast's ends at the ends).
+fn ensemble_durations_s(cast: &Cast, used: &[usize]) -> Result<Vec<f64>, InversionError> {
+    let n = used.len();
+    let time = |i: usize| cast.ensembles.get(i).map_or(0.0, |e| e.time.0);
+    let t_start = cast.ensembles.first().map_or(0.0, |e| e.time.0);
+    let t_end = cast.ensembles.last().map_or(0.0, |e| e.time.0);
+    let dt: Vec<f64> = (0..n)
+        .map(|a| {
+            let lo = if a == 0 {
+                t_start
+            } else {
+                0.5 * (time(used[a - 1]) + time(used[a]))
+            };
+            let hi = if a + 1 == n {
+                t_end
+            } else {
+                0.5 * (time(used[a]) + time(used[a + 1]))
+            };
+            hi - lo
+        })
+        .collect();
+    if dt.iter().any(|x| !x.is_finite()) {
+        return Err(InversionError::NotFinite {
+            what: "ensemble time",
+        });
+    }
+    Ok(dt)
+}
+
+/// The reference rows (cell, weight squared, u, v) of the cast's reference
+/// velocities inside the `m` cells from `kmin`.
+fn reference_rows(cast: &Cast, kmin: i64, m: usize, dz_m: f64) -> Vec<(usize, f64, f64, f64)> {
+    let mut refs = Vec::new();
+    for r in &cast.reference {
+        let c = cell_of(r.depth_m, dz_m) - kmin;
+        if r.sigma_m_s > 0.0
+            && r.u_m_s.is_finite()
+            && r.v_m_s.is_finite()
+            && (0..m as i64).contains(&c)
+        {
+            refs.push((c as usize, r.sigma_m_s.powi(-2), r.u_m_s, r.v_m_s));
+        }
+    }
+    refs
+}
+
+/// The reduced system's Cholesky factor, inverse and conditioning.
+struct Factor {
+    llt: Llt<f64>,
+    s_inv: Mat<f64>,
+    rcond: f64,
+    min_pivot: f64,
+}
+
+/// Factorise the reduced matrix `s`; an error when it is not finite or its
+/// reciprocal 1-norm condition number is below `min_rcond`.
+fn factorise(s: &Mat<f64>, min_rcond: f64) -> Result<Factor, InversionError> {
+    if s.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        return Err(InversionError::NotFinite {
+            what: "normal matrix",
+        });
+    }
+    let norm1 = s
+        .col_iter()
+        .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let llt = s
+        .llt(Side::Lower)
+        .map_err(|_| InversionError::IllConditioned {
+            rcond: 0.0,
+            min_rcond,
+        })?;
+    let l = llt.L();
+    let min_pivot = (0..s.nrows())
+        .map(|k| l[(k, k)] * l[(k, k)])
+        .fold(f64::INFINITY, f64::min);
+    let s_inv = llt.inverse();
+    let inv_norm1 = s_inv
+        .col_iter()
+        .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let rcond = 1.0 / (norm1 * inv_norm1);
+    if !(rcond.is_finite() && rcond >= min_rcond) {
+        return Err(InversionError::IllConditioned {
+            rcond: if rcond.is_finite() { rcond } else { 0.0 },
+            min_rcond,
+        });
+    }
+    Ok(Factor {
+        llt,
+        s_inv,
+        rcond,
+        min_pivot,
+    })
+}
+
+/// The package block of the normal equations: its diagonal `D` (bin and
+/// bottom-track weights of each used ensemble), `D^-1 g` for the barotropic
+/// row `g` (the ensemble durations) and the Sherman-Morrison factor.
+struct PackageBlock {
+    d: Vec<f64>,
+    dinv_g: Vec<f64>,
+    sm_c: f64,
+}
+
+fn package_block(rows: &Rows, dt: &[f64], w_bt2: f64, w_g2: f64) -> PackageBlock {
+    let d: Vec<f64> = (0..rows.used.len())
+        .map(|a| {
+            let wb: f64 = rows.rows[rows.row_start[a]..rows.row_start[a + 1]]
+                .iter()
+                .map(|r| r.w2)
+                .sum();
+            wb + if rows.bt[a] { w_bt2 } else { 0.0 }
+        })
+        .collect();
+    let dinv_g: Vec<f64> = dt.iter().zip(&d).map(|(g, d)| g / d).collect();
+    let gdg: f64 = dt.iter().zip(&dinv_g).map(|(g, h)| g * h).sum();
+    PackageBlock {
+        d,
+        dinv_g,
+        sm_c: w_g2 / (1.0 + w_g2 * gdg),
+    }
+}
+
+/// The cell-side rows added to the reduced matrix: smoothness (first cell,
+/// coefficients) with its weight squared, references (cell, weight
+/// squared, u, v), and the relative-profile weight squared (0 when
+/// referenced).
+struct CellRows<'a> {
+    smooth: &'a [(usize, &'static [f64])],
+    w_s2: f64,
+    refs: &'a [(usize, f64, f64, f64)],
+    w_rel2: f64,
+}
+
+/// The reduced matrix `S` of `m` cells: the cell block with the package
+/// unknowns eliminated (Sherman-Morrison for the barotropic row), plus the
+/// cell-side rows.
+fn reduced_matrix(m: usize, rows: &Rows, pkg: &PackageBlock, extra: &CellRows) -> Mat<f64> {
+    let mut s = Mat::<f64>::zeros(m, m);
+    let mut a_dg = vec![0.0; m]; // Axp D^-1 g
+    let mut cells: Vec<(usize, f64)> = Vec::new();
+    for a in 0..rows.used.len() {
+        cells.clear();
+        for r in &rows.rows[rows.row_start[a]..rows.row_start[a + 1]] {
+            s[(r.cell, r.cell)] += r.w2;
+            match cells.iter_mut().find(|(c, _)| *c == r.cell) {
+                Some((_, w)) => *w -= r.w2,
+                None => cells.push((r.cell, -r.w2)),
+            }
+        }
+        for &(c1, w1) in &cells {
+            a_dg[c1] += w1 * pkg.dinv_g[a];
+            for &(c2, w2) in &cells {
+                s[(c1, c2)] -= w1 * w2 / pkg.d[a];
+            }
+        }
+    }
+    for k1 in 0..m {
+        for k2 in 0..m {
+            s[(k1, k2)] += pkg.sm_c * a_dg[k1] * a_dg[k2];
+        }
+    }
+    for &(k, coef) in extra.smooth {
+        for (a, ca) in coef.iter().enumerate() {
+            for (b, cb) in coef.iter().enumerate() {
+                s[(k + a, k + b)] += extra.w_s2 * ca * cb;
+            }
+        }
+    }
+    for &(c, w2, _, _) in extra.refs {
+        s[(c, c)] += w2;
+    }
+    if extra.w_rel2 > 0.0 {
+        let f = extra.w_rel2 / (m * m) as f64;
+        for k1 in 0..m {
+            for k2 in 0..m {
+                s[(k1, k2)] += f;
+            }
+        }
+    }
+    s
+}
+
 impl System {
     pub(crate) fn new(
         cast: &Cast,
         mask: &Mask,
         cfg: &InversionConfig,
     ) -> Result<Self, InversionError> {
-        let dz_m = cfg.dz_m.unwrap_or(cast.down_setup.cell_m);
-        positive("dz_m", dz_m)?;
-        positive("bin_sigma_m_s", cfg.bin_sigma_m_s)?;
-        positive("bottom_track_sigma_m_s", cfg.bottom_track_sigma_m_s)?;
-        positive("barotropic_sigma_m", cfg.barotropic_sigma_m)?;
-        positive("smoothness_sigma_m_s", cfg.smoothness_sigma_m_s)?;
-        let n_ens = cast.ensembles.len();
-        if mask.down.len() != n_ens || mask.up.len() != n_ens || mask.bottom_track.len() != n_ens {
-            return Err(InversionError::MaskMismatch {
-                ensemble: mask
-                    .down
-                    .len()
-                    .min(mask.up.len())
-                    .min(mask.bottom_track.len()),
-            });
-        }
+        let dz_m = checked_dz_m(cast, mask, cfg)?;
         let w_bin2 = cfg.bin_sigma_m_s.powi(-2);
         let w_bt2 = cfg.bottom_track_sigma_m_s.powi(-2);
-        let bottom = cast.bottom_index();
-
-        // Global cell of each kept bin; the cell range.
-        let cell_of = |z: f64| (z / dz_m).floor() as i64;
-        let mut kmin = i64::MAX;
-        let mut kmax = i64::MIN;
-        for (i, e) in cast.ensembles.iter().enumerate() {
-            for looking in [Looking::Down, Looking::Up] {
-                let Some(h) = e.head(looking) else { continue };
-                let keep = mask.bins(i, looking);
-                if keep.len() != h.bins.len() {
-                    return Err(InversionError::MaskMismatch { ensemble: i });
-                }
-                for (b, &k) in h.bins.iter().zip(keep) {
-                    if k {
-                        let c = cell_of(b.depth_m);
-                        kmin = kmin.min(c);
-                        kmax = kmax.max(c);
-                    }
-                }
-            }
-        }
-        if kmin > kmax {
-            return Err(InversionError::NoData);
-        }
-        let m = usize::try_from(kmax - kmin + 1).map_err(|_| InversionError::NoData)?;
-        if m > MAX_CELLS {
-            return Err(InversionError::DepthRange {
-                min_m: kmin as f64 * dz_m,
-                max_m: (kmax + 1) as f64 * dz_m,
-            });
-        }
-
-        let mut used = Vec::new();
-        let mut rows = Vec::new();
-        let mut row_start = vec![0];
-        let mut bt = Vec::new();
-        for (i, e) in cast.ensembles.iter().enumerate() {
-            let ens = used.len();
-            let before = rows.len();
-            for looking in [Looking::Down, Looking::Up] {
-                let Some(h) = e.head(looking) else { continue };
-                for (j, (b, &k)) in h.bins.iter().zip(mask.bins(i, looking)).enumerate() {
-                    if k {
-                        let w2 = if cfg.weight_by_correlation {
-                            w_bin2 * (f64::from(b.correlation.max(32)) / 128.0).powi(2)
-                        } else {
-                            w_bin2
-                        };
-                        rows.push(BinRow {
-                            cell: (cell_of(b.depth_m) - kmin) as usize,
-                            ens,
-                            looking,
-                            bin: j,
-                            down_cast: i <= bottom,
-                            w2,
-                        });
-                    }
-                }
-            }
-            let has_bt = mask.bottom_track.get(i).copied().unwrap_or(false);
-            if rows.len() > before || has_bt {
-                used.push(i);
-                bt.push(has_bt);
-                row_start.push(rows.len());
-            }
-        }
-        let n = used.len();
-        let time = |i: usize| cast.ensembles.get(i).map_or(0.0, |e| e.time.0);
-        let t_start = cast.ensembles.first().map_or(0.0, |e| e.time.0);
-        let t_end = cast.ensembles.last().map_or(0.0, |e| e.time.0);
-        let dt: Vec<f64> = (0..n)
-            .map(|a| {
-                let lo = if a == 0 {
-                    t_start
-                } else {
-                    0.5 * (time(used[a - 1]) + time(used[a]))
-                };
-                let hi = if a + 1 == n {
-                    t_end
-                } else {
-                    0.5 * (time(used[a]) + time(used[a + 1]))
-                };
-                hi - lo
-            })
-            .collect();
-        if dt.iter().any(|x| !x.is_finite()) {
-            return Err(InversionError::NotFinite {
-                what: "ensemble time",
-            });
-        }
-        let d: Vec<f64> = (0..n)
-            .map(|a| {
-                let wb: f64 = rows[row_start[a]..row_start[a + 1]]
-                    .iter()
-                    .map(|r| r.w2)
-                    .sum();
-                wb + if bt[a] { w_bt2 } else { 0.0 }
-            })
-            .collect();
-
+        let (kmin, m) = cell_range(cast, mask, dz_m)?;
+        let rows = bin_rows(cast, mask, cfg, kmin, dz_m);
+        let dt = ensemble_durations_s(cast, &rows.used)?;
         let w_g2 = if cast.ship_displacement.is_some() {
             cfg.barotropic_sigma_m.powi(-2)
         } else {
             0.0
         };
-        let dinv_g: Vec<f64> = dt.iter().zip(&d).map(|(g, d)| g / d).collect();
-        let gdg: f64 = dt.iter().zip(&dinv_g).map(|(g, h)| g * h).sum();
-        let sm_c = w_g2 / (1.0 + w_g2 * gdg);
-
-        let mut refs = Vec::new();
-        for r in &cast.reference {
-            let c = cell_of(r.depth_m) - kmin;
-            if r.sigma_m_s > 0.0
-                && r.u_m_s.is_finite()
-                && r.v_m_s.is_finite()
-                && (0..m as i64).contains(&c)
-            {
-                refs.push((c as usize, r.sigma_m_s.powi(-2), r.u_m_s, r.v_m_s));
-            }
-        }
-        let any_bt = bt.iter().any(|&b| b);
+        let pkg = package_block(&rows, &dt, w_bt2, w_g2);
+        let refs = reference_rows(cast, kmin, m, dz_m);
+        let any_bt = rows.bt.iter().any(|&b| b);
         let referencing = if w_g2 > 0.0 {
             Referencing::Navigation {
                 bottom_track: any_bt,
@@ -609,113 +784,44 @@ impl System {
         } else {
             Referencing::Relative
         };
-
-        // The reduced matrix S.
-        let mut s = Mat::<f64>::zeros(m, m);
-        let mut a_dg = vec![0.0; m]; // Axp D^-1 g
-        let mut cells: Vec<(usize, f64)> = Vec::new();
-        for a in 0..n {
-            cells.clear();
-            for r in &rows[row_start[a]..row_start[a + 1]] {
-                s[(r.cell, r.cell)] += r.w2;
-                match cells.iter_mut().find(|(c, _)| *c == r.cell) {
-                    Some((_, w)) => *w -= r.w2,
-                    None => cells.push((r.cell, -r.w2)),
-                }
-            }
-            for &(c1, w1) in &cells {
-                a_dg[c1] += w1 * dinv_g[a];
-                for &(c2, w2) in &cells {
-                    s[(c1, c2)] -= w1 * w2 / d[a];
-                }
-            }
-        }
-        for k1 in 0..m {
-            for k2 in 0..m {
-                s[(k1, k2)] += sm_c * a_dg[k1] * a_dg[k2];
-            }
-        }
-        let w_s2 = cfg.smoothness_sigma_m_s.powi(-2);
         let mut bins_per_cell = vec![0usize; m];
-        for r in &rows {
+        for r in &rows.rows {
             bins_per_cell[r.cell] += 1;
         }
         let min_bins = min_count(&bins_per_cell, cfg.gap_min_fraction);
         let smooth = smoothness_rows(m, &gap_runs(&bins_per_cell, min_bins));
-        for &(k, coef) in &smooth {
-            for (a, ca) in coef.iter().enumerate() {
-                for (b, cb) in coef.iter().enumerate() {
-                    s[(k + a, k + b)] += w_s2 * ca * cb;
-                }
-            }
-        }
-        for &(c, w2, _, _) in &refs {
-            s[(c, c)] += w2;
-        }
-        let w_rel2 = if referencing == Referencing::Relative {
-            w_bin2
-        } else {
-            0.0
+        let extra = CellRows {
+            smooth: &smooth,
+            w_s2: cfg.smoothness_sigma_m_s.powi(-2),
+            refs: &refs,
+            w_rel2: if referencing == Referencing::Relative {
+                w_bin2
+            } else {
+                0.0
+            },
         };
-        if w_rel2 > 0.0 {
-            let f = w_rel2 / (m * m) as f64;
-            for k1 in 0..m {
-                for k2 in 0..m {
-                    s[(k1, k2)] += f;
-                }
-            }
-        }
-        if s.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
-            return Err(InversionError::NotFinite {
-                what: "normal matrix",
-            });
-        }
-        let norm1 = s
-            .col_iter()
-            .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
-            .fold(0.0, f64::max);
-        let llt = s
-            .llt(Side::Lower)
-            .map_err(|_| InversionError::IllConditioned {
-                rcond: 0.0,
-                min_rcond: cfg.min_rcond,
-            })?;
-        let l = llt.L();
-        let min_pivot = (0..m)
-            .map(|k| l[(k, k)] * l[(k, k)])
-            .fold(f64::INFINITY, f64::min);
-        let s_inv = llt.inverse();
-        let inv_norm1 = s_inv
-            .col_iter()
-            .map(|c| c.iter().map(|x| x.abs()).sum::<f64>())
-            .fold(0.0, f64::max);
-        let rcond = 1.0 / (norm1 * inv_norm1);
-        if !(rcond.is_finite() && rcond >= cfg.min_rcond) {
-            return Err(InversionError::IllConditioned {
-                rcond: if rcond.is_finite() { rcond } else { 0.0 },
-                min_rcond: cfg.min_rcond,
-            });
-        }
+        let f = factorise(&reduced_matrix(m, &rows, &pkg, &extra), cfg.min_rcond)?;
+        let (w_s2, w_rel2) = (extra.w_s2, extra.w_rel2);
         Ok(System {
             dz_m,
             k0: kmin,
             m,
-            used,
+            used: rows.used,
             dt,
-            d,
-            rows,
-            row_start,
-            bt,
+            d: pkg.d,
+            rows: rows.rows,
+            row_start: rows.row_start,
+            bt: rows.bt,
             w_bt2,
             w_g2,
-            dinv_g,
-            sm_c,
+            dinv_g: pkg.dinv_g,
+            sm_c: pkg.sm_c,
             refs,
-            llt,
-            s_inv,
+            llt: f.llt,
+            s_inv: f.s_inv,
             referencing,
-            rcond,
-            min_pivot,
+            rcond: f.rcond,
+            min_pivot: f.min_pivot,
             w_s2,
             smooth,
             w_rel2,
@@ -898,32 +1004,34 @@ impl Acc {
     }
 }
 
-/// The inversion for a fixed editing outcome and heading changes; also
-/// returns every bin's residual (u, v), for the outlier passes.
-pub(crate) fn solve(
-    cast: &Cast,
-    sys: &System,
-    deltas: &Deltas,
-) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
-    let data = Data::new(cast, sys, deltas);
-    let (dx, dy) = cast
-        .ship_displacement
-        .map_or((0.0, 0.0), |s| (s.east_m, s.north_m));
-    let cu = solve_component(sys, &data.u, &data.bt_u, dx, |r| r.2);
-    let cv = solve_component(sys, &data.v, &data.bt_v, dy, |r| r.3);
-    if cu
-        .x
-        .iter()
-        .chain(&cv.x)
-        .chain(&cu.p)
-        .chain(&cv.p)
-        .any(|x| !x.is_finite())
-    {
-        return Err(InversionError::NotFinite { what: "solution" });
-    }
+/// The residuals of a solution, row kind by row kind.
+struct Residuals {
+    /// Every bin row's (u, v) residual.
+    bins: Vec<(f64, f64)>,
+    /// Sum of squares over the bin rows (both components), (m/s)^2.
+    bin_ss: f64,
+    /// Sum of squares over the bottom-track rows, and their count.
+    bt_ss: f64,
+    n_bt: usize,
+    /// Sums of the bottom-track residuals (u, v), m/s.
+    bt_sum: (f64, f64),
+    /// The barotropic residual (east, north), metres, with navigation.
+    baro: Option<(f64, f64)>,
+    /// Sums of squares over the reference and smoothness rows.
+    ref_ss: f64,
+    smooth_ss: f64,
+    /// The weighted residual sum of squares of the east and north problems.
+    chi2_uv: [f64; 2],
+}
 
-    // Residuals and chi-square.
-    let mut res = Vec::with_capacity(sys.rows.len());
+fn residuals(
+    sys: &System,
+    data: &Data,
+    cu: &Component,
+    cv: &Component,
+    (dx, dy): (f64, f64),
+) -> Residuals {
+    let mut bins = Vec::with_capacity(sys.rows.len());
     // The east and north problems share the design and the weights: each
     // has its own residual chi-square, over half the degrees of freedom;
     // their sum is the inversion's.
@@ -932,7 +1040,7 @@ pub(crate) fn solve(
     for ((r, u), v) in sys.rows.iter().zip(&data.u).zip(&data.v) {
         let ru = cu.x[r.cell] - cu.p[r.ens] - u;
         let rv = cv.x[r.cell] - cv.p[r.ens] - v;
-        res.push((ru, rv));
+        bins.push((ru, rv));
         bin_ss += ru * ru + rv * rv;
         chi2_uv[0] += r.w2 * ru * ru;
         chi2_uv[1] += r.w2 * rv * rv;
@@ -983,15 +1091,53 @@ pub(crate) fn solve(
             *c2 += sys.w_rel2 * mean * mean;
         }
     }
-    let n_rows = 2 * (sys.rows.len() + n_bt + sys.refs.len() + sys.smooth.len())
-        + if baro.is_some() { 2 } else { 0 };
-    let n_unknowns = 2 * (sys.m + sys.used.len());
-    let dof = n_rows.saturating_sub(n_unknowns).max(1);
-    let chi2 = chi2_uv[0] + chi2_uv[1];
-    let chi2_per_dof = chi2 / dof as f64;
-    let half_dof = (dof as f64 / 2.0).max(1.0);
-    let [scale_u, scale_v] = chi2_uv.map(|c| (c / half_dof).max(1e-30).sqrt());
+    Residuals {
+        bins,
+        bin_ss,
+        bt_ss,
+        n_bt,
+        bt_sum: (bt_su, bt_sv),
+        baro,
+        ref_ss,
+        smooth_ss,
+        chi2_uv,
+    }
+}
 
+impl Residuals {
+    /// The chi-square per degree of freedom, and the factors (east, north)
+    /// the profile errors are scaled by.
+    fn chi2_scale(&self, sys: &System) -> (f64, [f64; 2]) {
+        let n_rows = 2 * (sys.rows.len() + self.n_bt + sys.refs.len() + sys.smooth.len())
+            + if self.baro.is_some() { 2 } else { 0 };
+        let n_unknowns = 2 * (sys.m + sys.used.len());
+        let dof = n_rows.saturating_sub(n_unknowns).max(1);
+        let chi2 = self.chi2_uv[0] + self.chi2_uv[1];
+        let half_dof = (dof as f64 / 2.0).max(1.0);
+        (
+            chi2 / dof as f64,
+            self.chi2_uv.map(|c| (c / half_dof).max(1e-30).sqrt()),
+        )
+    }
+}
+
+/// The combined, down- and up-cast profiles of a solution, and the mean
+/// and RMS of down minus up over the cells both have (m/s).
+struct SolvedProfiles {
+    combined: Profile,
+    down: Profile,
+    up: Profile,
+    down_up_mean_m_s: Option<(f64, f64)>,
+    down_up_rms_m_s: Option<f64>,
+}
+
+fn profiles(
+    sys: &System,
+    data: &Data,
+    cu: &Component,
+    cv: &Component,
+    [scale_u, scale_v]: [f64; 2],
+) -> SolvedProfiles {
     let mut combined = Profile::with_capacity(sys.m);
     let mut acc_d = vec![Acc::default(); sys.m];
     let mut acc_u = vec![Acc::default(); sys.m];
@@ -1047,7 +1193,47 @@ pub(crate) fn solve(
         }
     }
     let n_du_f = n_du as f64;
-    let rms = |ss: f64, n: usize| (n > 0).then(|| (ss / (2 * n) as f64).sqrt());
+    SolvedProfiles {
+        combined,
+        down,
+        up,
+        down_up_mean_m_s: (n_du > 0).then(|| (du_sum / n_du_f, dv_sum / n_du_f)),
+        down_up_rms_m_s: rms(dd_ss, n_du),
+    }
+}
+
+/// The RMS over both components of `n` rows with sum of squares `ss`.
+fn rms(ss: f64, n: usize) -> Option<f64> {
+    (n > 0).then(|| (ss / (2 * n) as f64).sqrt())
+}
+
+/// The inversion for a fixed editing outcome and heading changes; also
+/// returns every bin's residual (u, v), for the outlier passes.
+pub(crate) fn solve(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
+    let data = Data::new(cast, sys, deltas);
+    let disp = cast
+        .ship_displacement
+        .map_or((0.0, 0.0), |s| (s.east_m, s.north_m));
+    let cu = solve_component(sys, &data.u, &data.bt_u, disp.0, |r| r.2);
+    let cv = solve_component(sys, &data.v, &data.bt_v, disp.1, |r| r.3);
+    if cu
+        .x
+        .iter()
+        .chain(&cv.x)
+        .chain(&cu.p)
+        .chain(&cv.p)
+        .any(|x| !x.is_finite())
+    {
+        return Err(InversionError::NotFinite { what: "solution" });
+    }
+    let res = residuals(sys, &data, &cu, &cv, disp);
+    let (chi2_per_dof, scale) = res.chi2_scale(sys);
+    let p = profiles(sys, &data, &cu, &cv, scale);
+    let n_bt = res.n_bt;
     let diagnostics = InversionDiagnostics {
         n_cells: sys.m,
         n_ensembles: sys.used.len(),
@@ -1057,15 +1243,15 @@ pub(crate) fn solve(
         referencing: sys.referencing,
         rcond: sys.rcond,
         min_pivot: sys.min_pivot,
-        bin_residual_rms_m_s: rms(bin_ss, sys.rows.len()).unwrap_or(0.0),
-        bottom_track_residual_rms_m_s: rms(bt_ss, n_bt),
+        bin_residual_rms_m_s: rms(res.bin_ss, sys.rows.len()).unwrap_or(0.0),
+        bottom_track_residual_rms_m_s: rms(res.bt_ss, n_bt),
         bottom_track_residual_mean_m_s: (n_bt > 0)
-            .then(|| (bt_su / n_bt as f64, bt_sv / n_bt as f64)),
-        barotropic_residual_m: baro,
-        reference_residual_rms_m_s: rms(ref_ss, sys.refs.len()),
-        smoothness_residual_rms_m_s: rms(smooth_ss, sys.smooth.len()),
-        down_up_mean_m_s: (n_du > 0).then(|| (du_sum / n_du_f, dv_sum / n_du_f)),
-        down_up_rms_m_s: rms(dd_ss, n_du),
+            .then(|| (res.bt_sum.0 / n_bt as f64, res.bt_sum.1 / n_bt as f64)),
+        barotropic_residual_m: res.baro,
+        reference_residual_rms_m_s: rms(res.ref_ss, sys.refs.len()),
+        smoothness_residual_rms_m_s: rms(res.smooth_ss, sys.smooth.len()),
+        down_up_mean_m_s: p.down_up_mean_m_s,
+        down_up_rms_m_s: p.down_up_rms_m_s,
         chi2_per_dof,
     };
     let package = PackageVelocity {
@@ -1075,13 +1261,13 @@ pub(crate) fn solve(
     };
     Ok((
         InversionSolution {
-            combined,
-            down,
-            up,
+            combined: p.combined,
+            down: p.down,
+            up: p.up,
             package,
             diagnostics,
         },
-        res,
+        res.bins,
     ))
 }
 
