@@ -15,11 +15,6 @@ const MAX_BODY_LINES: usize = 150;
 /// short fails the test, so the list only shrinks.
 const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     (
-        "crates/ladcp/src/netcdf.rs",
-        "define_cruise",
-        "netcdf.rs is the products developer's",
-    ),
-    (
         "crates/ladcp/src/plot.rs",
         "profiles",
         "the driver is the products developer's",

@@ -55,12 +55,12 @@ pub enum OutputError {
         holder: String,
     },
     /// A NetCDF data set could not be defined or written.
-    #[error("netcdf {}: {message}", path.display())]
+    #[error("netcdf {}: {source}", path.display())]
     NetCdf {
         /// The NetCDF file.
         path: PathBuf,
-        /// What the NetCDF writer reported.
-        message: String,
+        /// What could not be defined.
+        source: Box<crate::netcdf::NetCdfError>,
     },
     /// A figure could not be drawn.
     #[error("figure {name}: {message}")]

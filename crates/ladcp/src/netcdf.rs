@@ -56,6 +56,7 @@ use std::io;
 use std::path::Path;
 
 use ladcp_units::UtcTime;
+use netcdf3::error::InvalidDataSet;
 use netcdf3::{DataSet, FileWriter, Version};
 
 use crate::atomic::{OutputError, write_atomic};
@@ -79,8 +80,122 @@ struct Nc {
 /// Attributes of a variable: (name, text value).
 type Attrs<'a> = &'a [(&'a str, &'a str)];
 
-fn msg(e: impl std::fmt::Debug) -> String {
-    format!("{e:?}")
+/// Why a NetCDF data set could not be defined: each names the dimension,
+/// variable or attribute (the file is named by [`OutputError::NetCdf`]).
+#[derive(Debug, thiserror::Error)]
+pub enum NetCdfError {
+    /// The writer rejected a dimension.
+    #[error("dimension `{name}`: {reason}")]
+    Dimension {
+        /// The dimension.
+        name: String,
+        /// What the writer reported (its error type holds `Rc`s: not
+        /// `Send`, so kept in words).
+        reason: String,
+    },
+    /// The writer rejected a variable.
+    #[error("variable `{name}`: {reason}")]
+    Variable {
+        /// The variable.
+        name: String,
+        /// What the writer reported (its error type holds `Rc`s: not
+        /// `Send`, so kept in words).
+        reason: String,
+    },
+    /// The writer rejected a variable's attribute.
+    #[error("attribute `{attribute}` of `{variable}`: {reason}")]
+    VariableAttribute {
+        /// The variable.
+        variable: String,
+        /// The attribute.
+        attribute: String,
+        /// What the writer reported (its error type holds `Rc`s: not
+        /// `Send`, so kept in words).
+        reason: String,
+    },
+    /// The writer rejected a global attribute.
+    #[error("global attribute `{name}`: {reason}")]
+    GlobalAttribute {
+        /// The attribute.
+        name: String,
+        /// What the writer reported (its error type holds `Rc`s: not
+        /// `Send`, so kept in words).
+        reason: String,
+    },
+    /// A coordinate (or time) has a missing value.
+    #[error("coordinate `{name}` has a missing value at index {index}")]
+    MissingCoordinate {
+        /// The variable.
+        name: String,
+        /// The first missing value's index.
+        index: usize,
+    },
+    /// A series of a product has another length than its depths.
+    #[error("{product}: {series} has {len} values for {n_depths} depths")]
+    Length {
+        /// The product (`down profile`, `sadcp_start`, `cast 004`).
+        product: String,
+        /// The series.
+        series: &'static str,
+        /// Its length.
+        len: usize,
+        /// The number of depths.
+        n_depths: usize,
+    },
+    /// The (A, B) error field's values do not fill its grid.
+    #[error("error field: {n_a} x {n_b} grid but {n_raw} raw and {n_smoothed} smoothed values")]
+    ErrorField {
+        /// A values.
+        n_a: usize,
+        /// B values.
+        n_b: usize,
+        /// Raw misfits.
+        n_raw: usize,
+        /// Smoothed misfits.
+        n_smoothed: usize,
+    },
+    /// The cruise file of a cruise without casts.
+    #[error("the cruise has no casts")]
+    NoCasts,
+    /// The cruise file when no cast has a final profile.
+    #[error("no cast has a final profile")]
+    NoProfiles,
+    /// In the file of this cast.
+    #[error("cast {cast}: {source}")]
+    Cast {
+        /// The cast id.
+        cast: String,
+        /// What went wrong.
+        source: Box<NetCdfError>,
+    },
+}
+
+/// The error of variable `name`'s definition.
+fn variable(name: &str) -> impl FnOnce(InvalidDataSet) -> NetCdfError + '_ {
+    move |e| NetCdfError::Variable {
+        name: name.to_string(),
+        reason: format!("{e:?}"),
+    }
+}
+
+/// The error of attribute `attribute` of variable `variable`.
+fn var_attr<'a>(
+    variable: &'a str,
+    attribute: &'a str,
+) -> impl FnOnce(InvalidDataSet) -> NetCdfError + 'a {
+    move |e| NetCdfError::VariableAttribute {
+        variable: variable.to_string(),
+        attribute: attribute.to_string(),
+        reason: format!("{e:?}"),
+    }
+}
+
+/// The error of global attribute `name`.
+fn global_attr(name: &str) -> impl FnOnce(InvalidDataSet) -> NetCdfError + '_ {
+    move |e| NetCdfError::GlobalAttribute {
+        name: name.to_string(),
+        reason: format!("{e:?}"),
+    }
 }
 
 impl Nc {
@@ -93,13 +208,20 @@ impl Nc {
         }
     }
 
-    fn dim(&mut self, name: &str, size: usize) -> Result<(), String> {
-        self.ds.add_fixed_dim(name, size).map_err(msg)
+    fn dim(&mut self, name: &str, size: usize) -> Result<(), NetCdfError> {
+        self.ds
+            .add_fixed_dim(name, size)
+            .map_err(|e| NetCdfError::Dimension {
+                name: name.to_string(),
+                reason: format!("{e:?}"),
+            })
     }
 
-    fn text_attrs(&mut self, var: &str, attrs: Attrs) -> Result<(), String> {
+    fn text_attrs(&mut self, var: &str, attrs: Attrs) -> Result<(), NetCdfError> {
         for (k, v) in attrs {
-            self.ds.add_var_attr_string(var, k, v).map_err(msg)?;
+            self.ds
+                .add_var_attr_string(var, k, v)
+                .map_err(var_attr(var, k))?;
         }
         Ok(())
     }
@@ -108,7 +230,7 @@ impl Nc {
     /// (unless given): `coordinate` for coordinates and times,
     /// `qualityInformation` for standard errors and deviations,
     /// `auxiliaryInformation` for counts, else `physicalMeasurement`.
-    fn var_attrs(&mut self, var: &str, coordinate: bool, attrs: Attrs) -> Result<(), String> {
+    fn var_attrs(&mut self, var: &str, coordinate: bool, attrs: Attrs) -> Result<(), NetCdfError> {
         self.text_attrs(var, attrs)?;
         if attrs.iter().any(|(k, _)| *k == "coverage_content_type") {
             return Ok(());
@@ -129,28 +251,35 @@ impl Nc {
         };
         self.ds
             .add_var_attr_string(var, "coverage_content_type", kind)
-            .map_err(msg)
+            .map_err(var_attr(var, "coverage_content_type"))
     }
 
     /// A double variable; `NaN` becomes the fill value. Coordinates (a
     /// variable named like its only dimension) and times (`time`, `time_*`,
     /// their bounds) have no fill value and must have no missing value.
-    fn f64(&mut self, name: &str, dims: &[&str], data: &[f64], attrs: Attrs) -> Result<(), String> {
-        self.ds.add_var_f64(name, dims).map_err(msg)?;
+    fn f64(
+        &mut self,
+        name: &str,
+        dims: &[&str],
+        data: &[f64],
+        attrs: Attrs,
+    ) -> Result<(), NetCdfError> {
+        self.ds.add_var_f64(name, dims).map_err(variable(name))?;
         let coordinate = dims == [name] || name == "time" || name.starts_with("time_");
         if !name.ends_with("_bnds") {
             self.var_attrs(name, coordinate, attrs)?;
         }
         if coordinate {
             if let Some(i) = data.iter().position(|x| !x.is_finite()) {
-                return Err(format!(
-                    "coordinate `{name}` has a missing value at index {i}"
-                ));
+                return Err(NetCdfError::MissingCoordinate {
+                    name: name.to_string(),
+                    index: i,
+                });
             }
         } else {
             self.ds
                 .add_var_attr_f64(name, "_FillValue", vec![FILL_F64])
-                .map_err(msg)?;
+                .map_err(var_attr(name, "_FillValue"))?;
         }
         let data = data
             .iter()
@@ -166,8 +295,8 @@ impl Nc {
         dims: &[&str],
         data: Vec<i32>,
         attrs: Attrs,
-    ) -> Result<(), String> {
-        self.ds.add_var_i32(name, dims).map_err(msg)?;
+    ) -> Result<(), NetCdfError> {
+        self.ds.add_var_i32(name, dims).map_err(variable(name))?;
         self.var_attrs(name, false, attrs)?;
         self.i32s.push((name.to_string(), data));
         Ok(())
@@ -180,18 +309,18 @@ impl Nc {
         dim: &str,
         texts: &[&str],
         attrs: Attrs,
-    ) -> Result<(), String> {
+    ) -> Result<(), NetCdfError> {
         let len_dim = format!("{name}_strlen");
         let width = texts.iter().map(|t| t.len()).max().unwrap_or(0).max(1);
         self.dim(&len_dim, width)?;
         self.ds
             .add_var_u8(name, &[dim, len_dim.as_str()])
-            .map_err(msg)?;
+            .map_err(variable(name))?;
         self.text_attrs(name, attrs)?;
         // xarray and netCDF4 decode the characters to strings with it.
         self.ds
             .add_var_attr_string(name, "_Encoding", "utf-8")
-            .map_err(msg)?;
+            .map_err(var_attr(name, "_Encoding"))?;
         let mut data = vec![0u8; texts.len() * width];
         for (chunk, t) in data.chunks_mut(width).zip(texts) {
             chunk[..t.len()].copy_from_slice(t.as_bytes());
@@ -200,12 +329,16 @@ impl Nc {
         Ok(())
     }
 
-    fn global(&mut self, name: &str, value: &str) -> Result<(), String> {
-        self.ds.add_global_attr_string(name, value).map_err(msg)
+    fn global(&mut self, name: &str, value: &str) -> Result<(), NetCdfError> {
+        self.ds
+            .add_global_attr_string(name, value)
+            .map_err(global_attr(name))
     }
 
-    fn global_f64(&mut self, name: &str, value: f64) -> Result<(), String> {
-        self.ds.add_global_attr_f64(name, vec![value]).map_err(msg)
+    fn global_f64(&mut self, name: &str, value: f64) -> Result<(), NetCdfError> {
+        self.ds
+            .add_global_attr_f64(name, vec![value])
+            .map_err(global_attr(name))
     }
 
     fn time_scalar(
@@ -214,7 +347,7 @@ impl Nc {
         start: UtcTime,
         end: UtcTime,
         time: UtcTime,
-    ) -> Result<(), String> {
+    ) -> Result<(), NetCdfError> {
         let bnds = format!("{name}_bnds");
         self.f64(
             name,
@@ -269,10 +402,10 @@ fn io_err(e: netcdf3::error::WriteError) -> io::Error {
     }
 }
 
-fn nc_error(path: &Path, message: String) -> OutputError {
+fn nc_error(path: &Path, source: NetCdfError) -> OutputError {
     OutputError::NetCdf {
         path: path.to_path_buf(),
-        message,
+        source: Box::new(source),
     }
 }
 
@@ -297,13 +430,14 @@ fn u_attrs<'a>(long_name: &'a str, extra: &'a str) -> [(&'a str, &'a str); 4] {
     ]
 }
 
-fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &Profile) -> Result<(), String> {
+fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &Profile) -> Result<(), NetCdfError> {
     if let Some((series, len)) = p.mismatch() {
-        return Err(format!(
-            "{} profile: {series} has {len} values for {} depths",
-            kind.key(),
-            p.len()
-        ));
+        return Err(NetCdfError::Length {
+            product: format!("{} profile", kind.key()),
+            series,
+            len,
+            n_depths: p.len(),
+        });
     }
     let sfx = match kind {
         ProfileKind::Combined => String::new(),
@@ -406,7 +540,7 @@ fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &Profile) -> Result<(), Strin
     Ok(())
 }
 
-fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), String> {
+fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), NetCdfError> {
     let n = w.depth_m.len();
     for (series, len) in [
         ("u_m_s", w.u_m_s.len()),
@@ -416,7 +550,12 @@ fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), String> {
         ("n", w.n.len()),
     ] {
         if len != n {
-            return Err(format!("{key}: {series} has {len} values for {n} depths"));
+            return Err(NetCdfError::Length {
+                product: key.to_string(),
+                series,
+                len,
+                n_depths: n,
+            });
         }
     }
     if n == 0 {
@@ -514,7 +653,7 @@ fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), String> {
 
 /// The comparison with the SADCP, before or after the heading correction,
 /// as global attributes (`comparison_before_err_m_s`, ...).
-fn comparison_attrs(nc: &mut Nc, when: &str, c: &Comparison) -> Result<(), String> {
+fn comparison_attrs(nc: &mut Nc, when: &str, c: &Comparison) -> Result<(), NetCdfError> {
     for (what, value) in [
         ("err_m_s", c.err_m_s),
         ("du_m_s", c.du_m_s),
@@ -536,7 +675,7 @@ fn acdd_globals(
     summary: &str,
     extent: &Extent,
     prov: &Provenance,
-) -> Result<(), String> {
+) -> Result<(), NetCdfError> {
     nc.global("Conventions", "CF-1.8, ACDD-1.3")?;
     nc.global("title", title)?;
     nc.global("summary", summary)?;
@@ -606,7 +745,7 @@ fn now_iso() -> String {
 
 /// The cast's own provenance: clock offset, declination, instruments,
 /// editing and the heading correction.
-fn cast_provenance_attrs(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
+fn cast_provenance_attrs(nc: &mut Nc, cast: &CastProduct) -> Result<(), NetCdfError> {
     let prov = &cast.provenance;
     if prov.clock_offset_s.is_finite() {
         nc.global_f64("clock_offset_s", prov.clock_offset_s)?;
@@ -669,7 +808,7 @@ fn cast_provenance_attrs(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> 
     Ok(())
 }
 
-fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
+fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), NetCdfError> {
     let depths = cast
         .profiles
         .combined
@@ -750,13 +889,12 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
     }
     if let Some(f) = &cast.error_field {
         if !f.is_consistent() {
-            return Err(format!(
-                "error field: {} x {} grid but {} raw and {} smoothed values",
-                f.a_deg.len(),
-                f.b_deg.len(),
-                f.raw_m_s.len(),
-                f.smoothed_m_s.len()
-            ));
+            return Err(NetCdfError::ErrorField {
+                n_a: f.a_deg.len(),
+                n_b: f.b_deg.len(),
+                n_raw: f.raw_m_s.len(),
+                n_smoothed: f.smoothed_m_s.len(),
+            });
         }
         // The (A, B) misfit fields themselves are in `fields/<cast>_*.csv`
         // and the figures; the file keeps the chosen point.
@@ -777,7 +915,15 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
 /// Writes the NetCDF file of one cast to `path` (atomically).
 pub fn write_cast(path: &Path, cast: &CastProduct) -> Result<(), OutputError> {
     let mut nc = Nc::new();
-    define_cast(&mut nc, cast).map_err(|m| nc_error(path, format!("cast {}: {m}", cast.id)))?;
+    define_cast(&mut nc, cast).map_err(|e| {
+        nc_error(
+            path,
+            NetCdfError::Cast {
+                cast: cast.id.clone(),
+                source: Box::new(e),
+            },
+        )
+    })?;
     nc.write(path)
 }
 
@@ -838,15 +984,36 @@ fn interpolate(x: &[f64], y: &[f64], at: f64) -> f64 {
     }
 }
 
-fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
-    let casts = &cruise.casts;
-    if casts.is_empty() {
-        return Err("the cruise has no casts".to_string());
+fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), NetCdfError> {
+    if cruise.casts.is_empty() {
+        return Err(NetCdfError::NoCasts);
     }
     let grid = common_depth_grid(cruise);
     if grid.is_empty() {
-        return Err("no cast has a final profile".to_string());
+        return Err(NetCdfError::NoProfiles);
     }
+    cruise_globals(nc, cruise, &grid)?;
+    cruise_coordinates(nc, &cruise.casts, &grid)?;
+    cruise_profiles(nc, &cruise.casts, &grid)?;
+    // The per-cast values describe each profile: auxiliary coordinates of
+    // the profiles (xarray keeps them with `sel(cast=...)`).
+    let mut coords = String::from("time lat lon max_depth bottom_depth declination");
+    if !cruise.heading.is_empty() {
+        coords.push_str(" group heading_correction coef_a coef_b amplitude phase err_before err_after du_before dv_before du_after dv_after dip_pole_distance n_compared_before n_compared_after");
+    }
+    for var in ["u", "v", "u_err", "v_err", "n_samples"] {
+        nc.text_attrs(var, &[("coordinates", &coords)])?;
+    }
+    if cruise.heading.is_empty() {
+        return Ok(());
+    }
+    cruise_heading(nc, cruise)
+}
+
+/// The cruise file's global attributes: ACDD discovery over the casts'
+/// extent on the depth `grid`, and the CF feature type.
+fn cruise_globals(nc: &mut Nc, cruise: &CruiseProduct, grid: &[f64]) -> Result<(), NetCdfError> {
+    let casts = &cruise.casts;
     let first = casts
         .iter()
         .map(|c| c.start.0)
@@ -887,6 +1054,12 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
     nc.global("featureType", "profile")?;
     nc.global("cdm_data_type", "Profile")?;
     nc.global("cruise", &cruise.name)?;
+    Ok(())
+}
+
+/// The cruise file's dimensions and coordinates: the cast ids, their times,
+/// positions and depths, and the depth `grid`.
+fn cruise_coordinates(nc: &mut Nc, casts: &[CastProduct], grid: &[f64]) -> Result<(), NetCdfError> {
     let (nz, ncast) = (grid.len(), casts.len());
     nc.dim("cast", ncast)?;
     nc.dim("depth", nz)?;
@@ -968,7 +1141,7 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
     nc.f64(
         "depth",
         &["depth"],
-        &grid,
+        grid,
         &[
             ("standard_name", "depth"),
             ("long_name", "depth"),
@@ -978,16 +1151,24 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
         ],
     )?;
 
+    Ok(())
+}
+
+/// The casts' final profiles interpolated to the depth `grid` (`cast`,
+/// `depth`), and their bin counts.
+fn cruise_profiles(nc: &mut Nc, casts: &[CastProduct], grid: &[f64]) -> Result<(), NetCdfError> {
+    let (nz, ncast) = (grid.len(), casts.len());
     let mut fields: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(ncast * nz));
     for c in casts {
         match &c.profiles.combined {
             Some(p) => {
                 if let Some((series, len)) = p.mismatch() {
-                    return Err(format!(
-                        "cast {}: {series} has {len} values for {} depths",
-                        c.id,
-                        p.len()
-                    ));
+                    return Err(NetCdfError::Length {
+                        product: format!("cast {}", c.id),
+                        series,
+                        len,
+                        n_depths: p.len(),
+                    });
                 }
                 let series = [&p.u_m_s, &p.v_m_s, &p.u_err_m_s, &p.v_err_m_s];
                 for (out, y) in fields.iter_mut().zip(series) {
@@ -1075,18 +1256,12 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
             ("units", "1"),
         ],
     )?;
-    // The per-cast values describe each profile: auxiliary coordinates of
-    // the profiles (xarray keeps them with `sel(cast=...)`).
-    let mut coords = String::from("time lat lon max_depth bottom_depth declination");
-    if !cruise.heading.is_empty() {
-        coords.push_str(" group heading_correction coef_a coef_b amplitude phase err_before err_after du_before dv_before du_after dv_after dip_pole_distance n_compared_before n_compared_after");
-    }
-    for var in ["u", "v", "u_err", "v_err", "n_samples"] {
-        nc.text_attrs(var, &[("coordinates", &coords)])?;
-    }
-    if cruise.heading.is_empty() {
-        return Ok(());
-    }
+    Ok(())
+}
+
+/// The heading results per cast (missing where a cast has none).
+fn cruise_heading(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), NetCdfError> {
+    let casts = &cruise.casts;
     let results: Vec<_> = casts.iter().map(|c| cruise.heading_of(&c.id)).collect();
     let groups: Vec<&str> = results
         .iter()
@@ -1228,7 +1403,7 @@ fn define_cruise(nc: &mut Nc, cruise: &CruiseProduct) -> Result<(), String> {
 /// final profile.
 pub fn write_cruise(path: &Path, cruise: &CruiseProduct) -> Result<(), OutputError> {
     let mut nc = Nc::new();
-    define_cruise(&mut nc, cruise).map_err(|m| nc_error(path, m))?;
+    define_cruise(&mut nc, cruise).map_err(|e| nc_error(path, e))?;
     nc.write(path)
 }
 

@@ -211,7 +211,7 @@ pub enum CastError {
     NoPosition,
     /// IGRF failed (position or date out of range).
     #[error("declination: {0}")]
-    Declination(String),
+    Declination(#[source] ladcp_compass::CompassError),
     /// The profile computation failed.
     #[error("profile: {0}")]
     Profile(#[from] InversionError),
@@ -1019,7 +1019,7 @@ fn declination(pc: &ProcessingConfig, nav: &Navigation) -> Result<f64, CastError
     match (pc.declination_deg, nav.position) {
         (Some(d), _) => Ok(d),
         (None, Some((lat, lon))) => Ok(geomagnetic_field(lat, lon, 0.0, nav.t_mid.decimal_year())
-            .map_err(|e| CastError::Declination(e.to_string()))?
+            .map_err(CastError::Declination)?
             .declination_deg),
         (None, None) => Err(CastError::NoPosition),
     }
