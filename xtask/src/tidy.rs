@@ -13,13 +13,11 @@ const MAX_BODY_LINES: usize = 150;
 /// name, why). Each is in a crate or file another developer owns while the
 /// house is put in order (issue 20); an entry whose function has become
 /// short fails the test, so the list only shrinks.
-const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
-    (
-        "crates/ladcp/src/plot.rs",
-        "profiles",
-        "the driver is the products developer's",
-    ),
-];
+const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[(
+    "crates/ladcp/src/plot.rs",
+    "profiles",
+    "the driver is the products developer's",
+)];
 
 /// A function whose body is too long: file (relative to the root), name,
 /// 1-based line of `fn`, body lines.

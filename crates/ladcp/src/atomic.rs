@@ -55,8 +55,17 @@ pub enum OutputError {
         holder: String,
     },
     /// A NetCDF data set could not be defined or written.
-    #[error("netcdf {}: {source}", path.display())]
+    #[error("netcdf {}: {message}", path.display())]
     NetCdf {
+        /// The NetCDF file.
+        path: PathBuf,
+        /// What the NetCDF writer reported.
+        message: String,
+    },
+    /// A NetCDF data set could not be defined (the dimension, variable or
+    /// attribute is named by the source).
+    #[error("netcdf {}: {source}", path.display())]
+    NetCdfDefinition {
         /// The NetCDF file.
         path: PathBuf,
         /// What could not be defined.

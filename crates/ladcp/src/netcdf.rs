@@ -81,7 +81,7 @@ struct Nc {
 type Attrs<'a> = &'a [(&'a str, &'a str)];
 
 /// Why a NetCDF data set could not be defined: each names the dimension,
-/// variable or attribute (the file is named by [`OutputError::NetCdf`]).
+/// variable or attribute (the file is named by [`OutputError::NetCdfDefinition`]).
 #[derive(Debug, thiserror::Error)]
 pub enum NetCdfError {
     /// The writer rejected a dimension.
@@ -403,7 +403,7 @@ fn io_err(e: netcdf3::error::WriteError) -> io::Error {
 }
 
 fn nc_error(path: &Path, source: NetCdfError) -> OutputError {
-    OutputError::NetCdf {
+    OutputError::NetCdfDefinition {
         path: path.to_path_buf(),
         source: Box::new(source),
     }
