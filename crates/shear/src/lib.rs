@@ -17,7 +17,8 @@
 //! - [`process_cast`]: a cast from its decoded PD0 files, CTD series and
 //!   navigation (read by `ladcp-io`; clock offset by [`lag`]) to the summary
 //!   row, the profiles (down, up, combined, shear method, bottom track), the
-//!   editing counts and a log; configured by [`Config`] (the `[processing]`,
+//!   editing counts and the log as typed events ([`LogEvent`], worded by
+//!   their `Display`); configured by [`Config`] (the `[processing]`,
 //!   `[editing]` and `[inversion]` sections: [`ProcessingConfig`],
 //!   [`EditConfig`], [`InversionConfig`]).
 //! - [`Cast`]: ensembles of the down- and uplooker matched in time, package
