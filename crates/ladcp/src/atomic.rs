@@ -62,6 +62,15 @@ pub enum OutputError {
         /// What the NetCDF writer reported.
         message: String,
     },
+    /// A NetCDF data set could not be defined (the dimension, variable or
+    /// attribute is named by the source).
+    #[error("netcdf {}: {source}", path.display())]
+    NetCdfDefinition {
+        /// The NetCDF file.
+        path: PathBuf,
+        /// What could not be defined.
+        source: Box<crate::netcdf::NetCdfError>,
+    },
     /// A figure could not be drawn.
     #[error("figure {name}: {message}")]
     Plot {
