@@ -20,11 +20,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "netcdf.rs is the products developer's",
     ),
     (
-        "crates/ladcp/src/plot.rs",
-        "profiles",
-        "the driver is the products developer's",
-    ),
-    (
         "crates/shear/src/invert.rs",
         "new",
         "System::new: invert.rs is the lead's",

@@ -5,7 +5,9 @@
 //! increasing downward; every axis names its quantity and unit; legends sit
 //! beside the data, never over it.
 //!
-//! Per cast ([`cast_figures`]): `profiles` (u and v against depth: final,
+//! Per cast ([`cast_figures`]): `<cast>_summary` (one page, as LDEO's
+//! Figure 1: profiles with both SADCP windows, the heading fit, attitude,
+//! track, key numbers and warnings), `profiles` (u and v against depth: final,
 //! down, up, shear method, bottom track, SADCP start and end), `track` (the
 //! package relative to the ship), `attitude` (heading, pitch, roll and
 //! tilt over time), `error_field` (the (A, B) field, raw and smoothed, with
@@ -13,7 +15,8 @@
 //! (LADCP-SADCP difference magnitude per cast before and after the heading
 //! correction), `heading_per_cast` (correction amplitude and u, v
 //! differences per cast), `amplitude_dip_pole` (amplitude against distance
-//! to the magnetic dip pole), `stations` (a map of the stations).
+//! to the magnetic dip pole), `stations` (a map of the stations),
+//! `section` (final u and v against along-track distance and depth).
 
 use std::error::Error;
 use std::ops::Range;
@@ -25,7 +28,14 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use crate::atomic::{OutputError, write_bytes_atomic};
-use crate::products::{CastProduct, CruiseProduct, ErrorField, HeadingResult, ProfileKind};
+
+mod section;
+mod summary;
+
+use crate::products::{
+    CastProduct, CruiseProduct, ErrorField, HeadingResult, Profile, ProfileKind, SadcpWindow,
+};
+pub use summary::SUMMARY_SIZE;
 
 type DrawResult = Result<(), Box<dyn Error>>;
 
@@ -51,6 +61,8 @@ impl Format {
 /// One figure, borrowing the product it shows.
 #[derive(Clone, Copy, Debug)]
 pub enum Figure<'a> {
+    /// The one-page summary of a cast (LDEO's Figure 1).
+    Summary(&'a CastProduct),
     /// u and v against depth, all profiles and the SADCP windows.
     Profiles(&'a CastProduct),
     /// The package track relative to the ship.
@@ -67,11 +79,13 @@ pub enum Figure<'a> {
     AmplitudeDipPole(&'a CruiseProduct),
     /// Map of the stations.
     Stations(&'a CruiseProduct),
+    /// Final u and v against along-track distance and depth.
+    Section(&'a CruiseProduct),
 }
 
 /// The figures a cast has data for.
 pub fn cast_figures(cast: &CastProduct) -> Vec<Figure<'_>> {
-    let mut v = Vec::new();
+    let mut v = vec![Figure::Summary(cast)];
     if cast.profiles.iter().next().is_some()
         || cast.sadcp_start.is_some()
         || cast.sadcp_end.is_some()
@@ -106,6 +120,9 @@ pub fn cruise_figures(cruise: &CruiseProduct) -> Vec<Figure<'_>> {
     if !cruise.casts.is_empty() {
         v.push(Figure::Stations(cruise));
     }
+    if section::section_casts(cruise).len() >= 2 {
+        v.push(Figure::Section(cruise));
+    }
     v
 }
 
@@ -123,7 +140,7 @@ pub fn write_figures(
     let mut written = Vec::new();
     for fig in figures {
         for &format in formats {
-            let path = dir.join(format!("{}.{}", fig.name(), format.extension()));
+            let path = dir.join(format!("{}.{}", fig.file_stem(), format.extension()));
             let bytes = match format {
                 Format::Png => fig.png()?,
                 Format::Svg => fig.svg()?.into_bytes(),
@@ -136,11 +153,12 @@ pub fn write_figures(
 }
 
 impl Figure<'_> {
-    /// File stem: `profiles`, `track`, `attitude`, `error_field`,
-    /// `err_before_after`, `heading_per_cast`, `amplitude_dip_pole`,
-    /// `stations`.
+    /// The figure's name: `summary`, `profiles`, `track`, `attitude`,
+    /// `error_field`, `err_before_after`, `heading_per_cast`,
+    /// `amplitude_dip_pole`, `stations`, `section`.
     pub fn name(&self) -> &'static str {
         match self {
+            Figure::Summary(_) => "summary",
             Figure::Profiles(_) => "profiles",
             Figure::Track(_) => "track",
             Figure::Attitude(_) => "attitude",
@@ -149,6 +167,28 @@ impl Figure<'_> {
             Figure::HeadingPerCast(_) => "heading_per_cast",
             Figure::AmplitudeDipPole(_) => "amplitude_dip_pole",
             Figure::Stations(_) => "stations",
+            Figure::Section(_) => "section",
+        }
+    }
+
+    /// File stem: the name, but `<cast>_summary` for the summary (so that
+    /// the summaries of a cruise can be gathered in one folder). Characters
+    /// other than ASCII letters, digits, `-`, `_` and `.` become `_`.
+    pub fn file_stem(&self) -> String {
+        match self {
+            Figure::Summary(c) => {
+                c.id.chars()
+                    .map(|ch| {
+                        if ch.is_ascii_alphanumeric() || "-_.".contains(ch) {
+                            ch
+                        } else {
+                            '_'
+                        }
+                    })
+                    .chain("_summary".chars())
+                    .collect()
+            }
+            _ => self.name().to_string(),
         }
     }
 
@@ -171,6 +211,12 @@ impl Figure<'_> {
                 "Correction amplitude against distance to the magnetic dip pole"
             }
             Figure::Stations(_) => "Station map",
+            Figure::Summary(_) => {
+                "Summary: profiles with both SADCP windows, heading fit, attitude, track, key numbers and warnings"
+            }
+            Figure::Section(_) => {
+                "Section: final u and v against along-track distance (great circle between casts) and depth"
+            }
         }
     }
 
@@ -185,6 +231,8 @@ impl Figure<'_> {
             Figure::HeadingPerCast(_) => (1400, 1200),
             Figure::AmplitudeDipPole(_) => (1200, 800),
             Figure::Stations(_) => (1100, 1000),
+            Figure::Summary(_) => SUMMARY_SIZE,
+            Figure::Section(_) => (1500, 1100),
         }
     }
 
@@ -242,6 +290,8 @@ impl Figure<'_> {
             Figure::HeadingPerCast(c) => heading_per_cast(root, c),
             Figure::AmplitudeDipPole(c) => amplitude_dip_pole(root, c),
             Figure::Stations(c) => stations(root, c),
+            Figure::Summary(c) => summary::summary(root, c),
+            Figure::Section(c) => section::section(root, c),
         }
     }
 }
@@ -341,8 +391,11 @@ fn runs(points: impl IntoIterator<Item = (f64, f64)>) -> Vec<Vec<(f64, f64)>> {
 }
 
 fn num(v: f64, decimals: usize) -> String {
-    // `+ 0.0` turns -0.0 into 0.0 so that axes never read "-0".
-    format!("{:.*}", decimals, v + 0.0)
+    // Rounded first, then `+ 0.0` turns -0.0 into 0.0, so that axes never
+    // read "-0" (nor "-0.00" for a small negative value).
+    let scale = 10f64.powi(decimals as i32);
+    let r = (v * scale).round() / scale;
+    format!("{:.*}", decimals, if r == 0.0 { 0.0 } else { r })
 }
 
 /// Decimals that resolve ticks over a span of `span`.
@@ -612,6 +665,256 @@ where
 
 // ---------------------------------------------------------------- per-cast figures
 
+/// Which velocity component a panel shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Component {
+    U,
+    V,
+}
+
+impl Component {
+    fn of(self, p: &Profile) -> (&[f64], &[f64]) {
+        match self {
+            Component::U => (&p.u_m_s, &p.u_err_m_s),
+            Component::V => (&p.v_m_s, &p.v_err_m_s),
+        }
+    }
+    fn of_window(self, w: &SadcpWindow) -> (&[f64], &[f64]) {
+        match self {
+            Component::U => (&w.u_m_s, &w.u_std_m_s),
+            Component::V => (&w.v_m_s, &w.v_std_m_s),
+        }
+    }
+    fn symbol(self) -> &'static str {
+        match self {
+            Component::U => "u",
+            Component::V => "v",
+        }
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Component::U => "eastward",
+            Component::V => "northward",
+        }
+    }
+}
+
+/// The two SADCP windows' legend label, colour and marker.
+const WINDOW_STYLE: [(&str, RGBColor, Marker); 2] = [
+    ("SADCP, cast start", ORANGE, Marker::Square),
+    ("SADCP, cast end", SKY, Marker::Diamond),
+];
+const BOTTOM: RGBColor = RGBColor(140, 90, 40);
+
+/// One SADCP window in a profile panel: its index in [`WINDOW_STYLE`], the
+/// mean points `(value, -depth)` and the one-standard-deviation bars
+/// `(lo, hi, -depth)`.
+type WindowSeries = (usize, Vec<(f64, f64)>, Vec<(f64, f64, f64)>);
+
+/// What one profile panel draws, every series as `(value, -depth)` points:
+/// the figure's data, taken from the product alone.
+#[derive(Debug)]
+struct ProfilePanel {
+    comp: Component,
+    x_range: Range<f64>,
+    y_range: Range<f64>,
+    bottom_depth_m: f64,
+    /// The final profile's one-standard-error band, as polygons.
+    band: Vec<Vec<(f64, f64)>>,
+    /// The SADCP windows present.
+    sadcp: Vec<WindowSeries>,
+    /// The LADCP profiles in drawing order, the final one last.
+    lines: Vec<(ProfileKind, Vec<(f64, f64)>)>,
+    /// Whether the final profile has errors (its legend entry is a band).
+    final_has_errors: bool,
+}
+
+fn profile_panel(cast: &CastProduct, comp: Component) -> ProfilePanel {
+    let windows = [cast.sadcp_start.as_ref(), cast.sadcp_end.as_ref()];
+    let max_depth = extent(
+        cast.profiles
+            .iter()
+            .flat_map(|(_, p)| p.depth_m.iter().copied())
+            .chain(
+                windows
+                    .iter()
+                    .flatten()
+                    .flat_map(|w| w.depth_m.iter().copied()),
+            )
+            .chain([cast.bottom_depth_m, cast.max_depth_m]),
+    )
+    .map_or(100.0, |(_, hi)| hi.max(1.0));
+    let with_spread = |v: &[f64], e: &[f64]| -> Vec<f64> {
+        v.iter()
+            .zip(e)
+            .flat_map(|(v, e)| [v - e.max(0.0), v + e.max(0.0), *v])
+            .chain(v.iter().copied())
+            .collect()
+    };
+    let mut xs: Vec<f64> = vec![0.0];
+    for (_, p) in cast.profiles.iter() {
+        let (v, e) = comp.of(p);
+        xs.extend(with_spread(v, e));
+    }
+    let mut sadcp = Vec::new();
+    for (i, w) in windows.iter().enumerate() {
+        let Some(w) = w else { continue };
+        let (v, s) = comp.of_window(w);
+        xs.extend(with_spread(v, s));
+        let pts = w.depth_m.iter().zip(v).map(|(d, v)| (*v, -d)).collect();
+        let bars = w
+            .depth_m
+            .iter()
+            .zip(v)
+            .zip(s)
+            .map(|((d, v), s)| (v - s, v + s, -d))
+            .collect();
+        sadcp.push((i, pts, bars));
+    }
+    let mut band = Vec::new();
+    if let Some(p) = &cast.profiles.combined {
+        let (v, e) = comp.of(p);
+        let lo = p
+            .depth_m
+            .iter()
+            .zip(v)
+            .zip(e)
+            .map(|((d, v), e)| (v - e, -d));
+        let hi = p
+            .depth_m
+            .iter()
+            .zip(v)
+            .zip(e)
+            .map(|((d, v), e)| (v + e, -d));
+        let hi: Vec<(f64, f64)> = hi.rev().collect();
+        for (lo, hi) in runs(lo).into_iter().zip(runs(hi).into_iter().rev()) {
+            let poly: Vec<(f64, f64)> = lo.into_iter().chain(hi).collect();
+            if poly.len() >= 4 {
+                band.push(poly);
+            }
+        }
+    }
+    let order = [
+        ProfileKind::Down,
+        ProfileKind::Up,
+        ProfileKind::Shear,
+        ProfileKind::BottomTrack,
+        ProfileKind::Combined,
+    ];
+    let lines = order
+        .into_iter()
+        .filter_map(|kind| {
+            let p = cast.profiles.get(kind).filter(|p| !p.is_empty())?;
+            let (v, _) = comp.of(p);
+            Some((
+                kind,
+                p.depth_m.iter().zip(v).map(|(d, v)| (*v, -d)).collect(),
+            ))
+        })
+        .collect();
+    ProfilePanel {
+        comp,
+        x_range: padded(extent(xs), 0.06),
+        y_range: -(max_depth * 1.04)..0.0,
+        bottom_depth_m: cast.bottom_depth_m,
+        band,
+        sadcp,
+        lines,
+        final_has_errors: cast
+            .profiles
+            .combined
+            .as_ref()
+            .is_some_and(|p| p.u_err_m_s.iter().any(|e| e.is_finite())),
+    }
+}
+
+fn profile_style(kind: ProfileKind) -> (RGBColor, u32, bool) {
+    match kind {
+        ProfileKind::Combined => (INK, 4, false),
+        ProfileKind::Down => (BLUE_, 2, false),
+        ProfileKind::Up => (VERMILLION, 2, false),
+        ProfileKind::Shear => (GREEN_, 3, true),
+        ProfileKind::BottomTrack => (PURPLE, 2, false),
+    }
+}
+
+/// Draws one profile panel; returns its legend, the final profile first.
+fn draw_profile_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &ProfilePanel,
+    caption: &str,
+) -> Result<Vec<Key>, Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let (xr, yr) = (panel.x_range.clone(), panel.y_range.clone());
+    let mut ch = chart(area, caption, xr.clone(), yr.clone())?;
+    let fx = auto_fmt(&xr);
+    let x_desc = format!("{} (m/s)", panel.comp.symbol());
+    mesh(&mut ch, &x_desc, "depth (m)", &fx, &|y| num(-*y, 0), 7)?;
+    let mut keys = Vec::new();
+    // Zero line and bottom.
+    segment(&ch, (0.0, yr.start), (0.0, 0.0), GREY.stroke_width(1))?;
+    if panel.bottom_depth_m.is_finite() {
+        let b = -panel.bottom_depth_m;
+        segment(&ch, (xr.start, b), (xr.end, b), BOTTOM.stroke_width(3))?;
+        keys.push(Key::line("bottom", BOTTOM, 3, false));
+    }
+    for poly in &panel.band {
+        ch.draw_series(std::iter::once(Polygon::new(poly.clone(), BAND.filled())))?;
+    }
+    // SADCP window averages with one standard deviation.
+    for (i, pts, bars) in &panel.sadcp {
+        let (label, color, m) = WINDOW_STYLE[*i];
+        for &(lo, hi, y) in bars {
+            segment(&ch, (lo, y), (hi, y), color.stroke_width(1))?;
+        }
+        line(&mut ch, pts.iter().copied(), color, 2, false)?;
+        markers(&ch, pts.iter().copied(), m, color, true, 8)?;
+        keys.push(Key::line(&format!("{label} (±1 s.d.)"), color, 2, false).with_marker(m, true));
+    }
+    // The LADCP profiles, final one on top.
+    for (kind, pts) in &panel.lines {
+        let (color, width, dashed) = profile_style(*kind);
+        line(&mut ch, pts.iter().copied(), color, width, dashed)?;
+        let mut key = Key::line(kind.label(), color, width, dashed);
+        if *kind == ProfileKind::BottomTrack {
+            markers(&ch, pts.iter().copied(), Marker::Circle, color, true, 4)?;
+            key = key.with_marker(Marker::Circle, true);
+        }
+        if *kind == ProfileKind::Combined && panel.final_has_errors {
+            key.band = true;
+            key.label = "final ± 1 std. error".to_string();
+        }
+        keys.push(key);
+    }
+    keys.reverse(); // final profile first
+    Ok(keys)
+}
+
+/// The u and v panels side by side in `area`; returns the legend.
+fn profile_pair<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    cast: &CastProduct,
+) -> Result<Vec<Key>, Box<dyn Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut keys = Vec::new();
+    for (panel, comp) in area
+        .split_evenly((1, 2))
+        .iter()
+        .zip([Component::U, Component::V])
+    {
+        let caption = format!("{}: {} velocity", comp.symbol(), comp.name());
+        let k = draw_profile_panel(panel, &profile_panel(cast, comp), &caption)?;
+        if comp == Component::U {
+            keys = k;
+        }
+    }
+    Ok(keys)
+}
+
 fn profiles<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, cast: &CastProduct) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -622,192 +925,7 @@ where
     )?;
     let (w, _) = root.dim_in_pixel();
     let (plots, key_area) = root.split_horizontally(w - LEGEND_W);
-    let panels = plots.split_evenly((1, 2));
-    let windows = [
-        (
-            &cast.sadcp_start,
-            "SADCP, cast start",
-            ORANGE,
-            Marker::Square,
-        ),
-        (&cast.sadcp_end, "SADCP, cast end", SKY, Marker::Diamond),
-    ];
-
-    let max_depth = extent(
-        cast.profiles
-            .iter()
-            .flat_map(|(_, p)| p.depth_m.iter().copied())
-            .chain(
-                windows
-                    .iter()
-                    .filter_map(|w| w.0.as_ref())
-                    .flat_map(|w| w.depth_m.iter().copied()),
-            )
-            .chain([cast.bottom_depth_m, cast.max_depth_m]),
-    )
-    .map_or(100.0, |(_, hi)| hi.max(1.0));
-    let y_range = -(max_depth * 1.04)..0.0;
-
-    let mut keys = Vec::new();
-    for (idx, (panel, comp)) in panels.iter().zip(["u", "v"]).enumerate() {
-        let pick = |p: &crate::products::Profile| {
-            if idx == 0 {
-                (p.u_m_s.clone(), p.u_err_m_s.clone())
-            } else {
-                (p.v_m_s.clone(), p.v_err_m_s.clone())
-            }
-        };
-        let mut xs: Vec<f64> = vec![0.0];
-        for (_, p) in cast.profiles.iter() {
-            let (v, e) = pick(p);
-            xs.extend(
-                v.iter()
-                    .zip(&e)
-                    .flat_map(|(v, e)| [v - e.max(0.0), v + e.max(0.0), *v]),
-            );
-            xs.extend(v.iter().copied());
-        }
-        for w in windows.iter().filter_map(|w| w.0.as_ref()) {
-            let (v, s) = if idx == 0 {
-                (&w.u_m_s, &w.u_std_m_s)
-            } else {
-                (&w.v_m_s, &w.v_std_m_s)
-            };
-            xs.extend(
-                v.iter()
-                    .zip(s)
-                    .flat_map(|(v, s)| [v - s.max(0.0), v + s.max(0.0), *v]),
-            );
-            xs.extend(v.iter().copied());
-        }
-        let x_range = padded(extent(xs), 0.06);
-        let name = if idx == 0 { "eastward" } else { "northward" };
-        let mut ch = chart(
-            panel,
-            &format!("{comp}: {name} velocity"),
-            x_range.clone(),
-            y_range.clone(),
-        )?;
-        let fx = auto_fmt(&x_range);
-        mesh(
-            &mut ch,
-            &format!("{comp} (m/s)"),
-            "depth (m)",
-            &fx,
-            &|y| num(-*y, 0),
-            7,
-        )?;
-
-        // Zero line and bottom.
-        segment(&ch, (0.0, y_range.start), (0.0, 0.0), GREY.stroke_width(1))?;
-        if cast.bottom_depth_m.is_finite() {
-            segment(
-                &ch,
-                (x_range.start, -cast.bottom_depth_m),
-                (x_range.end, -cast.bottom_depth_m),
-                RGBColor(140, 90, 40).stroke_width(3),
-            )?;
-            if idx == 0 {
-                keys.push(Key::line("bottom", RGBColor(140, 90, 40), 3, false));
-            }
-        }
-        // Uncertainty band of the final profile.
-        if let Some(p) = &cast.profiles.combined {
-            let (v, e) = pick(p);
-            let band: Vec<(f64, f64)> = p
-                .depth_m
-                .iter()
-                .zip(&v)
-                .zip(&e)
-                .map(|((d, v), e)| (v - e, -d))
-                .collect();
-            let back: Vec<(f64, f64)> = p
-                .depth_m
-                .iter()
-                .zip(&v)
-                .zip(&e)
-                .rev()
-                .map(|((d, v), e)| (v + e, -d))
-                .collect();
-            for (lo, hi) in runs(band).into_iter().zip(runs(back).into_iter().rev()) {
-                let poly: Vec<(f64, f64)> = lo.into_iter().chain(hi).collect();
-                if poly.len() >= 4 {
-                    ch.draw_series(std::iter::once(Polygon::new(poly, BAND.filled())))?;
-                }
-            }
-        }
-        // SADCP window averages with one standard deviation.
-        for (w, label, color, m) in windows.iter() {
-            let Some(w) = w else { continue };
-            let (v, s) = if idx == 0 {
-                (&w.u_m_s, &w.u_std_m_s)
-            } else {
-                (&w.v_m_s, &w.v_std_m_s)
-            };
-            for ((d, v), s) in w.depth_m.iter().zip(v).zip(s) {
-                segment(&ch, (v - s, -d), (v + s, -d), color.stroke_width(1))?;
-            }
-            line(
-                &mut ch,
-                w.depth_m.iter().zip(v).map(|(d, v)| (*v, -d)),
-                *color,
-                2,
-                false,
-            )?;
-            markers(
-                &ch,
-                w.depth_m.iter().zip(v).map(|(d, v)| (*v, -d)),
-                *m,
-                *color,
-                true,
-                8,
-            )?;
-            if idx == 0 {
-                keys.push(
-                    Key::line(&format!("{label} (±1 s.d.)"), *color, 2, false)
-                        .with_marker(*m, true),
-                );
-            }
-        }
-        // The LADCP profiles, final one on top.
-        let order = [
-            ProfileKind::Down,
-            ProfileKind::Up,
-            ProfileKind::Shear,
-            ProfileKind::BottomTrack,
-            ProfileKind::Combined,
-        ];
-        for kind in order {
-            let Some(p) = cast.profiles.get(kind).filter(|p| !p.is_empty()) else {
-                continue;
-            };
-            let (v, _) = pick(p);
-            let pts: Vec<(f64, f64)> = p.depth_m.iter().zip(&v).map(|(d, v)| (*v, -d)).collect();
-            let (color, width, dashed) = match kind {
-                ProfileKind::Combined => (INK, 4, false),
-                ProfileKind::Down => (BLUE_, 2, false),
-                ProfileKind::Up => (VERMILLION, 2, false),
-                ProfileKind::Shear => (GREEN_, 3, true),
-                ProfileKind::BottomTrack => (PURPLE, 2, false),
-            };
-            line(&mut ch, pts.iter().copied(), color, width, dashed)?;
-            let mut key = Key::line(kind.label(), color, width, dashed);
-            if kind == ProfileKind::BottomTrack {
-                markers(&ch, pts, Marker::Circle, color, true, 4)?;
-                key = key.with_marker(Marker::Circle, true);
-            }
-            if kind == ProfileKind::Combined {
-                key.band = p.u_err_m_s.iter().any(|e| e.is_finite());
-                if key.band {
-                    key.label = "final ± 1 std. error".to_string();
-                }
-            }
-            if idx == 0 {
-                keys.push(key);
-            }
-        }
-    }
-    keys.reverse(); // final profile first
+    let keys = profile_pair(&plots, cast)?;
     legend(&key_area, &keys, 1, 120)
 }
 
@@ -824,6 +942,16 @@ where
     )?;
     let (w, _) = root.dim_in_pixel();
     let (plot, key_area) = root.split_horizontally(w - LEGEND_W);
+    track_chart(&plot, cast)?;
+    legend(&key_area, &track_keys(cast), 1, 120)
+}
+
+/// The package track relative to the ship, on equal scales, in a square
+/// plotting area inside `plot`.
+fn track_chart<DB: DrawingBackend>(plot: &DrawingArea<DB, Shift>, cast: &CastProduct) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let t = &cast.track;
     let ex = extent(t.x_east_m.iter().copied().chain([0.0]));
     let ey = extent(t.y_north_m.iter().copied().chain([0.0]));
@@ -872,8 +1000,12 @@ where
     }
     ch.plotting_area()
         .draw(&Cross::new((0.0, 0.0), 12, INK.stroke_width(3)))?;
-    // The deepest point: where the package turned.
-    let keys = vec![
+    Ok(())
+}
+
+fn track_keys(cast: &CastProduct) -> Vec<Key> {
+    let t = &cast.track;
+    vec![
         Key::line("package track", BLUE_, 2, false),
         Key::marker(
             &format!("start {}", time_hm(t.time.first())),
@@ -888,8 +1020,7 @@ where
             true,
         ),
         Key::line("ship (origin)", INK, 3, false),
-    ];
-    legend(&key_area, &keys, 1, 120)
+    ]
 }
 
 fn time_hm(t: Option<&ladcp_units::UtcTime>) -> String {
@@ -913,6 +1044,25 @@ where
         let (_, h) = plots.dim_in_pixel();
         plots.split_vertically(h / 2)
     };
+    attitude_charts(&top, &bottom, cast)?;
+    let keys = vec![
+        Key::line("heading", BLUE_, 2, false),
+        Key::line("pitch", SKY, 2, false),
+        Key::line("roll", ORANGE, 2, false),
+        Key::line("tilt from vertical", INK, 2, false),
+    ];
+    legend(&key_area, &keys, 1, 120)
+}
+
+/// Heading over time in `top`; pitch, roll and tilt over time in `bottom`.
+fn attitude_charts<DB: DrawingBackend>(
+    top: &DrawingArea<DB, Shift>,
+    bottom: &DrawingArea<DB, Shift>,
+    cast: &CastProduct,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
     let a = &cast.attitude;
     let t0 = cast.start.0;
     let minutes: Vec<f64> = a.time.iter().map(|t| (t.0 - t0) / 60.0).collect();
@@ -920,7 +1070,7 @@ where
     let x_desc = format!("time since {} (minutes)", cast.start.to_iso8601());
     let fx = auto_fmt(&xr);
 
-    let mut ch = chart(&top, "heading", xr.clone(), 0.0..360.0)?;
+    let mut ch = chart(top, "heading", xr.clone(), 0.0..360.0)?;
     mesh(
         &mut ch,
         &x_desc,
@@ -955,7 +1105,7 @@ where
         0.05,
     );
     let fy = auto_fmt(&yr);
-    let mut ch = chart(&bottom, "pitch, roll and tilt", xr.clone(), yr)?;
+    let mut ch = chart(bottom, "pitch, roll and tilt", xr.clone(), yr)?;
     mesh(&mut ch, &x_desc, "angle (°)", &fx, &fy, 10)?;
     line(
         &mut ch,
@@ -978,13 +1128,7 @@ where
         2,
         false,
     )?;
-    let keys = vec![
-        Key::line("heading", BLUE_, 2, false),
-        Key::line("pitch", SKY, 2, false),
-        Key::line("roll", ORANGE, 2, false),
-        Key::line("tilt from vertical", INK, 2, false),
-    ];
-    legend(&key_area, &keys, 1, 120)
+    Ok(())
 }
 
 /// The viridis colour map at `t` in [0, 1] (nine samples of matplotlib's
@@ -1033,6 +1177,92 @@ fn edges(nodes: &[f64]) -> Vec<f64> {
     e
 }
 
+/// One (A, B) field of `f` in `panel`, coloured over `(lo, lo + span)`,
+/// with the field's grid minimum and the chosen (A, B) with its sigma.
+fn field_chart<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    f: &ErrorField,
+    field: &[f64],
+    name: &str,
+    (lo, span): (f64, f64),
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let level =
+        |v: f64| (((v - lo) / span * LEVELS as f64).floor().max(0.0) as usize).min(LEVELS - 1);
+    let (ea, eb) = (edges(&f.a_deg), edges(&f.b_deg));
+    let (xr, yr) = (ea[0]..ea[ea.len() - 1], eb[0]..eb[eb.len() - 1]);
+    let nb = f.b_deg.len();
+    let mut ch = chart(panel, name, xr.clone(), yr.clone())?;
+    // Colour cells, merged into runs of equal level along B.
+    let mut cells = Vec::new();
+    for ia in 0..f.a_deg.len() {
+        let mut jb = 0;
+        while jb < nb {
+            let v = field.get(ia * nb + jb).copied().unwrap_or(f64::NAN);
+            let lv = v.is_finite().then(|| level(v));
+            let mut end = jb + 1;
+            while end < nb
+                && field
+                    .get(ia * nb + end)
+                    .copied()
+                    .filter(|x| x.is_finite())
+                    .map(level)
+                    == lv
+            {
+                end += 1;
+            }
+            let color = lv.map_or(RGBColor(200, 200, 200), |l| {
+                viridis((l as f64 + 0.5) / LEVELS as f64)
+            });
+            cells.push(Rectangle::new(
+                [(ea[ia], eb[jb]), (ea[ia + 1], eb[end])],
+                color.filled(),
+            ));
+            jb = end;
+        }
+    }
+    ch.draw_series(cells)?;
+    let fmt = |v: &f64| num(*v, 0);
+    mesh_with(&mut ch, "A (°)", "B (°)", &fmt, &fmt, 8, false)?;
+    segment(
+        &ch,
+        (0.0, yr.start),
+        (0.0, yr.end),
+        WHITE.mix(0.6).stroke_width(1),
+    )?;
+    segment(
+        &ch,
+        (xr.start, 0.0),
+        (xr.end, 0.0),
+        WHITE.mix(0.6).stroke_width(1),
+    )?;
+    // This panel's own grid minimum.
+    if let Some(i) = (0..field.len())
+        .filter(|&i| field[i].is_finite())
+        .min_by(|&i, &j| field[i].total_cmp(&field[j]))
+    {
+        let p = (f.a_deg[i / nb], f.b_deg[i % nb]);
+        markers(&ch, [p], Marker::Circle, INK, false, 11)?;
+        markers(&ch, [p], Marker::Circle, WHITE, false, 9)?;
+    }
+    // The chosen (A, B) with its one-sigma uncertainty.
+    let (a, b) = (f.chosen_a_deg, f.chosen_b_deg);
+    for (style, size) in [(INK.stroke_width(6), 13), (WHITE.stroke_width(2), 12)] {
+        if f.a_err_deg.is_finite() {
+            segment(&ch, (a - f.a_err_deg, b), (a + f.a_err_deg, b), style)?;
+        }
+        if f.b_err_deg.is_finite() {
+            segment(&ch, (a, b - f.b_err_deg), (a, b + f.b_err_deg), style)?;
+        }
+        if a.is_finite() && b.is_finite() {
+            ch.plotting_area().draw(&Cross::new((a, b), size, style))?;
+        }
+    }
+    Ok(())
+}
+
 fn error_field<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     cast: &CastProduct,
@@ -1054,81 +1284,11 @@ where
     let panels = fields.split_evenly((1, 2));
     let (lo, hi) = extent(f.raw_m_s.iter().chain(&f.smoothed_m_s).copied()).unwrap_or((0.0, 1.0));
     let span = if hi > lo { hi - lo } else { 1.0 };
-    let level =
-        |v: f64| (((v - lo) / span * LEVELS as f64).floor().max(0.0) as usize).min(LEVELS - 1);
-    let (ea, eb) = (edges(&f.a_deg), edges(&f.b_deg));
-    let (xr, yr) = (ea[0]..ea[ea.len() - 1], eb[0]..eb[eb.len() - 1]);
-    let nb = f.b_deg.len();
     for (panel, (field, name)) in panels.iter().zip([
         (&f.raw_m_s, "raw (this cast)"),
         (&f.smoothed_m_s, "smoothed (running mean over casts)"),
     ]) {
-        let mut ch = chart(panel, name, xr.clone(), yr.clone())?;
-        // Colour cells, merged into runs of equal level along B.
-        let mut cells = Vec::new();
-        for ia in 0..f.a_deg.len() {
-            let mut jb = 0;
-            while jb < nb {
-                let v = field.get(ia * nb + jb).copied().unwrap_or(f64::NAN);
-                let lv = v.is_finite().then(|| level(v));
-                let mut end = jb + 1;
-                while end < nb
-                    && field
-                        .get(ia * nb + end)
-                        .copied()
-                        .filter(|x| x.is_finite())
-                        .map(level)
-                        == lv
-                {
-                    end += 1;
-                }
-                let color = lv.map_or(RGBColor(200, 200, 200), |l| {
-                    viridis((l as f64 + 0.5) / LEVELS as f64)
-                });
-                cells.push(Rectangle::new(
-                    [(ea[ia], eb[jb]), (ea[ia + 1], eb[end])],
-                    color.filled(),
-                ));
-                jb = end;
-            }
-        }
-        ch.draw_series(cells)?;
-        let fmt = |v: &f64| num(*v, 0);
-        mesh_with(&mut ch, "A (°)", "B (°)", &fmt, &fmt, 8, false)?;
-        segment(
-            &ch,
-            (0.0, yr.start),
-            (0.0, yr.end),
-            WHITE.mix(0.6).stroke_width(1),
-        )?;
-        segment(
-            &ch,
-            (xr.start, 0.0),
-            (xr.end, 0.0),
-            WHITE.mix(0.6).stroke_width(1),
-        )?;
-        // This panel's own grid minimum.
-        if let Some(i) = (0..field.len())
-            .filter(|&i| field[i].is_finite())
-            .min_by(|&i, &j| field[i].total_cmp(&field[j]))
-        {
-            let p = (f.a_deg[i / nb], f.b_deg[i % nb]);
-            markers(&ch, [p], Marker::Circle, INK, false, 11)?;
-            markers(&ch, [p], Marker::Circle, WHITE, false, 9)?;
-        }
-        // The chosen (A, B) with its one-sigma uncertainty.
-        let (a, b) = (f.chosen_a_deg, f.chosen_b_deg);
-        for (style, size) in [(INK.stroke_width(6), 13), (WHITE.stroke_width(2), 12)] {
-            if f.a_err_deg.is_finite() {
-                segment(&ch, (a - f.a_err_deg, b), (a + f.a_err_deg, b), style)?;
-            }
-            if f.b_err_deg.is_finite() {
-                segment(&ch, (a, b - f.b_err_deg), (a, b + f.b_err_deg), style)?;
-            }
-            if a.is_finite() && b.is_finite() {
-                ch.plotting_area().draw(&Cross::new((a, b), size, style))?;
-            }
-        }
+        field_chart(panel, f, field, name, (lo, span))?;
     }
     // Colour bar.
     let mut bar = ChartBuilder::on(&bar_area)
@@ -1534,6 +1694,52 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::products::{Profiles, Provenance};
+    use ladcp_units::UtcTime;
+
+    /// A profile whose u is `u0 + depth / 1000` and v is `-u`, m/s.
+    pub(super) fn profile(depths_m: &[f64], u0: f64) -> Profile {
+        let u: Vec<f64> = depths_m.iter().map(|d| u0 + d / 1000.0).collect();
+        Profile {
+            depth_m: depths_m.to_vec(),
+            v_m_s: u.iter().map(|u| -u).collect(),
+            u_m_s: u,
+            u_err_m_s: vec![0.01; depths_m.len()],
+            v_err_m_s: vec![0.02; depths_m.len()],
+            n_samples: vec![5; depths_m.len()],
+        }
+    }
+
+    /// A cast at `(lat, lon)` with a final profile when `final_u0` is given.
+    pub(super) fn cast(id: &str, lat_deg: f64, lon_deg: f64, final_u0: Option<f64>) -> CastProduct {
+        CastProduct {
+            cruise: "TEST".to_string(),
+            id: id.to_string(),
+            lat_deg,
+            lon_deg,
+            start: UtcTime(1.5e9),
+            end: UtcTime(1.5e9 + 3600.0),
+            max_depth_m: 300.0,
+            bottom_depth_m: 320.0,
+            declination_deg: -20.534,
+            notes: vec![],
+            profiles: Profiles {
+                combined: final_u0.map(|u0| profile(&[10.0, 20.0, 30.0], u0)),
+                down: Some(profile(&[10.0, 20.0], 0.5)),
+                ..Profiles::default()
+            },
+            sadcp_start: None,
+            sadcp_end: None,
+            track: Default::default(),
+            attitude: Default::default(),
+            error_field: None,
+            before: None,
+            after: None,
+            diagnostics: vec![],
+            provenance: Provenance::default(),
+            warnings: vec![],
+        }
+    }
 
     #[test]
     fn runs_split_at_missing_points() {
@@ -1565,5 +1771,7 @@ mod tests {
     fn axis_numbers_never_read_minus_zero() {
         assert_eq!(num(-0.0, 0), "0");
         assert_eq!(num(-(0.0f64), 1), "0.0");
+        assert_eq!(num(-0.001, 2), "0.00");
+        assert_eq!(num(-0.006, 2), "-0.01");
     }
 }

@@ -139,7 +139,7 @@ fn figure_html(
             "{up}{}/{}/{}.png",
             escape(rel),
             url_segment(folder),
-            fig.name()
+            url_segment(&fig.file_stem())
         ),
     };
     let _ = writeln!(

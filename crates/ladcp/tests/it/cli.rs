@@ -283,6 +283,25 @@ fn netcdf_and_figures_are_written() {
         // tests/products.
         assert!(!out.join(format!("figures/001/{fig}.svg")).exists());
     }
+    // The one-page summary of every cast of the example cruise, a PNG of
+    // its stated size (IHDR: width and height, big-endian, bytes 16..24),
+    // linked from the cast's page.
+    let (_, rows) = csv(&out.join("summary.csv"));
+    assert!(rows.len() >= 10, "{} casts", rows.len());
+    for row in &rows {
+        let id = &row[0];
+        let png = std::fs::read(out.join(format!("figures/{id}/{id}_summary.png")))
+            .unwrap_or_else(|e| panic!("cast {id}: {e}"));
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "cast {id}");
+        let be = |i: usize| u32::from_be_bytes([png[i], png[i + 1], png[i + 2], png[i + 3]]);
+        assert_eq!((be(16), be(20)), ladcp::plot::SUMMARY_SIZE, "cast {id}");
+        let page = std::fs::read_to_string(out.join(format!("report/casts/{id}.html"))).unwrap();
+        assert!(
+            page.contains(&format!("src=\"../../figures/{id}/{id}_summary.png\"")),
+            "cast {id}"
+        );
+    }
+    assert!(out.join("figures/cruise/section.png").is_file());
     // The report links the PNG files written beside it: every image of
     // every page resolves to a PNG file, and none is embedded.
     let pages: Vec<PathBuf> = std::iter::once(out.join("report/index.html"))

@@ -332,14 +332,14 @@ fn check_figures(figs: &[Figure<'_>], dir: &Path, svg_words: &[(&str, &[&str])])
     let written = write_figures(dir, figs, &[Format::Png, Format::Svg]).unwrap();
     assert_eq!(written.len(), 2 * figs.len());
     for fig in figs {
-        let png = std::fs::read(dir.join(format!("{}.png", fig.name()))).unwrap();
+        let png = std::fs::read(dir.join(format!("{}.png", fig.file_stem()))).unwrap();
         let (w, h, colours, inked) = png_stats(&png);
         assert_eq!((w, h), fig.size(), "{}", fig.name());
         // Anti-aliased text and several series give hundreds of colours; a
         // blank or single-colour image would give 1 or 2.
         assert!(colours > 100, "{}: {colours} colours", fig.name());
         assert!(inked > 0.02, "{}: {inked} of the pixels drawn", fig.name());
-        let svg = std::fs::read_to_string(dir.join(format!("{}.svg", fig.name()))).unwrap();
+        let svg = std::fs::read_to_string(dir.join(format!("{}.svg", fig.file_stem()))).unwrap();
         assert!(svg.starts_with("<svg"), "{}", fig.name());
         if let Some((_, words)) = svg_words.iter().find(|(n, _)| *n == fig.name()) {
             for word in *words {
@@ -356,8 +356,9 @@ fn cast_figures_are_drawn_with_labelled_axes() {
     let figs = cast_figures(&cast);
     assert_eq!(
         figs.iter().map(|f| f.name()).collect::<Vec<_>>(),
-        ["profiles", "track", "attitude", "error_field"]
+        ["summary", "profiles", "track", "attitude", "error_field"]
     );
+    assert_eq!(figs[0].file_stem(), format!("{}_summary", cast.id));
     check_figures(
         &figs,
         &dir,
@@ -374,6 +375,23 @@ fn cast_figures_are_drawn_with_labelled_axes() {
                     "SADCP, cast end",
                     "down-cast",
                     "up-cast",
+                ],
+            ),
+            (
+                "summary",
+                &[
+                    "u (m/s)",
+                    "v (m/s)",
+                    "depth (m)",
+                    "SADCP, cast start",
+                    "SADCP, cast end",
+                    "A (°)",
+                    "heading (° clockwise from north)",
+                    "eastward distance from the ship (m)",
+                    "key numbers",
+                    "clock offset",
+                    "declination",
+                    "warnings (0)",
                 ],
             ),
             (
@@ -412,7 +430,8 @@ fn cruise_figures_are_drawn_with_labelled_axes() {
             "err_before_after",
             "heading_per_cast",
             "amplitude_dip_pole",
-            "stations"
+            "stations",
+            "section"
         ]
     );
     check_figures(
@@ -448,6 +467,16 @@ fn cruise_figures_are_drawn_with_labelled_axes() {
                     "latitude (° north)",
                     "\n001\n",
                     "\n008\n",
+                ],
+            ),
+            (
+                "section",
+                &[
+                    "along-track distance (km)",
+                    "depth (m)",
+                    "u: eastward velocity",
+                    "v: northward velocity",
+                    "velocity (m/s)",
                 ],
             ),
         ],
