@@ -6,7 +6,7 @@ use super::*;
 use crate::products::HeadingRecord;
 
 /// Size of the summary figure, pixels.
-pub const SUMMARY_SIZE: (u32, u32) = (2200, 1500);
+pub const SUMMARY_SIZE: (u32, u32) = (1800, 1250);
 
 /// What the heading-fit panel shows: the cast's (A, B) error field when
 /// the search kept one (the sinusoid model), else the correction curve
@@ -226,12 +226,12 @@ where
                 &chart_area,
                 f,
                 &f.smoothed_m_s,
-                "heading fit: smoothed (A, B) misfit",
+                "heading fit: smoothed misfit |LADCP - SADCP| over (A, B)",
                 (lo, span),
             )?;
             key_area.draw(&Text::new(
                 format!(
-                    "mean |LADCP - SADCP|: {} (dark) to {} m/s; cross: chosen (A, B) ± 1σ",
+                    "misfit {} (dark) to {} m/s; cross: chosen (A, B) ± 1σ",
                     num(lo, 3),
                     num(lo + span, 3)
                 ),
