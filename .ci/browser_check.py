@@ -28,6 +28,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 CHECK = """<script>
@@ -119,16 +120,24 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "out"
         shutil.copytree(out, copy)
-        profile = Path(tmp) / "profile"
-        profile.mkdir()
         pages = [("index", copy / "report" / "index.html")] + [
             (c, copy / "report" / "casts" / f"{c}.html") for c in casts
         ]
         for who, page in pages:
             if not page.is_file():
                 failures.append(f"cast {who}: no page {page.relative_to(copy)}")
-                continue
-            r = render(chromium, page, profile)
+        pages = [(who, page) for who, page in pages if page.is_file()]
+
+        def one(job: tuple[int, tuple[str, Path]]) -> dict:
+            # One new, empty profile per browser: three run at once.
+            i, (_, page) = job
+            profile = Path(tmp) / f"profile-{i}"
+            profile.mkdir()
+            return render(chromium, page, profile)
+
+        with ThreadPoolExecutor(max_workers=3) as pool:
+            results = list(pool.map(one, enumerate(pages)))
+        for (who, page), r in zip(pages, results):
             n_pages += 1
             text = squash(r["text"])
             here = casts if who == "index" else [who]
