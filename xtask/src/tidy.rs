@@ -9,15 +9,10 @@ use std::path::{Path, PathBuf};
 /// of its `}`), outside [`LONG_FUNCTIONS`].
 const MAX_BODY_LINES: usize = 150;
 
-/// Function bodies allowed over [`MAX_BODY_LINES`] for now: (file, function
-/// name, why). Each is in a crate or file another developer owns while the
-/// house is put in order (issue 20); an entry whose function has become
-/// short fails the test, so the list only shrinks.
-const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[(
-    "crates/ladcp/src/plot.rs",
-    "profiles",
-    "the driver is the products developer's",
-)];
+/// Function bodies allowed over [`MAX_BODY_LINES`]: (file, function name,
+/// why). Empty since issue 20 split the last ones; an entry whose function
+/// has become short fails the test, so the list can only shrink.
+const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[];
 
 /// A function whose body is too long: file (relative to the root), name,
 /// 1-based line of `fn`, body lines.
