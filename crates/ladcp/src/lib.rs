@@ -17,6 +17,7 @@
 
 pub mod api;
 pub mod atomic;
+pub mod castlog;
 pub mod cmd;
 pub mod config;
 pub mod convert;
