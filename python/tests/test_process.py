@@ -96,7 +96,7 @@ def test_heading_matches_cli(ladcp_bin, tmp_path):
     assert sorted(datasets) == sorted(f.stem for f in (tmp_path / "nc").glob("*.nc") if f.stem != "EXAMPLE")
     # The corrected pass carries what only a heading fit writes: the fitted
     # correction and the SADCP windows (the (A, B) error fields are in
-    # fields/*.csv, not in the per-cast NetCDF).
+    # fields/<cruise>.nc, not in the per-cast NetCDF).
     assert any("heading_correction_model" in ds.attrs and "u_sadcp_start" in ds
                for ds in datasets.values()), list(datasets["001"].data_vars)
     for cast, ds in datasets.items():

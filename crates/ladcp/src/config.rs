@@ -197,6 +197,10 @@ pub struct OutputConfig {
     pub figures: bool,
     /// Write each figure as SVG too. Default false.
     pub svg: bool,
+    /// Write the (A, B) error fields as CSV per cast too
+    /// (`fields/<cast>_raw.csv`, `_smoothed.csv`), beside the cruise's
+    /// NetCDF `fields/<cruise>.nc`. Default false.
+    pub field_csv: bool,
 }
 
 impl Default for OutputConfig {
@@ -205,6 +209,7 @@ impl Default for OutputConfig {
             netcdf: true,
             figures: true,
             svg: false,
+            field_csv: false,
         }
     }
 }

@@ -129,6 +129,11 @@ impl Layout {
         self.path(&["figures"], name, "")
     }
 
+    /// `fields/<cruise>.nc`: the (A, B) error fields of every cast.
+    pub fn fields_netcdf(&self, cruise: &str) -> Result<PathBuf, OutputError> {
+        self.path(&["fields"], cruise, ".nc")
+    }
+
     /// `fields/<cast>_<field>.csv`.
     pub fn field_csv(&self, cast: &str, field: &str) -> Result<PathBuf, OutputError> {
         self.path(&["fields"], cast, "")?;

@@ -22,6 +22,7 @@ pub mod cmd;
 pub mod config;
 pub mod convert;
 pub mod exports;
+pub mod fields;
 pub mod layout;
 pub mod netcdf;
 pub mod pipeline;

@@ -29,7 +29,7 @@
 //! the correction (`comparison_before_err_m_s`, `_du_m_s`, `_dv_m_s`,
 //! `_n_compared`, same with `after`), the profile diagnostics, and the
 //! notes and warnings in `comment`. The (A, B) misfit fields are in
-//! `fields/` (CSV) and the figures. Absent products are simply not in the
+//! `fields/<cruise>.nc` (`crate::fields`) and the figures. Absent products are simply not in the
 //! file.
 //!
 //! # Cruise (`write_cruise`)
@@ -758,7 +758,7 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), String> {
                 f.smoothed_m_s.len()
             ));
         }
-        // The (A, B) misfit fields themselves are in `fields/<cast>_*.csv`
+        // The (A, B) misfit fields themselves are in `fields/<cruise>.nc`
         // and the figures; the file keeps the chosen point.
         for (name, value) in [
             ("heading_fit_chosen_a_deg", f.chosen_a_deg),

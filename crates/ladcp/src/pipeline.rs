@@ -27,6 +27,7 @@ use rayon::prelude::*;
 use crate::atomic::{OutputError, write_bytes_atomic};
 use crate::castlog::{cast_log, decision_line};
 use crate::config::{CastConfig, Cruise, HeadingModel};
+use crate::fields::CastFields;
 use crate::layout::Layout;
 use crate::provenance::{self, Sources};
 
@@ -895,9 +896,11 @@ pub fn comparisons(
     Comparisons { casts, table2 }
 }
 
-/// `heading.csv` rows, `fields/`, and the Table 2 statistics, written under `out`.
+/// `heading.csv` rows, `fields/` (the cruise's NetCDF, and CSV per cast
+/// when `[output] field_csv`), and the Table 2 statistics, written under `out`.
 pub fn write_heading(
     out: &Layout,
+    cruise: &Cruise,
     before: &[CastOutcome],
     fit: &HeadingFit,
     cmp: &Comparisons,
@@ -907,6 +910,7 @@ pub fn write_heading(
         "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why,fitted_a_deg,fitted_b_deg\n",
     );
     let mut heading_log = format!("heading fit, model {}\n", fit.model.name());
+    let mut fields = Vec::new();
     for g in &fit.groups {
         for note in &g.notes {
             let _ = writeln!(heading_log, "{note}");
@@ -956,24 +960,16 @@ pub fn write_heading(
             num(app.a_deg),
             num(app.b_deg),
         );
-        if let Some(r) = res {
-            for (name, f) in [("raw", &r.raw), ("smoothed", &r.smoothed)] {
-                if let Some(f) = f {
-                    let mut t = String::from("a_deg,b_deg,err_m_s\n");
-                    let n = f.axis_deg.len();
-                    for (idx, v) in f.values.iter().enumerate() {
-                        let _ = writeln!(
-                            t,
-                            "{},{},{}",
-                            f.axis_deg[idx / n],
-                            f.axis_deg[idx % n],
-                            num(*v)
-                        );
-                    }
-                    write_bytes_atomic(&out.field_csv(&o.config.id, name)?, t.as_bytes())?;
-                }
-            }
+        if let Some(search) = res {
+            fields.push(CastFields {
+                id: &o.config.id,
+                search,
+            });
         }
+    }
+    crate::fields::write_netcdf(&out.fields_netcdf(&cruise.name)?, &cruise.name, &fields)?;
+    if cruise.output.field_csv {
+        crate::fields::write_csv(out, &fields)?;
     }
     write_bytes_atomic(&out.heading_csv(), csv.as_bytes())?;
     create_dir(&out.folder(&["logs"])?)?;

@@ -389,7 +389,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
     write_cast_tables(&out, &run.cruise, &after, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
-    let table = write_heading(&out, &run.before, &fit, &cmp)?;
+    let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
     stages.done("tables");
     write_products(&out, &run.cruise, &product)?;

@@ -315,6 +315,102 @@ fn netcdf_and_figures_are_written() {
     assert!(eff.contains("[heading.search]") && eff.contains("max_tilt_deg"));
 }
 
+/// The (A, B) error fields are one NetCDF for the cruise, `(cast, a, b)`,
+/// with CF units; no CSV per cast unless `[output] field_csv`. Each cast's
+/// smoothed field (`err_smoothed`) has its minimum near the simulator's
+/// true first harmonic.
+#[test]
+fn error_fields_are_one_cruise_netcdf_near_the_truth() {
+    let out = heading_out();
+    let csvs: Vec<_> = std::fs::read_dir(out.join("fields"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".csv"))
+        .collect();
+    assert!(csvs.is_empty(), "CSV fields by default: {csvs:?}");
+    let mut r = netcdf3::FileReader::open(out.join("fields/EXAMPLE.nc")).unwrap();
+    let ds = r.data_set();
+    let dim = |n: &str| ds.get_dim(n).unwrap().size();
+    let (n_cast, n_a, n_b) = (dim("cast"), dim("a"), dim("b"));
+    assert_eq!(n_a, n_b);
+    let var_dims = |v: &str| ds.get_var(v).unwrap().dim_names();
+    assert_eq!(var_dims("err_raw"), ["cast", "a", "b"]);
+    assert_eq!(var_dims("err_smoothed"), ["cast", "a", "b"]);
+    for (v, units) in [("a", "degree"), ("b", "degree"), ("err_raw", "m s-1")] {
+        assert_eq!(
+            ds.get_var_attr_as_string(v, "units").as_deref(),
+            Some(units),
+            "{v}"
+        );
+    }
+    let cast_ids: Vec<String> = match r.read_var("cast").unwrap() {
+        netcdf3::DataVector::U8(b) => b
+            .chunks(b.len() / n_cast)
+            .map(|c| {
+                String::from_utf8_lossy(c)
+                    .trim_end_matches('\0')
+                    .to_string()
+            })
+            .collect(),
+        other => panic!("cast: {other:?}"),
+    };
+    let a = r.read_var_f64("a").unwrap();
+    let b = r.read_var_f64("b").unwrap();
+    let raw = r.read_var_f64("err_raw").unwrap();
+    let smoothed = r.read_var_f64("err_smoothed").unwrap();
+    assert_eq!(raw.len(), n_cast * n_a * n_b);
+    assert_eq!(smoothed.len(), n_cast * n_a * n_b);
+    let truth = truth();
+    let (h, rows) = csv(&out.join("heading.csv"));
+    let mut checked = 0;
+    for (k, id) in cast_ids.iter().enumerate() {
+        let cells = k * n_a * n_b..(k + 1) * n_a * n_b;
+        let field = &smoothed[cells.clone()];
+        if field.iter().all(|&x| x == ladcp::netcdf::FILL_F64) {
+            continue;
+        }
+        // Mean vector difference magnitudes: positive, and far below the
+        // 1 m/s of any plausible misfit on this cruise.
+        assert!(
+            raw[cells].iter().chain(field).all(|&x| x > 0.0 && x < 1.0),
+            "cast {id}: values out of range"
+        );
+        let Some(row) = rows.iter().find(|r| &r[0] == id) else {
+            continue;
+        };
+        let (sa, sb) = (
+            num(&row[col(&h, "sigma_a_deg")]),
+            num(&row[col(&h, "sigma_b_deg")]),
+        );
+        if !(sa.is_finite() && sb.is_finite()) {
+            continue;
+        }
+        let t = truth
+            .casts
+            .iter()
+            .find(|t| t["id"].as_str() == Some(id))
+            .unwrap();
+        let best = (0..field.len())
+            .min_by(|&i, &j| field[i].total_cmp(&field[j]))
+            .unwrap();
+        let (ga, gb) = (a[best / n_b], b[best % n_b]);
+        // The smoothed field's grid minimum against the truth: as
+        // `heading_recovers_the_true_first_harmonic` (three standard errors
+        // plus half a degree for the exact model's higher harmonics) plus
+        // one grid step (the minimum is a node, the truth anywhere between).
+        let step = a[1] - a[0];
+        let (ea, eb) = ((ga - f(t, "a_deg")).abs(), (gb - f(t, "b_deg")).abs());
+        assert!(
+            ea < 3.0 * sa + 0.5 + step && eb < 3.0 * sb + 0.5 + step,
+            "cast {id}: grid minimum ({ga}, {gb}) vs truth ({}, {}), sigma ({sa}, {sb})",
+            f(t, "a_deg"),
+            f(t, "b_deg")
+        );
+        checked += 1;
+    }
+    assert!(checked >= 8, "{checked} casts checked against the truth");
+}
+
 /// SHA-256 of a file by the system's `sha256sum` (coreutils), an
 /// implementation independent of ours; `None` where it is not installed.
 fn sha256sum(path: &Path) -> Option<String> {

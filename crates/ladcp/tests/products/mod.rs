@@ -157,7 +157,7 @@ fn cast_netcdf_reads_back_with_cf_attributes_and_exact_values() {
     );
 
     // The chosen (A, B) and the comparison are global attributes; the
-    // (A, B) misfit fields are in fields/*.csv, not in the file.
+    // (A, B) misfit fields are in fields/<cruise>.nc, not in the file.
     let f = cast.error_field.as_ref().unwrap();
     assert!(r.data_set().get_var("err_smoothed").is_none());
     assert_eq!(
