@@ -4,11 +4,82 @@
 //! final path, flushed to disk and renamed over the final path, so that a
 //! reader (or a crash) never sees a half-written product. On failure the
 //! temporary file is removed and the final path is left as it was.
+//!
+//! Inside an output folder held by an [`OutputDir`], the flush to disk of
+//! each file is deferred to [`OutputDir::finish`], which flushes every file
+//! the run wrote and their folders, many at once (the file system then
+//! commits them together: one flush per file in turn cost about 10 ms
+//! each, most of a cruise run's writing), before it writes
+//! [`COMPLETE_FILE`]. A killed process still leaves every product whole or
+//! absent (the rename is after the last write); after a power loss, only a
+//! folder without [`COMPLETE_FILE`] can hold a file cut short, and the
+//! next run into it says the earlier one did not finish.
 
 use std::fs::{self, File, OpenOptions};
 use std::io;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The folders held by an [`OutputDir`] of this process, each with the
+/// files written into it whose flush to disk is deferred to its
+/// [`OutputDir::finish`].
+static HELD: Mutex<Vec<(PathBuf, Vec<PathBuf>)>> = Mutex::new(Vec::new());
+
+/// Defers the flush of `path` when it is in a held folder (true), else
+/// leaves it to the caller (false).
+fn defer_sync(path: &Path) -> bool {
+    let mut held = HELD.lock().unwrap_or_else(|e| e.into_inner());
+    match held.iter_mut().find(|(root, _)| path.starts_with(root)) {
+        Some((_, pending)) => {
+            pending.push(path.to_path_buf());
+            true
+        }
+        None => false,
+    }
+}
+
+/// Flushes `paths` (files, then their folders) to disk, several at once.
+fn sync_all(paths: Vec<PathBuf>) -> Result<(), OutputError> {
+    let mut folders: Vec<PathBuf> = paths
+        .iter()
+        .filter_map(|p| p.parent().map(Path::to_path_buf))
+        .collect();
+    folders.sort();
+    folders.dedup();
+    for batch in [paths, folders] {
+        let next = AtomicU64::new(0);
+        let threads = 16.min(batch.len());
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads)
+                .map(|_| {
+                    scope.spawn(|| -> Result<(), OutputError> {
+                        loop {
+                            let k = next.fetch_add(1, Ordering::Relaxed) as usize;
+                            let Some(p) = batch.get(k) else {
+                                return Ok(());
+                            };
+                            // A folder may not open for syncing everywhere
+                            // (Windows): as in `write_atomic`, not an error;
+                            // nor is a file removed since (nothing to flush).
+                            match File::open(p) {
+                                Ok(f) => f.sync_all().map_err(|e| io_error(p, e))?,
+                                Err(e) if p.is_dir() || e.kind() == io::ErrorKind::NotFound => {
+                                    drop(e)
+                                }
+                                Err(e) => return Err(io_error(p, e)),
+                            }
+                        }
+                    })
+                })
+                .collect();
+            workers
+                .into_iter()
+                .try_for_each(|w| w.join().unwrap_or(Ok(())))
+        })?;
+    }
+    Ok(())
+}
 
 /// Why a product could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -120,8 +191,9 @@ where
         .create_new(true)
         .open(&tmp)
         .map_err(|e| io_error(&tmp, e))?;
+    let deferred = defer_sync(path);
     let result = write(&mut file)
-        .and_then(|()| file.sync_all())
+        .and_then(|()| if deferred { Ok(()) } else { file.sync_all() })
         .and_then(|()| {
             drop(file);
             fs::rename(&tmp, path)
@@ -134,10 +206,63 @@ where
     }
     // Make the rename durable. Opening a folder for syncing is not possible
     // everywhere (Windows); a failure here does not undo a completed rename.
+    if deferred {
+        return Ok(());
+    }
     if let Ok(dir) = File::open(folder) {
         let _ = dir.sync_all();
     }
     Ok(())
+}
+
+/// A file's bytes assembled in memory: a handle that can be cloned, with
+/// `Write` and `Seek`, for writers that take their output by value and
+/// write a value at a time (the NetCDF writer: one system call per value
+/// on a `File`). See [`write_atomic_buffered`].
+#[derive(Clone, Default)]
+pub struct MemFile(std::rc::Rc<std::cell::RefCell<io::Cursor<Vec<u8>>>>);
+
+impl io::Write for MemFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.0.borrow_mut().write(buf)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl io::Seek for MemFile {
+    fn seek(&mut self, pos: io::SeekFrom) -> io::Result<u64> {
+        self.0.borrow_mut().seek(pos)
+    }
+}
+
+/// Writes `path` atomically (see [`write_atomic`]) from what `write` wrote
+/// into a [`MemFile`], in one piece.
+///
+/// ```
+/// use std::io::{Seek, SeekFrom, Write};
+/// let dir = std::env::temp_dir().join(format!("ladcp-atomic-mem-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let path = dir.join("hello.txt");
+/// ladcp::atomic::write_atomic_buffered(&path, |mut f| {
+///     f.write_all(b"jello")?;
+///     f.seek(SeekFrom::Start(0))?;
+///     f.write_all(b"h")
+/// })
+/// .unwrap();
+/// assert_eq!(std::fs::read(&path).unwrap(), b"hello");
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// ```
+pub fn write_atomic_buffered<F>(path: &Path, write: F) -> Result<(), OutputError>
+where
+    F: FnOnce(MemFile) -> io::Result<()>,
+{
+    let buf = MemFile::default();
+    write(buf.clone()).map_err(|e| io_error(path, e))?;
+    let bytes = std::mem::take(buf.0.borrow_mut().get_mut());
+    write_bytes_atomic(path, &bytes)
 }
 
 /// Writes `bytes` to `path` atomically (see [`write_atomic`]).
@@ -279,6 +404,9 @@ impl OutputDir {
                 )
             })
             .map_err(|e| io_error(&lock_path, e))?;
+        HELD.lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push((dir.to_path_buf(), Vec::new()));
         Ok(OutputDir {
             dir: dir.to_path_buf(),
             lock: Some(lock),
@@ -291,15 +419,28 @@ impl OutputDir {
         &self.dir
     }
 
-    /// Marks the run complete: writes [`COMPLETE_FILE`] (with `summary`,
-    /// e.g. the command and the casts' counts) last, then releases the lock.
+    /// Marks the run complete: flushes every file written into the folder
+    /// to disk, writes [`COMPLETE_FILE`] (with `summary`, e.g. the command
+    /// and the casts' counts) last, then releases the lock.
     pub fn finish(mut self, summary: &str) -> Result<(), OutputError> {
+        sync_all(self.unhold())?;
         write_bytes_atomic(&self.dir.join(COMPLETE_FILE), summary.as_bytes())?;
         self.release();
         Ok(())
     }
 
+    /// Stops deferring the flush of files written into the folder; the
+    /// files whose flush was deferred.
+    fn unhold(&self) -> Vec<PathBuf> {
+        let mut held = HELD.lock().unwrap_or_else(|e| e.into_inner());
+        match held.iter().position(|(root, _)| *root == self.dir) {
+            Some(k) => held.remove(k).1,
+            None => Vec::new(),
+        }
+    }
+
     fn release(&mut self) {
+        self.unhold();
         if let Some(lock) = self.lock.take() {
             // Removed while still held, so no other run can take a lock
             // on it in between (a run that opened it before sees the
@@ -364,6 +505,33 @@ mod tests {
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir
+    }
+
+    /// Inside a held folder the flush is deferred to `finish`, which flushes
+    /// every such file and forgets them; outside it, nothing is deferred.
+    #[test]
+    fn flushes_in_a_held_folder_wait_for_finish() {
+        let dir = scratch("deferred");
+        let out = OutputDir::prepare(&dir.join("held"), false).unwrap();
+        let inside = dir.join("held/sub/a.txt");
+        fs::create_dir_all(inside.parent().unwrap()).unwrap();
+        write_bytes_atomic(&inside, b"a").unwrap();
+        write_bytes_atomic(&dir.join("b.txt"), b"b").unwrap();
+        let pending = |root: &Path| {
+            HELD.lock()
+                .unwrap()
+                .iter()
+                .find(|(r, _)| r == root)
+                .map(|(_, p)| p.clone())
+        };
+        // Whole before the flush: the rename came after the last write.
+        assert_eq!(fs::read(&inside).unwrap(), b"a");
+        assert_eq!(pending(&dir.join("held")), Some(vec![inside.clone()]));
+        assert_eq!(pending(&dir), None);
+        out.finish("done\n").unwrap();
+        assert_eq!(pending(&dir.join("held")), None);
+        assert_eq!(fs::read(dir.join("held/COMPLETE")).unwrap(), b"done\n");
+        let _ = fs::remove_dir_all(&dir);
     }
 
     fn names(dir: &Path) -> Vec<String> {

@@ -20,7 +20,7 @@ use ladcp_gridopt::CastSearch;
 use ladcp_gridopt::parts::Field;
 use netcdf3::{DataSet, FileWriter, Version};
 
-use crate::atomic::{OutputError, write_atomic, write_bytes_atomic};
+use crate::atomic::{OutputError, write_atomic_buffered, write_bytes_atomic};
 use crate::layout::Layout;
 use crate::netcdf::FILL_F64;
 
@@ -195,8 +195,7 @@ pub fn write_netcdf(
     let Defined { ds, f64s, ids } =
         define(cruise, casts, axis).map_err(|e| nc_error(format!("{e:?}")))?;
     let name = path.to_string_lossy().into_owned();
-    write_atomic(path, |file| {
-        let out = file.try_clone()?;
+    write_atomic_buffered(path, |out| {
         let mut w = FileWriter::open_seek_write(&name, Box::new(out)).map_err(io_err)?;
         w.set_def(&ds, Version::Classic, 0).map_err(io_err)?;
         w.write_var_u8("cast", &ids).map_err(io_err)?;

@@ -58,7 +58,7 @@ use std::path::Path;
 use ladcp_units::UtcTime;
 use netcdf3::{DataSet, FileWriter, Version};
 
-use crate::atomic::{OutputError, write_atomic};
+use crate::atomic::{OutputError, write_atomic_buffered};
 use crate::products::{
     CastProduct, Comparison, CruiseProduct, Profile, ProfileKind, Provenance, SadcpWindow,
 };
@@ -244,8 +244,7 @@ impl Nc {
             chars,
         } = self;
         let name = path.to_string_lossy().into_owned();
-        write_atomic(path, |file| {
-            let out = file.try_clone()?;
+        write_atomic_buffered(path, |out| {
             let mut w = FileWriter::open_seek_write(&name, Box::new(out)).map_err(io_err)?;
             w.set_def(&ds, Version::Classic, 0).map_err(io_err)?;
             for (var, data) in &f64s {
