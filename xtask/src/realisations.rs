@@ -158,11 +158,10 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
                     entry.profile_ratio.push((sa / sp).sqrt());
                 }
                 entry.chosen.push(chosen.join("+"));
-                let ratio = cmp
-                    .table2
-                    .iter()
-                    .find(|(cg, _, _)| cg == g)
-                    .map(|(_, p, a)| a.mean_diff_magnitude_m_s / p.mean_diff_magnitude_m_s);
+                let ratio =
+                    cmp.table2.iter().find(|r| r.group == *g).map(|r| {
+                        r.after.mean_diff_magnitude_m_s / r.before.mean_diff_magnitude_m_s
+                    });
                 let field = field_text(&fit, g);
                 if defined > 0 {
                     entry.with_defined += 1;

@@ -133,7 +133,7 @@ pub(crate) fn ab_error(a: &Applied, t: &TruthRow) -> (f64, Option<f64>) {
 pub(crate) fn process_perfect(
     cruise: &Cruise,
     inputs: &CruiseInputs,
-    files: &[Result<CastFiles, String>],
+    files: &[Result<CastFiles, ladcp::pipeline::ReadError>],
     truth_of: &[&Truth],
 ) -> Vec<CastOutcome> {
     process_all(

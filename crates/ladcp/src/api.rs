@@ -243,7 +243,7 @@ fn processed(
             o.result
                 .as_ref()
                 .err()
-                .map(|e| (o.config.id.clone(), e.clone()))
+                .map(|e| (o.config.id.clone(), e.to_string()))
         })
         .collect();
     Ok(Processed {

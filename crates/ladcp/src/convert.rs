@@ -353,10 +353,10 @@ pub fn cruise_product(
         .map(|(_, _, cmp)| {
             cmp.table2
                 .iter()
-                .map(|(g, b, a)| Table2Row {
-                    group: g.clone(),
-                    before: stats(*b),
-                    after: stats(*a),
+                .map(|r| Table2Row {
+                    group: r.group.clone(),
+                    before: stats(r.before),
+                    after: stats(r.after),
                 })
                 .collect()
         })

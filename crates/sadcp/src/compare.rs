@@ -334,3 +334,82 @@ impl CruiseStats {
         }
     }
 }
+
+/// One row pair of the seed's Table 2: a set of casts' [`CruiseStats`]
+/// before and after the heading correction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupStats {
+    /// The compass group, or [`ALL_GROUPS`] for every cast of a cruise with
+    /// several groups.
+    pub group: String,
+    /// Pooled before the correction.
+    pub before: CruiseStats,
+    /// Pooled after it.
+    pub after: CruiseStats,
+}
+
+/// The name of [`table2`]'s row over every group.
+pub const ALL_GROUPS: &str = "all";
+
+/// The seed's Table 2 for casts compared before and after a correction,
+/// `(group, before, after)` each: per group in the order of first
+/// appearance, then over every cast ([`ALL_GROUPS`]) when there are several
+/// groups. Each row pools its casts with [`CruiseStats::pool`].
+pub fn table2<'a>(casts: impl IntoIterator<Item = (&'a str, Metrics, Metrics)>) -> Vec<GroupStats> {
+    let casts: Vec<(&str, Metrics, Metrics)> = casts.into_iter().collect();
+    let mut groups: Vec<&str> = Vec::new();
+    for (g, _, _) in &casts {
+        if !groups.contains(g) {
+            groups.push(g);
+        }
+    }
+    let row = |group: &str, of: &dyn Fn(&str) -> bool| GroupStats {
+        group: group.to_string(),
+        before: CruiseStats::pool(casts.iter().filter(|c| of(c.0)).map(|c| &c.1)),
+        after: CruiseStats::pool(casts.iter().filter(|c| of(c.0)).map(|c| &c.2)),
+    };
+    let mut rows: Vec<GroupStats> = groups.iter().map(|g| row(g, &|c| c == *g)).collect();
+    if groups.len() > 1 {
+        rows.push(row(ALL_GROUPS, &|_| true));
+    }
+    rows
+}
+
+#[cfg(test)]
+mod table2_tests {
+    use super::*;
+
+    fn metrics(n: usize, du: f64) -> Metrics {
+        Metrics {
+            n_compared: n,
+            n_left_out: 0,
+            mean_diff_magnitude_m_s: du.abs(),
+            mean_du_m_s: du,
+            mean_dv_m_s: 0.0,
+            rms_du_m_s: du.abs(),
+            rms_dv_m_s: 0.0,
+        }
+    }
+
+    /// Per group, cells weigh the same: group A's 3 cells at 0.1 m/s and 1
+    /// at 0.5 m/s pool to (0.3 + 0.5) / 4 = 0.2 m/s; `all` adds B's 4 cells
+    /// at -0.2 m/s: (0.8 - 0.8) / 8 = 0 m/s, after the groups.
+    #[test]
+    fn pools_per_group_then_all() {
+        let rows = table2([
+            ("A", metrics(3, 0.1), metrics(3, 0.0)),
+            ("B", metrics(4, -0.2), metrics(4, 0.0)),
+            ("A", metrics(1, 0.5), metrics(1, 0.0)),
+        ]);
+        let names: Vec<&str> = rows.iter().map(|r| r.group.as_str()).collect();
+        assert_eq!(names, ["A", "B", ALL_GROUPS]);
+        // Sums of a few binary fractions: exact to rounding (1e-12).
+        assert!((rows[0].before.mean_du_m_s - 0.2).abs() < 1e-12);
+        assert_eq!((rows[0].before.n_casts, rows[0].before.n_cells), (2, 4));
+        assert!(rows[2].before.mean_du_m_s.abs() < 1e-12);
+        assert_eq!(rows[2].after.n_cells, 8);
+        // One group: no `all` row.
+        let one = table2([("A", metrics(3, 0.1), metrics(3, 0.0))]);
+        assert_eq!(one.len(), 1);
+    }
+}

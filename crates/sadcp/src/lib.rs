@@ -137,7 +137,10 @@ mod window;
 use std::path::Path;
 
 pub use codas::{read_codas_nc, write_codas_nc};
-pub use compare::{CompareError, CompareOptions, ComparisonPlan, CruiseStats, Metrics};
+pub use compare::{
+    ALL_GROUPS, CompareError, CompareOptions, ComparisonPlan, CruiseStats, GroupStats, Metrics,
+    table2,
+};
 pub use ladcp_units::UtcTime;
 pub use mat::read_mat;
 pub use table::{CsvRowDefect, CsvRowDiagnostic, read_csv, write_csv};

@@ -162,7 +162,7 @@ fn csv_text_fields_round_trip() {
         .iter()
         .map(|c| CastOutcome {
             config: c.clone(),
-            result: Err(nasty.to_string()),
+            result: Err(ladcp::pipeline::ReadError::from(anyhow::anyhow!(nasty)).into()),
             defects: vec![],
             sources: Default::default(),
         })

@@ -263,6 +263,11 @@ fn ctd_clock_jump_and_a_ctd_that_stops_mid_cast() {
         panic!("a CTD that stops mid-cast fails the cast")
     };
     assert!(
+        matches!(e, ladcp::pipeline::CastFailure::Coverage { .. }),
+        "{e:?}"
+    );
+    let e = e.to_string();
+    assert!(
         e.contains("ctd/002.csv") && e.contains("does not cover the LADCP's in-water period"),
         "{e}"
     );

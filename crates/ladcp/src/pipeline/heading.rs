@@ -1,0 +1,244 @@
+//! The heading stage: SADCP windows per cast, the cast problems, the fit
+//! (`ladcp_gridopt::fit`), and the SADCP comparisons before and after.
+
+use anyhow::{Context, Result};
+use ladcp_compass::{HeadingCorrection, NoCorrection};
+use ladcp_gridopt::{
+    CastProblem, CastSearch as SearchResult, Correction, FieldFit, GroupFit, cast_problem,
+};
+use ladcp_sadcp::{
+    CastSadcp, CompareOptions, ComparisonPlan, GroupStats, Metrics, WindowOptions, select_cast,
+    table2,
+};
+use ladcp_shear::CastResult;
+use rayon::prelude::*;
+
+use crate::config::{Cruise, HeadingModel};
+
+use super::CastOutcome;
+use super::read::CruiseInputs;
+
+/// The heading fit of a cruise.
+pub struct HeadingFit {
+    /// The search result per processed cast (station order), with its problem index.
+    pub search: Vec<SearchResult>,
+    /// Index into the cruise's casts of each search result.
+    pub cast_index: Vec<usize>,
+    /// The fitted correction of each cast of the cruise (None: not
+    /// fitted), with whether it is applied and why
+    /// ([`ladcp_gridopt::Correction::why`]).
+    pub applied: Vec<Option<Applied>>,
+    /// SADCP windows per cruise cast, or why there are none.
+    pub windows: Vec<Result<CastSadcp, String>>,
+    /// The model asked for (`auto`: each group's choice is in `groups`).
+    pub model: HeadingModel,
+    /// Per compass group: the model chosen, the models' out-of-sample
+    /// misfits, the field test and the notes for the log.
+    pub groups: Vec<GroupFit>,
+    /// The fitted field of each group where the field model was fitted.
+    pub field: Vec<FieldFit>,
+}
+
+/// A fitted correction of one cast (`ladcp-gridopt`'s): its model, (A, B),
+/// sigma, flags and whether it is applied.
+pub type Applied = Correction;
+
+/// The fewest good SADCP window cells (start and end together, within the
+/// compared depths) a cast's correction may rest on: one cell pair is one
+/// vector difference, and the mean magnitude of a handful says nothing
+/// about two coefficients against the SADCP's own centimetre noise.
+pub const MIN_SADCP_CELLS: usize = 6;
+
+/// Fit the heading correction on processed casts.
+pub fn fit_headings(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    outcomes: &[CastOutcome],
+) -> Result<HeadingFit> {
+    let sadcp = inputs.sadcp.as_ref().context(
+        "heading fitting needs shipboard ADCP: add a [sadcp] section to the cruise file",
+    )?;
+    let h = &cruise.heading;
+    let wopts = WindowOptions {
+        window_minutes: h.window_minutes,
+        max_distance_km: h.max_distance_km,
+    };
+    let copts = CompareOptions {
+        min_depth_m: h.min_depth_m,
+        max_depth_m: h.max_depth_m,
+    };
+    let windows_per_cast: Vec<Result<CastSadcp, String>> = outcomes
+        .iter()
+        .map(|o| match &o.result {
+            Ok(r) => {
+                let s = &r.summary;
+                select_cast(
+                    sadcp,
+                    s.start_time,
+                    s.end_time,
+                    s.lat_deg,
+                    s.lon_deg,
+                    &wopts,
+                )
+                .map_err(|e| e.to_string())
+                .and_then(|w| {
+                    let top = h.min_depth_m.unwrap_or(f64::NEG_INFINITY);
+                    let in_range = |cells: &[ladcp_sadcp::WindowCell]| {
+                        cells
+                            .iter()
+                            .filter(|c| c.depth_m >= top && c.depth_m <= h.max_depth_m)
+                            .count()
+                    };
+                    let good = in_range(&w.start.cells) + in_range(&w.end.cells);
+                    if good > 0 && good < MIN_SADCP_CELLS {
+                        Err(format!(
+                            "the SADCP windows hold only {good} good cells above {} m \
+                             (at least {MIN_SADCP_CELLS} are needed for a correction)",
+                            h.max_depth_m
+                        ))
+                    } else if w.start.cells.is_empty() && w.end.cells.is_empty() {
+                        Err(format!(
+                            "the SADCP windows hold {} and {} profiles but no good cell \
+                             (all flagged or fill values)",
+                            w.start.n_profiles, w.end.n_profiles
+                        ))
+                    } else {
+                        Ok(w)
+                    }
+                })
+            }
+            Err(_) => Err("cast not processed".to_string()),
+        })
+        .collect();
+    // One problem per processed cast, built in parallel (the linear response
+    // is the costly part). A cast whose comparison cannot be set up takes part
+    // without one (flagged), and the reason replaces its windows.
+    let max_harmonic = h.model.model().max_harmonic();
+    let built: Vec<(usize, CastProblem, Option<String>)> = outcomes
+        .par_iter()
+        .enumerate()
+        .filter_map(|(k, o)| {
+            let r = o.result.as_ref().ok()?;
+            let group = o.config.group.as_deref().unwrap_or("default");
+            let make = |w| {
+                cast_problem(
+                    &o.config.id,
+                    group,
+                    r,
+                    &cruise.shear.inversion,
+                    w,
+                    &copts,
+                    max_harmonic,
+                )
+            };
+            Some(match make(windows_per_cast[k].as_ref().ok()) {
+                Ok(p) => (k, p, None),
+                Err(e) => {
+                    let p = make(None).ok()?;
+                    (k, p, Some(format!("comparison not set up: {e}")))
+                }
+            })
+        })
+        .collect();
+    let mut windows_per_cast = windows_per_cast;
+    let mut cast_index = Vec::with_capacity(built.len());
+    let mut problems: Vec<CastProblem> = Vec::with_capacity(built.len());
+    for (k, p, why) in built {
+        if let Some(why) = why {
+            windows_per_cast[k] = Err(why);
+        }
+        cast_index.push(k);
+        problems.push(p);
+    }
+    let fit = ladcp_gridopt::fit(&problems, h.model.model(), h.apply, &h.search)?;
+    let mut applied: Vec<Option<Applied>> = vec![None; outcomes.len()];
+    for (c, &k) in fit.casts.into_iter().zip(&cast_index) {
+        applied[k] = c;
+    }
+    Ok(HeadingFit {
+        search: fit.search,
+        cast_index,
+        applied,
+        windows: windows_per_cast,
+        model: h.model,
+        field: fit.groups.iter().filter_map(|g| g.field.clone()).collect(),
+        groups: fit.groups,
+    })
+}
+
+/// The comparison of a processed cast with its SADCP windows.
+pub fn compare(r: &CastResult, w: &CastSadcp, cruise: &Cruise) -> Option<Metrics> {
+    let h = &cruise.heading;
+    let copts = CompareOptions {
+        min_depth_m: h.min_depth_m,
+        max_depth_m: h.max_depth_m,
+    };
+    let inv = &r.profiles.inversion;
+    let plan =
+        ComparisonPlan::new(&inv.down.depth_m, &inv.up.depth_m, &w.start, &w.end, &copts).ok()?;
+    plan.metrics(
+        &inv.down.u_m_s,
+        &inv.down.v_m_s,
+        &inv.up.u_m_s,
+        &inv.up.v_m_s,
+    )
+    .ok()
+}
+
+/// The compass group of a cast (`default` when the configuration has none).
+pub fn group_of(o: &CastOutcome) -> String {
+    o.config.group.clone().unwrap_or_else(|| "default".into())
+}
+
+/// The SADCP comparisons of a heading fit, computed once for `heading.csv`,
+/// Table 2 and the products.
+pub struct Comparisons {
+    /// Per cast (indexed as the cruise's casts): LADCP - SADCP before and
+    /// after the correction; `None` without windows or a result.
+    pub casts: Vec<(Option<Metrics>, Option<Metrics>)>,
+    /// Table 2 ([`ladcp_sadcp::table2`]): SADCP - LADCP pooled over the
+    /// casts compared both before and after, per group in cruise order,
+    /// then over all of them when there are several groups.
+    pub table2: Vec<GroupStats>,
+}
+
+/// Compare every cast with its SADCP windows before (`before`) and after
+/// (`after`) the correction of `fit`, and pool Table 2.
+pub fn comparisons(
+    cruise: &Cruise,
+    before: &[CastOutcome],
+    after: &[CastOutcome],
+    fit: &HeadingFit,
+) -> Comparisons {
+    let metrics = |o: &CastOutcome, k: usize| {
+        let w = fit.windows.get(k)?.as_ref().ok()?;
+        compare(o.result.as_ref().ok()?, w, cruise)
+    };
+    let casts: Vec<(Option<Metrics>, Option<Metrics>)> = before
+        .iter()
+        .zip(after)
+        .enumerate()
+        .map(|(k, (b, a))| (metrics(b, k), metrics(a, k)))
+        .collect();
+    // Every compared cast, as its products are: a correction recorded but
+    // not applied leaves the cast's "after" equal to its "before".
+    let groups: Vec<String> = before.iter().map(group_of).collect();
+    let table2 = table2(
+        casts
+            .iter()
+            .zip(&groups)
+            .filter_map(|((b, a), g)| Some((g.as_str(), (*b)?, (*a)?))),
+    );
+    Comparisons { casts, table2 }
+}
+
+/// The correction of each cast for the final reprocessing: the fitted one
+/// where it is applied, or none.
+pub fn corrections(fit: &HeadingFit) -> impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync + '_ {
+    move |k| {
+        fit.applied[k].as_ref().filter(|a| a.applied()).map_or_else(
+            || Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
+            |a| a.heading_correction(),
+        )
+    }
+}

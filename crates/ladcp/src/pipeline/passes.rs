@@ -1,0 +1,283 @@
+//! Processing every cast of a cruise in parallel, with a heading
+//! correction per cast, and the progress said while it runs.
+
+use std::io::IsTerminal;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use anyhow::Result;
+use ladcp_compass::{HeadingCorrection, NoCorrection};
+use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, process_cast};
+use rayon::prelude::*;
+
+use crate::config::{CastConfig, Cruise};
+use crate::provenance::{self, Sources};
+
+use super::read::{CastFiles, CruiseInputs, read_cast};
+use super::{CastFailure, CastOutcome, ReadError, Verbosity};
+
+/// The shear configuration of one cast: the cruise's, with the cast's overrides.
+pub fn shear_config(cruise: &Cruise, cast: &CastConfig) -> ShearConfig {
+    let mut cfg = cruise.shear.clone();
+    if let Some(o) = cast.clock_offset_s {
+        cfg.processing.clock_offset_s = Some(o);
+    }
+    if let Some(d) = cast.declination_deg {
+        cfg.processing.declination_deg = Some(d);
+    }
+    cfg
+}
+
+/// Process one cast with a heading correction.
+pub fn process_one(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    files: &CastFiles,
+    inputs: &CruiseInputs,
+    correction: &dyn HeadingCorrection,
+) -> Result<CastResult, ladcp_shear::CastError> {
+    let cast_inputs = CastInputs {
+        down: &files.down,
+        up: files.up.as_deref(),
+        ctd: files.ctd.as_ref(),
+        nav: inputs.nav.as_ref(),
+        correction,
+        reference: &[],
+    };
+    process_cast(&cast_inputs, &shear_config(cruise, cast))
+}
+
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    verbosity: Verbosity,
+    done: AtomicUsize,
+    total: usize,
+}
+
+impl Progress {
+    fn new(what: &str, total: usize, verbosity: Verbosity) -> Self {
+        let bar = (verbosity != Verbosity::Quiet && std::io::stderr().is_terminal()).then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{msg:>10} [{bar:30}] {pos}/{len} casts {elapsed}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            bar.set_message(what.to_string());
+            bar
+        });
+        Progress {
+            bar,
+            verbosity,
+            done: AtomicUsize::new(0),
+            total,
+        }
+    }
+
+    fn cast(&self, line: &str) {
+        let k = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        match &self.bar {
+            Some(bar) => {
+                bar.inc(1);
+                if self.verbosity == Verbosity::Verbose {
+                    bar.println(line);
+                }
+            }
+            None if self.verbosity != Verbosity::Quiet => eprintln!("[{k}/{}] {line}", self.total),
+            None => {}
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// One cast's outcome from its files (or why they could not be read).
+fn outcome(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    files: Result<&CastFiles, &ReadError>,
+    inputs: &CruiseInputs,
+    correction: &dyn HeadingCorrection,
+    progress: &Progress,
+) -> CastOutcome {
+    let (result, defects, sources) = match files {
+        Ok(f) => {
+            let mut sources = f.sources.clone();
+            let result = process_one(cruise, cast, f, inputs, correction)
+                .map_err(CastFailure::from)
+                .and_then(|r| {
+                    check_coverage(cruise, cast, f, inputs, &r, &mut sources.warnings)?;
+                    Ok(r)
+                });
+            (result, f.defects.clone(), sources)
+        }
+        Err(e) => (Err(e.clone().into()), Vec::new(), Sources::default()),
+    };
+    let line = match &result {
+        Ok(r) => format!(
+            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
+            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
+        ),
+        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
+    };
+    progress.cast(&line);
+    CastOutcome {
+        config: cast.clone(),
+        result,
+        defects,
+        sources,
+    }
+}
+
+/// The input coverage checks of a processed cast (`docs/reliability.md`):
+/// a CTD record that looks binned or does not cover the LADCP's in-water
+/// period fails the cast (a warning with `[checks] force = true`); a
+/// navigation record that does not cover the cast is a warning. Each names
+/// the file.
+fn check_coverage(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    files: &CastFiles,
+    inputs: &CruiseInputs,
+    r: &CastResult,
+    warnings: &mut Vec<String>,
+) -> Result<(), CastFailure> {
+    if let (Some(ctd), Some(path)) = (&files.ctd, &cast.ctd) {
+        let problems = [
+            provenance::binned_ctd(ctd),
+            provenance::ctd_coverage(ctd, r, &files.down),
+        ];
+        for why in problems.into_iter().flatten() {
+            if !cruise.checks.force {
+                return Err(CastFailure::Coverage {
+                    file: path.clone(),
+                    why,
+                });
+            }
+            warnings.push(format!(
+                "CTD file {}: {why} (processed anyway: [checks] force = true)",
+                path.display()
+            ));
+        }
+    }
+    if let (Some(nav), Some(path)) = (&inputs.nav, &cruise.nav) {
+        let s = &r.summary;
+        if let Some(why) = provenance::nav_coverage(nav, s.start_time, s.end_time) {
+            warnings.push(format!(
+                "navigation file {} does not cover the cast: {why}",
+                path.display()
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Every cast in parallel, `each` making its outcome, with one progress bar.
+fn for_each_cast(
+    cruise: &Cruise,
+    what: &str,
+    verbosity: Verbosity,
+    each: impl Fn(usize, &CastConfig, &Progress) -> CastOutcome + Sync,
+) -> Vec<CastOutcome> {
+    let progress = Progress::new(what, cruise.casts.len(), verbosity);
+    let out = cruise
+        .casts
+        .par_iter()
+        .enumerate()
+        .map(|(k, cast)| each(k, cast, &progress))
+        .collect();
+    progress.finish();
+    out
+}
+
+/// Read and process every cast (in parallel), each with the correction
+/// `correction(k)` for cast `k`, from files already read ([`read_all`]:
+/// one entry per cast). One failing cast does not stop the others.
+pub fn process_all(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    files: &[Result<CastFiles, ReadError>],
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
+        let corr = correction(k);
+        outcome(
+            cruise,
+            cast,
+            files[k].as_ref(),
+            inputs,
+            corr.as_ref(),
+            progress,
+        )
+    })
+}
+
+/// As [`process_all`], but each cast's files are read from disk when its
+/// turn comes and dropped when it is done, so memory holds the results and
+/// only the casts in flight (one per thread), whatever the cruise's length.
+pub fn process_streaming(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
+        let files = read_cast(cast).map_err(ReadError::from);
+        let corr = correction(k);
+        outcome(
+            cruise,
+            cast,
+            files.as_ref(),
+            inputs,
+            corr.as_ref(),
+            progress,
+        )
+    })
+}
+
+/// Process every cast without heading correction. For a heading fit
+/// (`for_fit`) with the uplooker on its own compass, the up/down compass
+/// offset is not estimated in this first pass: estimated from uncorrected
+/// velocities it absorbs part of the difference between the two compasses'
+/// errors, and the fit would start from rotated uplooker data. With the
+/// uplooker on the downlooker's compass both heads carry one compass error,
+/// the offset is the mounting left after the heading difference, and the
+/// first pass estimates it as the corrected pass does (without it the fit
+/// would take the mean heading difference, which the compass errors move
+/// by several degrees, as the mounting). The corrected pass
+/// ([`corrections`]) estimates it as configured.
+pub fn process_uncorrected(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    files: &[Result<CastFiles, ReadError>],
+    for_fit: bool,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    process_all(
+        &first_pass(cruise, for_fit),
+        inputs,
+        files,
+        |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
+        "process",
+        verbosity,
+    )
+}
+
+/// The configuration of the uncorrected pass: for a heading fit with the
+/// uplooker on its own compass, without the up/down compass offset (see
+/// [`process_uncorrected`]).
+pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
+    let mut first = cruise.clone();
+    if for_fit && !first.shear.processing.up_compass_from_down {
+        first.shear.processing.up_down_offset = false;
+    }
+    first
+}
