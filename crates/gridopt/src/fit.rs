@@ -431,14 +431,25 @@ pub fn fit(
         return Err(FitError::NoEarthField { cast: c.id.clone() });
     }
     let results = search(casts, cfg);
-    let sinusoid = sinusoid_candidates(casts, &results, cfg);
-    let exact = (model != Model::Sinusoid).then(|| exact_candidates(casts, &results, cfg));
-    let (field, field_fits) = if matches!(model, Model::Auto | Model::Field) {
-        let (c, f) = field_candidates(casts, &results, cfg);
-        (Some(c), f)
-    } else {
-        (None, Vec::new())
-    };
+    // The models' fits are independent given the search: in parallel (each
+    // is parallel inside too; together they keep every core busy through
+    // the others' serial steps).
+    let ((sinusoid, exact), (field, field_fits)) = rayon::join(
+        || {
+            rayon::join(
+                || sinusoid_candidates(casts, &results, cfg),
+                || (model != Model::Sinusoid).then(|| exact_candidates(casts, &results, cfg)),
+            )
+        },
+        || {
+            if matches!(model, Model::Auto | Model::Field) {
+                let (c, f) = field_candidates(casts, &results, cfg);
+                (Some(c), f)
+            } else {
+                (None, Vec::new())
+            }
+        },
+    );
     let mut group_names: Vec<&str> = Vec::new();
     for c in casts {
         if !group_names.contains(&c.group.as_str()) {
