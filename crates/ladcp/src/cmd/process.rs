@@ -11,8 +11,8 @@ use crate::convert::cruise_product;
 use crate::layout::Layout;
 use crate::pipeline::{
     CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, corrections, create_dir,
-    first_pass, fit_headings, process_streaming, read_inputs, write_cast_tables, write_heading,
-    write_inputs_log,
+    first_pass, fit_headings, process_streaming, progress_done, progress_println, progress_stage,
+    progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -151,7 +151,12 @@ fn failures(outcomes: &[CastOutcome]) -> Vec<String> {
         .collect()
 }
 
-fn write_products(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
+fn write_products(
+    out: &Layout,
+    cruise: &Cruise,
+    product: &CruiseProduct,
+    verbosity: Verbosity,
+) -> Result<()> {
     let copy = out.root().join("cruise.toml");
     let text = std::fs::read(&cruise.file)
         .with_context(|| format!("reading {}", cruise.file.display()))?;
@@ -178,14 +183,19 @@ fn write_products(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Res
         }
     }
     if cruise.output.figures {
-        write_figures(out, cruise, product)?;
+        write_figures(out, cruise, product, verbosity)?;
     }
     Ok(())
 }
 
 /// Every figure of the casts and the cruise, rendered in parallel, as PNG
 /// (and SVG when `[output] svg`).
-fn write_figures(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
+fn write_figures(
+    out: &Layout,
+    cruise: &Cruise,
+    product: &CruiseProduct,
+    verbosity: Verbosity,
+) -> Result<()> {
     use rayon::prelude::*;
     let formats: &[plot::Format] = if cruise.output.svg {
         &[plot::Format::Png, plot::Format::Svg]
@@ -207,8 +217,12 @@ fn write_figures(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Resu
             .into_iter()
             .map(|f| (dir.clone(), vec![f])),
     );
-    jobs.par_iter()
-        .try_for_each(|(dir, figs)| plot::write_figures(dir, figs, formats).map(drop))?;
+    progress_stage("figures", jobs.len(), verbosity);
+    jobs.par_iter().try_for_each(|(dir, figs)| {
+        plot::write_figures(dir, figs, formats)?;
+        progress_step(verbosity);
+        anyhow::Ok(())
+    })?;
     Ok(())
 }
 
@@ -235,23 +249,30 @@ fn summary_code(outcomes: &[CastOutcome]) -> u8 {
 
 /// Stage times, said on standard error with `-v` (`stage <name>: <s> s`;
 /// `cargo xtask bench-cruise` reads them).
+/// The stage that starts is named in the run's progress bar.
 struct Stages {
-    on: bool,
+    verbosity: Verbosity,
     last: std::time::Instant,
 }
 
 impl Stages {
     fn new(verbosity: Verbosity) -> Self {
         Stages {
-            on: verbosity == Verbosity::Verbose,
+            verbosity,
             last: std::time::Instant::now(),
         }
     }
 
-    fn done(&mut self, name: &str) {
+    /// Stage `name` is done; `next` starts.
+    fn done(&mut self, name: &str, next: Option<&str>) {
         let now = std::time::Instant::now();
-        if self.on {
-            eprintln!("stage {name}: {:.3} s", (now - self.last).as_secs_f64());
+        if self.verbosity == Verbosity::Verbose {
+            let line = format!("stage {name}: {:.3} s", (now - self.last).as_secs_f64());
+            progress_println(&line, self.verbosity);
+        }
+        match next {
+            Some(next) => progress_stage(next, 1, self.verbosity),
+            None => progress_done(self.verbosity),
         }
         self.last = now;
     }
@@ -334,7 +355,7 @@ impl Run {
         stages: &mut Stages,
     ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
         let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
-        stages.done("fit");
+        stages.done("fit", Some("correct casts"));
         let after = process_streaming(
             &self.cruise,
             &self.inputs,
@@ -342,7 +363,7 @@ impl Run {
             "correct",
             verbosity,
         );
-        stages.done("corrected pass");
+        stages.done("corrected pass", Some("tables"));
         Ok((fit, after))
     }
 }
@@ -353,13 +374,13 @@ pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let out = Layout::new(dir.path());
     let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::No)?;
-    stages.done("read and process");
+    stages.done("read and process", Some("tables"));
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
     write_cast_tables(&out, &run.cruise, &run.before, None)?;
     let product = cruise_product(&run.cruise, &run.before, None);
-    stages.done("tables");
-    write_products(&out, &run.cruise, &product)?;
-    stages.done("netcdf and figures");
+    stages.done("tables", Some("products"));
+    write_products(&out, &run.cruise, &product, verbosity)?;
+    stages.done("netcdf and figures", None);
     finish(dir, "process", &run.before)?;
     let ok = run.before.iter().filter(|o| o.result.is_ok()).count();
     let mut lines = vec![format!(
@@ -383,7 +404,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let out = Layout::new(dir.path());
     let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::Required)?;
-    stages.done("read and process");
+    stages.done("read and process", Some("fit"));
     let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
@@ -391,15 +412,15 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
     let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
-    stages.done("tables");
-    write_products(&out, &run.cruise, &product)?;
-    stages.done("netcdf and figures");
+    stages.done("tables", Some("products"));
+    write_products(&out, &run.cruise, &product, verbosity)?;
+    stages.done("netcdf and figures", Some("report"));
     report::write_report(
         &out.report(),
         &product,
         report_figures(&run.cruise, &args.cruise, "../figures"),
     )?;
-    stages.done("report");
+    stages.done("report", None);
     finish(dir, "heading", &after)?;
     let fitted = fit.applied.iter().flatten().count();
     let applied = fit.applied.iter().flatten().filter(|a| a.applied()).count();
@@ -449,13 +470,15 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     };
     let out = Layout::new(dir.path());
     if run.cruise.output.figures && !args.self_contained {
-        write_figures(&out, &run.cruise, &product)?;
+        write_figures(&out, &run.cruise, &product, verbosity)?;
     }
+    progress_stage("report", 1, verbosity);
     let pages = report::write_report(
         dir.path(),
         &product,
         report_figures(&run.cruise, args, "figures"),
     )?;
+    stages.done("report", None);
     finish(dir, "report", &run.before)?;
     Ok(Outcome {
         code: summary_code(&run.before),

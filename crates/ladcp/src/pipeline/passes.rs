@@ -46,8 +46,59 @@ pub fn process_one(
     process_cast(&cast_inputs, &shear_config(cruise, cast))
 }
 
+/// The one progress bar of a run (on a terminal, unless quiet): every
+/// stage shows its name in it, the casts' passes their count.
+static BAR: std::sync::OnceLock<indicatif::ProgressBar> = std::sync::OnceLock::new();
+
+fn shared_bar(verbosity: Verbosity) -> Option<&'static indicatif::ProgressBar> {
+    if verbosity == Verbosity::Quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    Some(BAR.get_or_init(|| {
+        let bar = indicatif::ProgressBar::new(0);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{msg:>14} [{bar:30}] {pos}/{len} {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+        );
+        bar
+    }))
+}
+
+/// Shows stage `name` (fit, tables, products, ...) in the run's progress
+/// bar, as one step of `steps`; [`progress_step`] advances it.
+pub fn progress_stage(name: &str, steps: usize, verbosity: Verbosity) {
+    if let Some(bar) = shared_bar(verbosity) {
+        bar.reset();
+        bar.set_length(steps as u64);
+        bar.set_message(name.to_string());
+    }
+}
+
+/// One step of the current stage done.
+pub fn progress_step(verbosity: Verbosity) {
+    if let Some(bar) = shared_bar(verbosity) {
+        bar.inc(1);
+    }
+}
+
+/// Clears the run's progress bar (the run is over).
+pub fn progress_done(verbosity: Verbosity) {
+    if let Some(bar) = shared_bar(verbosity) {
+        bar.finish_and_clear();
+    }
+}
+
+/// Says a line above the run's progress bar (or on standard error).
+pub fn progress_println(line: &str, verbosity: Verbosity) {
+    match shared_bar(verbosity) {
+        Some(bar) => bar.println(line),
+        None => eprintln!("{line}"),
+    }
+}
+
 struct Progress {
-    bar: Option<indicatif::ProgressBar>,
+    bar: Option<&'static indicatif::ProgressBar>,
     verbosity: Verbosity,
     done: AtomicUsize,
     total: usize,
@@ -55,20 +106,9 @@ struct Progress {
 
 impl Progress {
     fn new(what: &str, total: usize, verbosity: Verbosity) -> Self {
-        let bar = (verbosity != Verbosity::Quiet && std::io::stderr().is_terminal()).then(|| {
-            let bar = indicatif::ProgressBar::new(total as u64);
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{msg:>10} [{bar:30}] {pos}/{len} casts {elapsed}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                .progress_chars("=> "),
-            );
-            bar.set_message(what.to_string());
-            bar
-        });
+        progress_stage(&format!("{what} casts"), total, verbosity);
         Progress {
-            bar,
+            bar: shared_bar(verbosity),
             verbosity,
             done: AtomicUsize::new(0),
             total,
@@ -86,12 +126,6 @@ impl Progress {
             }
             None if self.verbosity != Verbosity::Quiet => eprintln!("[{k}/{}] {line}", self.total),
             None => {}
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
         }
     }
 }
@@ -185,14 +219,12 @@ fn for_each_cast(
     each: impl Fn(usize, &CastConfig, &Progress) -> CastOutcome + Sync,
 ) -> Vec<CastOutcome> {
     let progress = Progress::new(what, cruise.casts.len(), verbosity);
-    let out = cruise
+    cruise
         .casts
         .par_iter()
         .enumerate()
         .map(|(k, cast)| each(k, cast, &progress))
-        .collect();
-    progress.finish();
-    out
+        .collect()
 }
 
 /// Read and process every cast (in parallel), each with the correction
