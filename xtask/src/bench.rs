@@ -9,8 +9,10 @@
 //!   median of several runs.
 //!
 //! Peak resident memory is the child's `VmHWM`, polled from `/proc` until
-//! it exits (Linux only; "n/a" elsewhere). Results go to standard output
-//! as a Markdown table.
+//! it exits (Linux only; "n/a" elsewhere). With `--reference BINARY`, that
+//! binary runs the same two benchmarks right after, for the ratio; the
+//! load average is read before each. Results go to standard output as
+//! Markdown tables.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -78,8 +80,78 @@ fn mb(kb: Option<u64>) -> String {
     kb.map_or("n/a".into(), |k| format!("{:.0} MB", k as f64 / 1024.0))
 }
 
-/// Run the benchmark; `runs` repetitions of the one-cast `process`.
-pub fn run(root: &Path, runs: usize) -> Result<()> {
+/// One binary's results.
+struct Results {
+    heading: Measured,
+    process_median_s: f64,
+    process_runs: usize,
+    process_peak_kb: Option<u64>,
+    load: String,
+}
+
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+/// `heading` on the big cruise, then `runs` runs of the one-cast `process`.
+fn bench_binary(bin: &Path, root: &Path, cruise: &Path, runs: usize) -> Result<Results> {
+    let dir = root.join("target/bench-cruise");
+    let load = load_average();
+    let out = dir.join("heading");
+    let heading = measure(
+        bin,
+        &[
+            "heading",
+            cruise.to_str().context("path")?,
+            "--out",
+            out.to_str().context("path")?,
+            "--force",
+            "-v",
+        ],
+    )?;
+    let ab = root.join("fixtures/AB1705/cruise.toml");
+    let mut walls = Vec::new();
+    let mut ab_peak = None;
+    for k in 0..runs.max(1) {
+        let out = dir.join(format!("ab1705-{k}"));
+        let m = measure(
+            bin,
+            &[
+                "process",
+                ab.to_str().context("path")?,
+                "--out",
+                out.to_str().context("path")?,
+                "--force",
+                "-q",
+            ],
+        )?;
+        walls.push(m.wall_s);
+        ab_peak = ab_peak.max(m.vm_hwm_kb);
+    }
+    walls.sort_by(f64::total_cmp);
+    Ok(Results {
+        heading,
+        process_median_s: walls[walls.len() / 2],
+        process_runs: walls.len(),
+        process_peak_kb: ab_peak,
+        load,
+    })
+}
+
+fn stages(stderr: &str) -> Vec<(String, String)> {
+    stderr
+        .lines()
+        .filter_map(|l| l.strip_prefix("stage ")?.split_once(": "))
+        .map(|(n, s)| (n.to_string(), s.trim_end_matches(" s").to_string()))
+        .collect()
+}
+
+/// Run the benchmark; `runs` repetitions of the one-cast `process`, and
+/// the same with `reference` when given.
+pub fn run(root: &Path, runs: usize, reference: Option<&Path>) -> Result<()> {
     let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args([
             "build",
@@ -107,60 +179,46 @@ pub fn run(root: &Path, runs: usize) -> Result<()> {
         crate::validate::generate("big", false, seed, seed, &dir.join("big"))?;
     }
     let casts = ladcp::config::Cruise::load(&cruise)?.casts.len();
-    let out = dir.join("heading");
-    let heading = measure(
-        &bin,
-        &[
-            "heading",
-            cruise.to_str().context("path")?,
-            "--out",
-            out.to_str().context("path")?,
-            "--force",
-            "-v",
-        ],
-    )?;
-    let ab = root.join("fixtures/AB1705/cruise.toml");
-    let mut walls = Vec::new();
-    let mut ab_peak = None;
-    for k in 0..runs.max(1) {
-        let out = dir.join(format!("ab1705-{k}"));
-        let m = measure(
-            &bin,
-            &[
-                "process",
-                ab.to_str().context("path")?,
-                "--out",
-                out.to_str().context("path")?,
-                "--force",
-                "-q",
-            ],
-        )?;
-        walls.push(m.wall_s);
-        ab_peak = ab_peak.max(m.vm_hwm_kb);
-    }
-    walls.sort_by(f64::total_cmp);
-    let median = walls[walls.len() / 2];
+    let ours = bench_binary(&bin, root, &cruise, runs)?;
+    let theirs = reference
+        .map(|r| bench_binary(r, root, &cruise, runs))
+        .transpose()?;
     let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
     println!("\n## Whole-cruise benchmark ({cores} cores)\n");
-    println!("| run | wall | peak memory (VmHWM) |");
+    println!("| run | binary | wall | peak memory (VmHWM) | load average at start |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (name, r) in std::iter::once(("this", &ours)).chain(theirs.iter().map(|t| ("reference", t)))
+    {
+        println!(
+            "| `ladcp heading`, big cruise ({casts} casts), default products | {name} | {:.2} s | {} | {} |",
+            r.heading.wall_s,
+            mb(r.heading.vm_hwm_kb),
+            r.load
+        );
+        println!(
+            "| `ladcp process` AB1705_004, median of {} | {name} | {:.3} s | {} | |",
+            r.process_runs,
+            r.process_median_s,
+            mb(r.process_peak_kb)
+        );
+    }
+    if let Some(t) = &theirs {
+        println!(
+            "\nRatio (reference / this): heading {:.2}x, process {:.2}x",
+            t.heading.wall_s / ours.heading.wall_s,
+            t.process_median_s / ours.process_median_s
+        );
+    }
+    println!("\nStages of `ladcp heading` (its `-v` output), s:\n");
+    let ref_stages = theirs.as_ref().map(|t| stages(&t.heading.stderr));
+    println!("| stage | this | reference |");
     println!("| --- | --- | --- |");
-    println!(
-        "| `ladcp heading`, big cruise ({casts} casts), default products | {:.2} s | {} |",
-        heading.wall_s,
-        mb(heading.vm_hwm_kb)
-    );
-    println!(
-        "| `ladcp process` AB1705_004, median of {} | {median:.3} s | {} |",
-        walls.len(),
-        mb(ab_peak)
-    );
-    println!("\nStages of `ladcp heading` (its `-v` output):\n");
-    println!("| stage | s |");
-    println!("| --- | --- |");
-    for line in heading.stderr.lines() {
-        if let Some((name, secs)) = line.strip_prefix("stage ").and_then(|l| l.split_once(": ")) {
-            println!("| {name} | {} |", secs.trim_end_matches(" s"));
-        }
+    for (name, secs) in stages(&ours.heading.stderr) {
+        let r = ref_stages
+            .as_ref()
+            .and_then(|rs| rs.iter().find(|(n, _)| *n == name))
+            .map_or("", |(_, s)| s.as_str());
+        println!("| {name} | {secs} | {r} |");
     }
     Ok(())
 }

@@ -64,6 +64,10 @@ enum Command {
         /// Runs of the one-cast `process` (the median is reported).
         #[arg(long, default_value_t = 11)]
         runs: usize,
+        /// A reference `ladcp` binary (e.g. main's, built in a worktree)
+        /// run right after on the same inputs, for the ratio.
+        #[arg(long, value_name = "BINARY")]
+        reference: Option<std::path::PathBuf>,
     },
     /// Run a synthetic cruise against its truth and write docs/validation.md.
     Validate {
@@ -127,7 +131,9 @@ fn main() -> Result<()> {
                 None => validate::run(&root, &scenario, out, noise_free, seed, &doc),
             }
         }
-        Command::BenchCruise { runs } => bench::run(&project_root(), runs),
+        Command::BenchCruise { runs, reference } => {
+            bench::run(&project_root(), runs, reference.as_deref())
+        }
         Command::Layering => {
             let v = layering::violations(&layering::workspace_metadata()?)?;
             if v.is_empty() {

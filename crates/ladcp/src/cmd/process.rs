@@ -304,6 +304,7 @@ impl Run {
     /// could be read). A command that does not need the SADCP is not
     /// stopped by it.
     fn start(cruise: Cruise, verbosity: Verbosity, fit: Fit) -> Result<Self> {
+        progress_stage("cruise inputs", 1, verbosity);
         let inputs = read_inputs(&cruise, fit == Fit::Required)?;
         let for_fit = fit != Fit::No && inputs.sadcp.is_some();
         if let (false, Some(first)) = (verbosity == Verbosity::Quiet, inputs.defects.first()) {

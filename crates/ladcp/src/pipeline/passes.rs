@@ -228,7 +228,7 @@ fn for_each_cast(
 }
 
 /// Read and process every cast (in parallel), each with the correction
-/// `correction(k)` for cast `k`, from files already read ([`read_all`]:
+/// `correction(k)` for cast `k`, from files already read ([`read_all`](super::read_all):
 /// one entry per cast). One failing cast does not stop the others.
 pub fn process_all(
     cruise: &Cruise,
@@ -285,7 +285,7 @@ pub fn process_streaming(
 /// first pass estimates it as the corrected pass does (without it the fit
 /// would take the mean heading difference, which the compass errors move
 /// by several degrees, as the mounting). The corrected pass
-/// ([`corrections`]) estimates it as configured.
+/// ([`corrections`](super::corrections)) estimates it as configured.
 pub fn process_uncorrected(
     cruise: &Cruise,
     inputs: &CruiseInputs,
