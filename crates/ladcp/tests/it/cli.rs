@@ -411,6 +411,56 @@ fn error_fields_are_one_cruise_netcdf_near_the_truth() {
     assert!(checked >= 8, "{checked} casts checked against the truth");
 }
 
+/// `[output] field_csv = true` adds the CSV per cast: `a_deg,b_deg,err_m_s`,
+/// A slow and B fast, the same numbers as `fields/<cruise>.nc` to the CSV's
+/// six decimals.
+#[test]
+fn error_field_csv_when_asked_matches_the_netcdf() {
+    let dir = temp("field-csv");
+    let cruise = crate::reliability::example_copy(&dir, &["001", "002", "003"], false);
+    let text = std::fs::read_to_string(&cruise).unwrap();
+    std::fs::write(
+        &cruise,
+        text.replace("[output]\n", "[output]\nfield_csv = true\n"),
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let o = run(&[
+        "heading",
+        cruise.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut r = netcdf3::FileReader::open(out.join("fields/EXAMPLE.nc")).unwrap();
+    let a = r.read_var_f64("a").unwrap();
+    let b = r.read_var_f64("b").unwrap();
+    let smoothed = r.read_var_f64("err_smoothed").unwrap();
+    let n = a.len() * b.len();
+    let mut checked = 0;
+    for (k, id) in ["001", "002", "003"].iter().enumerate() {
+        let field = &smoothed[k * n..(k + 1) * n];
+        let path = out.join(format!("fields/{id}_smoothed.csv"));
+        if field.iter().all(|&x| x == ladcp::netcdf::FILL_F64) {
+            assert!(!path.exists(), "{}", path.display());
+            continue;
+        }
+        let (h, rows) = csv(&path);
+        assert_eq!(h, ["a_deg", "b_deg", "err_m_s"]);
+        assert_eq!(rows.len(), n);
+        for (i, row) in rows.iter().enumerate() {
+            assert_eq!(num(&row[0]), a[i / b.len()], "{id} row {i}");
+            assert_eq!(num(&row[1]), b[i % b.len()], "{id} row {i}");
+            // Six decimals: within half a unit of the last.
+            assert!((num(&row[2]) - field[i]).abs() <= 5e-7, "{id} row {i}");
+        }
+        checked += 1;
+    }
+    assert!(checked > 0, "no cast had a field");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// SHA-256 of a file by the system's `sha256sum` (coreutils), an
 /// implementation independent of ours; `None` where it is not installed.
 fn sha256sum(path: &Path) -> Option<String> {
