@@ -29,7 +29,7 @@
 //! the correction (`comparison_before_err_m_s`, `_du_m_s`, `_dv_m_s`,
 //! `_n_compared`, same with `after`), the profile diagnostics, and the
 //! notes and warnings in `comment`. The (A, B) misfit fields are in
-//! `fields/` (CSV) and the figures. Absent products are simply not in the
+//! `fields/<cruise>.nc` (`crate::fields`) and the figures. Absent products are simply not in the
 //! file.
 //!
 //! # Cruise (`write_cruise`)
@@ -59,7 +59,7 @@ use ladcp_units::UtcTime;
 use netcdf3::error::InvalidDataSet;
 use netcdf3::{DataSet, FileWriter, Version};
 
-use crate::atomic::{OutputError, write_atomic};
+use crate::atomic::{OutputError, write_atomic_buffered};
 use crate::products::{
     CastProduct, Comparison, CruiseProduct, Profile, ProfileKind, Provenance, SadcpWindow,
 };
@@ -377,8 +377,7 @@ impl Nc {
             chars,
         } = self;
         let name = path.to_string_lossy().into_owned();
-        write_atomic(path, |file| {
-            let out = file.try_clone()?;
+        write_atomic_buffered(path, |out| {
             let mut w = FileWriter::open_seek_write(&name, Box::new(out)).map_err(io_err)?;
             w.set_def(&ds, Version::Classic, 0).map_err(io_err)?;
             for (var, data) in &f64s {
@@ -896,7 +895,7 @@ fn define_cast(nc: &mut Nc, cast: &CastProduct) -> Result<(), NetCdfError> {
                 n_smoothed: f.smoothed_m_s.len(),
             });
         }
-        // The (A, B) misfit fields themselves are in `fields/<cast>_*.csv`
+        // The (A, B) misfit fields themselves are in `fields/<cruise>.nc`
         // and the figures; the file keeps the chosen point.
         for (name, value) in [
             ("heading_fit_chosen_a_deg", f.chosen_a_deg),
