@@ -23,6 +23,11 @@ pub struct Cruise {
     pub nav: Option<PathBuf>,
     /// `[sadcp] path`, when present.
     pub sadcp: Option<PathBuf>,
+    /// `[sadcp] constraint_sigma_m_s`: when set, the final profiles (the
+    /// products, never the heading fit) are inverted with the cast's
+    /// shipboard ADCP as a constraint of this standard error per
+    /// component, m/s (LDEO's `sadcpfac`). Default: unset, no constraint.
+    pub sadcp_constraint_sigma_m_s: Option<f64>,
     /// The casts, in station order.
     pub casts: Vec<CastConfig>,
     /// `[processing]`, `[editing]`, `[inversion]`: the profile computation.
@@ -267,7 +272,7 @@ impl std::error::Error for ConfigError {}
 struct RawCruise {
     cruise: RawCruiseTable,
     nav: Option<RawPathTable>,
-    sadcp: Option<RawPathTable>,
+    sadcp: Option<RawSadcpTable>,
     #[serde(default)]
     cast: Vec<RawCast>,
     #[serde(default)]
@@ -296,6 +301,13 @@ struct RawCruiseTable {
 #[serde(deny_unknown_fields)]
 struct RawPathTable {
     path: Spanned<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSadcpTable {
+    path: Spanned<String>,
+    constraint_sigma_m_s: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -380,7 +392,7 @@ struct Effective<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     nav: Option<EffectivePath>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    sadcp: Option<EffectivePath>,
+    sadcp: Option<EffectiveSadcp>,
     processing: &'a ProcessingConfig,
     editing: &'a EditConfig,
     inversion: &'a InversionConfig,
@@ -399,6 +411,13 @@ struct EffectiveName<'a> {
 #[derive(Serialize)]
 struct EffectivePath {
     path: String,
+}
+
+#[derive(Serialize)]
+struct EffectiveSadcp {
+    path: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    constraint_sigma_m_s: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -429,7 +448,10 @@ impl Cruise {
         let e = Effective {
             cruise: EffectiveName { name: &self.name },
             nav: path(&self.nav),
-            sadcp: path(&self.sadcp),
+            sadcp: self.sadcp.as_ref().map(|p| EffectiveSadcp {
+                path: p.display().to_string(),
+                constraint_sigma_m_s: self.sadcp_constraint_sigma_m_s,
+            }),
             processing: &self.shear.processing,
             editing: &self.shear.editing,
             inversion: &self.shear.inversion,
@@ -510,6 +532,23 @@ impl Cruise {
             .as_ref()
             .map(|t| resolve("sadcp.path".into(), &t.path))
             .transpose()?;
+        let sadcp_constraint_sigma_m_s = match raw
+            .sadcp
+            .as_ref()
+            .and_then(|t| t.constraint_sigma_m_s.as_ref())
+        {
+            Some(v) if !(v.get_ref().is_finite() && *v.get_ref() > 0.0) => {
+                return Err(err(
+                    Some("sadcp.constraint_sigma_m_s".into()),
+                    Some(v.span()),
+                    format!(
+                        "the SADCP constraint's standard error must be a positive number of m/s, not {}",
+                        v.get_ref()
+                    ),
+                ));
+            }
+            v => v.map(|v| *v.get_ref()),
+        };
         let mut casts: Vec<CastConfig> = Vec::with_capacity(raw.cast.len());
         for (i, c) in raw.cast.iter().enumerate() {
             let id = c.id.get_ref().clone();
@@ -558,6 +597,7 @@ impl Cruise {
             name,
             nav,
             sadcp,
+            sadcp_constraint_sigma_m_s,
             casts,
             shear: ladcp_shear::Config {
                 processing: raw.processing,
@@ -617,6 +657,28 @@ mod tests {
         let e = Cruise::parse(&dir.join("cruise.toml"), text).unwrap_err();
         assert_eq!(e.key.as_deref(), Some("cast[1].down"));
         assert_eq!(e.line, Some(8));
+    }
+
+    /// The SADCP constraint's standard error: read, round-tripped through
+    /// the effective configuration, and a non-positive one is an error
+    /// naming the key and its line.
+    #[test]
+    fn sadcp_constraint_key() {
+        let dir = dir_with(&["m.000", "s.nc"]);
+        let text = |v: &str| {
+            format!(
+                "[cruise]\nname = \"X\"\n[sadcp]\npath = \"s.nc\"\nconstraint_sigma_m_s = {v}\n[[cast]]\nid = \"1\"\ndown = \"m.000\"\n"
+            )
+        };
+        let c = Cruise::parse(&dir.join("cruise.toml"), &text("0.02")).unwrap();
+        assert_eq!(c.sadcp_constraint_sigma_m_s, Some(0.02));
+        let b = Cruise::parse(&dir.join("effective.toml"), &c.effective_toml()).unwrap();
+        assert_eq!(b.sadcp_constraint_sigma_m_s, Some(0.02));
+        for bad in ["0.0", "-0.01", "nan"] {
+            let e = Cruise::parse(&dir.join("cruise.toml"), &text(bad)).unwrap_err();
+            assert_eq!(e.key.as_deref(), Some("sadcp.constraint_sigma_m_s"), "{e}");
+            assert_eq!(e.line, Some(5), "{e}");
+        }
     }
 
     /// The effective configuration is itself a complete cruise file that

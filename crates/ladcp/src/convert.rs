@@ -124,6 +124,18 @@ fn cast_provenance(
         instruments: sources.instruments.clone(),
         editing_settings: toml::to_string(&cfg.editing).unwrap_or_default(),
         editing_counts: r.profiles.mask.counts.to_string(),
+        sadcp_constraint: match (
+            cruise.sadcp_constraint_sigma_m_s,
+            r.profiles.inversion.diagnostics.n_reference_rows,
+        ) {
+            (Some(s), n) if n > 0 => format!(
+                "final profile constrained by {n} SADCP reference rows (the SADCP averaged over the cast, {s} m/s per component); the heading fit used the unconstrained profile"
+            ),
+            (Some(s), _) => format!(
+                "configured ({s} m/s per component), but no SADCP cell constrained this cast"
+            ),
+            (None, _) => "none".into(),
+        },
         heading: None,
     }
 }

@@ -22,7 +22,8 @@
 //! attributes: the clock offset (`clock_offset_s`, `_method`,
 //! `_correlation`), `magnetic_declination_deg` and `_model`, each head's
 //! `instrument_<head>_serial_number`, `_frequency_khz`, `_setup`,
-//! `editing_settings` and `editing_counts`, the heading correction
+//! `editing_settings` and `editing_counts`, `sadcp_constraint` (the
+//! SADCP-constrained final inversion in words, or `none`), the heading correction
 //! (`heading_correction_model`, `_a_deg`, `_b_deg`, `_sigma_a_deg`,
 //! `_sigma_b_deg`, `_flags`, `_applied`, `_why`), the chosen point of the
 //! search (`heading_fit_chosen_a_deg`, ...), the comparison before and after
@@ -774,6 +775,9 @@ fn cast_provenance_attrs(nc: &mut Nc, cast: &CastProduct) -> Result<(), NetCdfEr
     }
     if !prov.editing_counts.is_empty() {
         nc.global("editing_counts", &prov.editing_counts)?;
+    }
+    if !prov.sadcp_constraint.is_empty() {
+        nc.global("sadcp_constraint", &prov.sadcp_constraint)?;
     }
     match &prov.heading {
         Some(h) => {

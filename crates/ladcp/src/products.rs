@@ -340,6 +340,10 @@ pub struct Provenance {
     pub editing_settings: String,
     /// What the editing removed, in words.
     pub editing_counts: String,
+    /// The SADCP-constrained final inversion, in words: `none`, or how
+    /// many SADCP cells constrained the profile and with which standard
+    /// error (`[sadcp] constraint_sigma_m_s`).
+    pub sadcp_constraint: String,
     /// The heading correction of the cast, when a fit ran.
     pub heading: Option<HeadingRecord>,
 }

@@ -361,6 +361,12 @@ impl fmt::Display for InversionDiagnostics {
         if let Some((e, n)) = d.barotropic_residual_m {
             write!(f, ", navigation residual {e:+.1} m east, {n:+.1} m north")?;
         }
+        if d.n_reference_rows > 0 {
+            write!(f, ", {} reference-velocity rows", d.n_reference_rows)?;
+            if let Some(r) = d.reference_residual_rms_m_s {
+                write!(f, " (residual rms {r:.4} m/s)")?;
+            }
+        }
         Ok(())
     }
 }

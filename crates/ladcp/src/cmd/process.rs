@@ -10,9 +10,9 @@ use crate::config::{Cruise, HeadingModel};
 use crate::convert::cruise_product;
 use crate::layout::Layout;
 use crate::pipeline::{
-    CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, corrections, create_dir,
-    first_pass, fit_headings, process_streaming, progress_done, progress_println, progress_stage,
-    progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
+    CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
+    create_dir, first_pass, fit_headings, process_streaming, progress_done, progress_println,
+    progress_stage, progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -305,7 +305,9 @@ impl Run {
     /// stopped by it.
     fn start(cruise: Cruise, verbosity: Verbosity, fit: Fit) -> Result<Self> {
         progress_stage("cruise inputs", 1, verbosity);
-        let inputs = read_inputs(&cruise, fit == Fit::Required)?;
+        // The SADCP-constrained final inversion needs the SADCP too.
+        let required = fit == Fit::Required || cruise.sadcp_constraint_sigma_m_s.is_some();
+        let inputs = read_inputs(&cruise, required)?;
         let for_fit = fit != Fit::No && inputs.sadcp.is_some();
         if let (false, Some(first)) = (verbosity == Verbosity::Quiet, inputs.defects.first()) {
             eprintln!(
@@ -349,6 +351,43 @@ impl Run {
         }
     }
 
+    /// The products' profiles when `[sadcp] constraint_sigma_m_s` is set:
+    /// `outcomes` processed again, each cast with its correction and the
+    /// SADCP over it as a constraint (the heading fit and its comparisons
+    /// keep the unconstrained `outcomes`); `None` when it is not set.
+    fn constrained(
+        &self,
+        outcomes: &[CastOutcome],
+        fit: Option<&HeadingFit>,
+        verbosity: Verbosity,
+        stages: &mut Stages,
+    ) -> Option<Vec<CastOutcome>> {
+        let mut fin = match fit {
+            Some(f) => constrained_pass(
+                &self.cruise,
+                &self.inputs,
+                outcomes,
+                corrections(f),
+                verbosity,
+            ),
+            None => constrained_pass(
+                &self.cruise,
+                &self.inputs,
+                outcomes,
+                |_| {
+                    Box::new(ladcp_compass::NoCorrection)
+                        as Box<dyn ladcp_compass::HeadingCorrection>
+                },
+                verbosity,
+            ),
+        }?;
+        if let Some(f) = fit {
+            self.sadcp_warnings(f, &mut fin, Verbosity::Quiet);
+        }
+        stages.done("SADCP-constrained pass", None);
+        Some(fin)
+    }
+
     /// Fit the heading correction and reprocess every cast with it.
     fn fit_and_correct(
         &self,
@@ -376,9 +415,11 @@ pub fn process(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let mut stages = Stages::new(verbosity);
     let run = Run::start(cruise, verbosity, Fit::No)?;
     stages.done("read and process", Some("tables"));
+    let fin = run.constrained(&run.before, None, verbosity, &mut stages);
+    let shown = fin.as_deref().unwrap_or(&run.before);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, &run.before, None)?;
-    let product = cruise_product(&run.cruise, &run.before, None);
+    write_cast_tables(&out, &run.cruise, shown, None)?;
+    let product = cruise_product(&run.cruise, shown, None);
     stages.done("tables", Some("products"));
     write_products(&out, &run.cruise, &product, verbosity)?;
     stages.done("netcdf and figures", None);
@@ -408,11 +449,13 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     stages.done("read and process", Some("fit"));
     let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
+    let fin = run.constrained(&after, Some(&fit), verbosity, &mut stages);
+    let shown = fin.as_deref().unwrap_or(&after);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, &after, Some(&fit))?;
+    write_cast_tables(&out, &run.cruise, shown, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
     let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
-    let product = cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)));
+    let product = cruise_product(&run.cruise, &run.before, Some((shown, &fit, &cmp)));
     stages.done("tables", Some("products"));
     write_products(&out, &run.cruise, &product, verbosity)?;
     stages.done("netcdf and figures", Some("report"));
@@ -465,9 +508,12 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
         let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
         run.sadcp_warnings(&fit, &mut after, verbosity);
         let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
-        cruise_product(&run.cruise, &run.before, Some((&after, &fit, &cmp)))
+        let fin = run.constrained(&after, Some(&fit), verbosity, &mut stages);
+        let shown = fin.as_deref().unwrap_or(&after);
+        cruise_product(&run.cruise, &run.before, Some((shown, &fit, &cmp)))
     } else {
-        cruise_product(&run.cruise, &run.before, None)
+        let fin = run.constrained(&run.before, None, verbosity, &mut stages);
+        cruise_product(&run.cruise, fin.as_deref().unwrap_or(&run.before), None)
     };
     let out = Layout::new(dir.path());
     if run.cruise.output.figures && !args.self_contained {

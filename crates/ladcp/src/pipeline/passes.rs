@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Result;
 use ladcp_compass::{HeadingCorrection, NoCorrection};
-use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, process_cast};
+use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, ReferenceVelocity, process_cast};
 use rayon::prelude::*;
 
 use crate::config::{CastConfig, Cruise};
@@ -27,13 +27,15 @@ pub fn shear_config(cruise: &Cruise, cast: &CastConfig) -> ShearConfig {
     cfg
 }
 
-/// Process one cast with a heading correction.
+/// Process one cast with a heading correction and (for the SADCP-constrained
+/// final inversion only) reference velocities.
 pub fn process_one(
     cruise: &Cruise,
     cast: &CastConfig,
     files: &CastFiles,
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
+    reference: &[ReferenceVelocity],
 ) -> Result<CastResult, ladcp_shear::CastError> {
     let cast_inputs = CastInputs {
         down: &files.down,
@@ -41,7 +43,7 @@ pub fn process_one(
         ctd: files.ctd.as_ref(),
         nav: inputs.nav.as_ref(),
         correction,
-        reference: &[],
+        reference,
     };
     process_cast(&cast_inputs, &shear_config(cruise, cast))
 }
@@ -137,12 +139,13 @@ fn outcome(
     files: Result<&CastFiles, &ReadError>,
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
+    reference: &[ReferenceVelocity],
     progress: &Progress,
 ) -> CastOutcome {
     let (result, defects, sources) = match files {
         Ok(f) => {
             let mut sources = f.sources.clone();
-            let result = process_one(cruise, cast, f, inputs, correction)
+            let result = process_one(cruise, cast, f, inputs, correction, reference)
                 .map_err(CastFailure::from)
                 .and_then(|r| {
                     check_coverage(cruise, cast, f, inputs, &r, &mut sources.warnings)?;
@@ -246,6 +249,7 @@ pub fn process_all(
             files[k].as_ref(),
             inputs,
             corr.as_ref(),
+            &[],
             progress,
         )
     })
@@ -270,9 +274,94 @@ pub fn process_streaming(
             files.as_ref(),
             inputs,
             corr.as_ref(),
+            &[],
             progress,
         )
     })
+}
+
+/// The shipboard ADCP over a processed cast as reference velocities for the
+/// SADCP-constrained final inversion (`[sadcp] constraint_sigma_m_s`,
+/// LDEO's `sadcpfac`): the SADCP profiles whose averaging intervals overlap
+/// the cast, averaged per depth cell, each good cell one reference of the
+/// configured standard error per component. Empty when the constraint is
+/// not configured, the SADCP was not read, or it does not cover the cast
+/// (the comparison windows' own warnings say why).
+pub fn sadcp_references(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    r: &CastResult,
+) -> Vec<ReferenceVelocity> {
+    let (Some(sigma_m_s), Some(data)) = (cruise.sadcp_constraint_sigma_m_s, &inputs.sadcp) else {
+        return Vec::new();
+    };
+    let s = &r.summary;
+    let options = ladcp_sadcp::WindowOptions {
+        // One window as long as the cast: the SADCP averaged over it.
+        window_minutes: ((s.end_time.0 - s.start_time.0) / 60.0).max(1.0 / 60.0),
+        max_distance_km: cruise.heading.max_distance_km,
+    };
+    match ladcp_sadcp::select_cast(
+        data,
+        s.start_time,
+        s.end_time,
+        s.lat_deg,
+        s.lon_deg,
+        &options,
+    ) {
+        Ok(w) => w
+            .start
+            .cells
+            .iter()
+            .map(|c| ReferenceVelocity {
+                depth_m: c.depth_m,
+                u_m_s: c.u_m_s,
+                v_m_s: c.v_m_s,
+                sigma_m_s,
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    }
+}
+
+/// The final profiles with the SADCP as a constraint, when `[sadcp]
+/// constraint_sigma_m_s` is set and the SADCP was read: every cast of
+/// `outcomes` (the unconstrained pass, which gives each cast's time and
+/// place) processed again with the same corrections and its
+/// [`sadcp_references`]. `None` otherwise. The heading fit and its
+/// comparisons never see these: they take the unconstrained pass.
+pub fn constrained_pass(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    outcomes: &[CastOutcome],
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    verbosity: Verbosity,
+) -> Option<Vec<CastOutcome>> {
+    cruise.sadcp_constraint_sigma_m_s?;
+    inputs.sadcp.as_ref()?;
+    Some(for_each_cast(
+        cruise,
+        "constrain",
+        verbosity,
+        |k, cast, progress| {
+            // A cast that failed fails again the same way, without references.
+            let reference = match &outcomes[k].result {
+                Ok(r) => sadcp_references(cruise, inputs, r),
+                Err(_) => Vec::new(),
+            };
+            let files = read_cast(cast).map_err(ReadError::from);
+            let corr = correction(k);
+            outcome(
+                cruise,
+                cast,
+                files.as_ref(),
+                inputs,
+                corr.as_ref(),
+                &reference,
+                progress,
+            )
+        },
+    ))
 }
 
 /// Process every cast without heading correction. For a heading fit

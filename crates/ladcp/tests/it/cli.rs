@@ -915,3 +915,88 @@ fn report_embeds_figures_only_when_self_contained() {
         }
     }
 }
+
+/// The vector RMS (m/s) of a profile CSV against the true ocean above
+/// `max_depth_m`.
+fn rms_against_truth(profile: &Path, id: &str, max_depth_m: f64) -> f64 {
+    let (_, rows) = csv(profile);
+    let (th, trows) =
+        csv(&Path::new(ROOT).join(format!("fixtures/example/truth/profiles/{id}.csv")));
+    let (tz, tu, tv) = (col(&th, "depth_m"), col(&th, "u_m_s"), col(&th, "v_m_s"));
+    let (mut sum, mut n) = (0.0, 0);
+    for r in rows.iter().filter(|r| num(&r[0]) <= max_depth_m) {
+        let z = num(&r[0]);
+        if let Some(t) = trows.iter().find(|t| (num(&t[tz]) - z.round()).abs() < 0.5) {
+            sum += (num(&r[1]) - num(&t[tu])).powi(2) + (num(&r[2]) - num(&t[tv])).powi(2);
+            n += 1;
+        }
+    }
+    assert!(n > 5, "cast {id}: {n} cells compared");
+    (sum / n as f64).sqrt()
+}
+
+/// Issue 19 item 7: `[sadcp] constraint_sigma_m_s` constrains the final
+/// profiles by the SADCP averaged over the cast, and never the heading
+/// fit: `heading.csv` (the fit and its before/after comparisons) is
+/// byte for byte the unconstrained run's, while the products move towards
+/// the SADCP. The simulated SADCP is the true ocean plus 1.5 cm/s of noise
+/// per 5-minute profile, averaged over a cast of dozens of profiles, so
+/// in its range it is closer to the truth than the LADCP (about 1 cm/s):
+/// the constrained profiles' RMS against the true ocean, averaged over the
+/// casts, must come out lower there. The NetCDF and the cast logs record
+/// the constraint.
+#[test]
+fn sadcp_constrained_final_inversion_never_reaches_the_fit() {
+    let dir = temp("sadcp-constraint");
+    let ids = ["001", "002", "003", "004", "005"];
+    let cruise = crate::reliability::example_copy(&dir, &ids, true);
+    let text = std::fs::read_to_string(&cruise).unwrap();
+    let constrained = dir.join("constrained.toml");
+    std::fs::write(
+        &constrained,
+        text.replace("[sadcp]\n", "[sadcp]\nconstraint_sigma_m_s = 0.005\n"),
+    )
+    .unwrap();
+    let runs: Vec<PathBuf> = [(&cruise, "plain"), (&constrained, "constrained")]
+        .into_iter()
+        .map(|(c, tag)| {
+            let out = dir.join(tag);
+            let o = run(&[
+                "heading",
+                c.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "-q",
+            ]);
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            out
+        })
+        .collect();
+    let (plain, cons) = (&runs[0], &runs[1]);
+    assert_eq!(
+        std::fs::read(plain.join("heading.csv")).unwrap(),
+        std::fs::read(cons.join("heading.csv")).unwrap(),
+        "the heading fit saw the constraint"
+    );
+    let (mut before, mut after) = (0.0, 0.0);
+    for id in ids {
+        before += rms_against_truth(&plain.join(format!("profiles/{id}.csv")), id, 300.0);
+        after += rms_against_truth(&cons.join(format!("profiles/{id}.csv")), id, 300.0);
+        let log = std::fs::read_to_string(cons.join(format!("logs/{id}.log"))).unwrap();
+        assert!(log.contains("reference-velocity rows"), "cast {id}: {log}");
+        let r = netcdf3::FileReader::open(cons.join(format!("nc/{id}.nc"))).unwrap();
+        let attr = r
+            .data_set()
+            .get_global_attr_as_string("sadcp_constraint")
+            .expect("sadcp_constraint attribute");
+        assert!(attr.starts_with("final profile constrained by"), "{attr}");
+    }
+    let n = ids.len() as f64;
+    eprintln!(
+        "RMS against the true ocean above 300 m, mean over casts: {:.4} m/s unconstrained, {:.4} constrained",
+        before / n,
+        after / n
+    );
+    assert!(after < before, "constrained {after} vs {before}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
