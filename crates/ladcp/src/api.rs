@@ -29,8 +29,8 @@ use crate::config::{ConfigError, Cruise};
 use crate::convert::cruise_product;
 use crate::netcdf;
 use crate::pipeline::{
-    CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, corrections, first_pass,
-    fit_headings, group_of, process_streaming, read_inputs,
+    CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
+    first_pass, fit_headings, group_of, process_streaming, read_inputs,
 };
 use crate::products::CastProduct;
 
@@ -175,10 +175,19 @@ pub struct CastData {
 
 /// `ladcp process` in memory: every cast without heading correction.
 pub fn process(cruise: &Cruise) -> Result<Processed, ApiError> {
-    let inputs = read_inputs(cruise, false).map_err(ApiError::Input)?;
+    let required = cruise.sadcp_constraint_sigma_m_s.is_some();
+    let inputs = read_inputs(cruise, required).map_err(ApiError::Input)?;
     let before = uncorrected(&first_pass(cruise, false), &inputs);
-    let product = cruise_product(cruise, &before, None);
-    processed(&before, &product.casts, Vec::new())
+    let fin = constrained_pass(
+        cruise,
+        &inputs,
+        &before,
+        |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
+        Verbosity::Quiet,
+    );
+    let shown = fin.as_deref().unwrap_or(&before);
+    let product = cruise_product(cruise, shown, None);
+    processed(shown, &product.casts, Vec::new())
 }
 
 /// `ladcp heading` in memory: process, fit the heading correction and
@@ -205,8 +214,12 @@ pub fn heading(cruise: &Cruise) -> Result<Processed, ApiError> {
         Verbosity::Quiet,
     );
     let cmp = comparisons(cruise, &before, &after, &fit);
-    let product = cruise_product(cruise, &before, Some((&after, &fit, &cmp)));
-    processed(&after, &product.casts, heading_rows(&before, &fit, &cmp))
+    // The products with the SADCP as a constraint, when asked; the fit and
+    // its comparisons above never see it.
+    let fin = constrained_pass(cruise, &inputs, &after, corrections(&fit), Verbosity::Quiet);
+    let shown = fin.as_deref().unwrap_or(&after);
+    let product = cruise_product(cruise, &before, Some((shown, &fit, &cmp)));
+    processed(shown, &product.casts, heading_rows(&before, &fit, &cmp))
 }
 
 fn uncorrected(cruise: &Cruise, inputs: &crate::pipeline::CruiseInputs) -> Vec<CastOutcome> {
