@@ -253,9 +253,11 @@ fn fft_forward(x: &mut [(f64, f64)]) {
     let mut len = 2;
     while len <= m {
         let ang = -std::f64::consts::TAU / len as f64;
-        for start in (0..m).step_by(len) {
-            for k in 0..len / 2 {
-                let (ws, wc) = (ang * k as f64).sin_cos();
+        // Each twiddle once per stage (not once per butterfly): the
+        // butterflies of a stage are independent, so the order is free.
+        for k in 0..len / 2 {
+            let (ws, wc) = (ang * k as f64).sin_cos();
+            for start in (0..m).step_by(len) {
                 let (ar, ai) = x[start + k];
                 let (br, bi) = x[start + k + len / 2];
                 let (tr, ti) = (br * wc - bi * ws, br * ws + bi * wc);
