@@ -331,30 +331,42 @@ pub const RESERVED_IDS: [&str; 3] = ["cruise", "inputs", "heading"];
 /// The longest cast id or cruise name accepted.
 pub const MAX_NAME_LEN: usize = 64;
 
+/// Why a name cannot be a cast id or cruise name ([`check_name`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum BadName {
+    /// Nothing.
+    #[error("is empty")]
+    Empty,
+    /// Longer than [`MAX_NAME_LEN`] characters.
+    #[error("is {0} characters long (at most {MAX_NAME_LEN})")]
+    TooLong(usize),
+    /// `.` or `..`.
+    #[error("is not a file name")]
+    Dots,
+    /// A character outside letters, digits, `-`, `_`, `.`.
+    #[error("contains '{}' (allowed: letters, digits, '-', '_', '.')", .0.escape_debug())]
+    Character(char),
+}
+
 /// Why `name` cannot be a cast id or cruise name, which become file and
 /// folder names: allowed are 1 to [`MAX_NAME_LEN`] ASCII letters, digits,
 /// `-`, `_` and `.`, but not `.` or `..` alone.
-pub fn check_name(name: &str) -> Result<(), String> {
+pub fn check_name(name: &str) -> Result<(), BadName> {
     if name.is_empty() {
-        return Err("is empty".into());
+        return Err(BadName::Empty);
     }
-    if name.chars().count() > MAX_NAME_LEN {
-        return Err(format!(
-            "is {} characters long (at most {MAX_NAME_LEN})",
-            name.chars().count()
-        ));
+    let n = name.chars().count();
+    if n > MAX_NAME_LEN {
+        return Err(BadName::TooLong(n));
     }
     if name == "." || name == ".." {
-        return Err("is not a file name".into());
+        return Err(BadName::Dots);
     }
     if let Some(c) = name
         .chars()
         .find(|c| !(c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.')))
     {
-        return Err(format!(
-            "contains '{}' (allowed: letters, digits, '-', '_', '.')",
-            c.escape_debug()
-        ));
+        return Err(BadName::Character(c));
     }
     Ok(())
 }
@@ -552,7 +564,7 @@ impl Cruise {
         let mut casts: Vec<CastConfig> = Vec::with_capacity(raw.cast.len());
         for (i, c) in raw.cast.iter().enumerate() {
             let id = c.id.get_ref().clone();
-            let problem = check_name(&id).err().or_else(|| {
+            let problem = check_name(&id).err().map(|e| e.to_string()).or_else(|| {
                 if RESERVED_IDS.iter().any(|r| r.eq_ignore_ascii_case(&id))
                     || id.eq_ignore_ascii_case(&name)
                 {

@@ -278,7 +278,7 @@ pub fn clock_words(r: &CastResult) -> (String, f64) {
 pub fn add_sadcp_warnings(
     path: &Path,
     data: &ladcp_sadcp::SadcpData,
-    windows: &[std::result::Result<ladcp_sadcp::CastSadcp, String>],
+    windows: &[std::result::Result<ladcp_sadcp::CastSadcp, crate::pipeline::NoComparison>],
     outcomes: &mut [crate::pipeline::CastOutcome],
 ) {
     // Each profile averages `duration_s` centred on its time.

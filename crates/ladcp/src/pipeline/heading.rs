@@ -18,6 +18,43 @@ use crate::config::{Cruise, HeadingModel};
 use super::CastOutcome;
 use super::read::CruiseInputs;
 
+/// Why a processed cast has no SADCP comparison (its slot in
+/// [`HeadingFit::windows`]); the cast still takes part in the fit, flagged.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum NoComparison {
+    /// The SADCP could not be selected for the cast.
+    #[error(transparent)]
+    Select(#[from] ladcp_sadcp::SelectError),
+    /// Too few good SADCP cells in the compared depth range.
+    #[error(
+        "the SADCP windows hold only {good} good cells above {max_depth_m} m (at least {needed} are needed for a correction)"
+    )]
+    TooFewCells {
+        /// Good cells in the two windows.
+        good: usize,
+        /// Deepest depth compared, m.
+        max_depth_m: f64,
+        /// The least number for a correction.
+        needed: usize,
+    },
+    /// Profiles in the windows, but every cell flagged or a fill value.
+    #[error(
+        "the SADCP windows hold {start_profiles} and {end_profiles} profiles but no good cell (all flagged or fill values)"
+    )]
+    NoGoodCell {
+        /// Profiles in the start window.
+        start_profiles: usize,
+        /// Profiles in the end window.
+        end_profiles: usize,
+    },
+    /// The cast itself failed.
+    #[error("cast not processed")]
+    NotProcessed,
+    /// The comparison could not be set up on the processed cast.
+    #[error("comparison not set up: {0}")]
+    NotSetUp(#[source] std::sync::Arc<ladcp_gridopt::CastProblemError>),
+}
+
 /// The heading fit of a cruise.
 pub struct HeadingFit {
     /// The search result per processed cast (station order), with its problem index.
@@ -29,7 +66,7 @@ pub struct HeadingFit {
     /// ([`ladcp_gridopt::Correction::why`]).
     pub applied: Vec<Option<Applied>>,
     /// SADCP windows per cruise cast, or why there are none.
-    pub windows: Vec<Result<CastSadcp, String>>,
+    pub windows: Vec<Result<CastSadcp, NoComparison>>,
     /// The model asked for (`auto`: each group's choice is in `groups`).
     pub model: HeadingModel,
     /// Per compass group: the model chosen, the models' out-of-sample
@@ -67,7 +104,7 @@ pub fn fit_headings(
         min_depth_m: h.min_depth_m,
         max_depth_m: h.max_depth_m,
     };
-    let windows_per_cast: Vec<Result<CastSadcp, String>> = outcomes
+    let windows_per_cast: Vec<Result<CastSadcp, NoComparison>> = outcomes
         .iter()
         .map(|o| match &o.result {
             Ok(r) => {
@@ -80,7 +117,7 @@ pub fn fit_headings(
                     s.lon_deg,
                     &wopts,
                 )
-                .map_err(|e| e.to_string())
+                .map_err(NoComparison::from)
                 .and_then(|w| {
                     let top = h.min_depth_m.unwrap_or(f64::NEG_INFINITY);
                     let in_range = |cells: &[ladcp_sadcp::WindowCell]| {
@@ -91,30 +128,29 @@ pub fn fit_headings(
                     };
                     let good = in_range(&w.start.cells) + in_range(&w.end.cells);
                     if good > 0 && good < MIN_SADCP_CELLS {
-                        Err(format!(
-                            "the SADCP windows hold only {good} good cells above {} m \
-                             (at least {MIN_SADCP_CELLS} are needed for a correction)",
-                            h.max_depth_m
-                        ))
+                        Err(NoComparison::TooFewCells {
+                            good,
+                            max_depth_m: h.max_depth_m,
+                            needed: MIN_SADCP_CELLS,
+                        })
                     } else if w.start.cells.is_empty() && w.end.cells.is_empty() {
-                        Err(format!(
-                            "the SADCP windows hold {} and {} profiles but no good cell \
-                             (all flagged or fill values)",
-                            w.start.n_profiles, w.end.n_profiles
-                        ))
+                        Err(NoComparison::NoGoodCell {
+                            start_profiles: w.start.n_profiles,
+                            end_profiles: w.end.n_profiles,
+                        })
                     } else {
                         Ok(w)
                     }
                 })
             }
-            Err(_) => Err("cast not processed".to_string()),
+            Err(_) => Err(NoComparison::NotProcessed),
         })
         .collect();
     // One problem per processed cast, built in parallel (the linear response
     // is the costly part). A cast whose comparison cannot be set up takes part
     // without one (flagged), and the reason replaces its windows.
     let max_harmonic = h.model.model().max_harmonic();
-    let built: Vec<(usize, CastProblem, Option<String>)> = outcomes
+    let built: Vec<(usize, CastProblem, Option<NoComparison>)> = outcomes
         .par_iter()
         .enumerate()
         .filter_map(|(k, o)| {
@@ -135,7 +171,7 @@ pub fn fit_headings(
                 Ok(p) => (k, p, None),
                 Err(e) => {
                     let p = make(None).ok()?;
-                    (k, p, Some(format!("comparison not set up: {e}")))
+                    (k, p, Some(NoComparison::NotSetUp(std::sync::Arc::new(e))))
                 }
             })
         })

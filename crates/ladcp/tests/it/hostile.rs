@@ -544,6 +544,11 @@ fn too_few_sadcp_cells_give_no_correction_and_say_so() {
             panic!("no comparison set up")
         };
         assert!(
+            matches!(e, ladcp::pipeline::NoComparison::TooFewCells { needed: 6, max_depth_m, .. } if *max_depth_m == 400.0),
+            "{e:?}"
+        );
+        let e = e.to_string();
+        assert!(
             e.contains("good cells above 400 m") && e.contains("at least 6"),
             "{e}"
         );
