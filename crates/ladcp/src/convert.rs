@@ -7,13 +7,14 @@ use ladcp_shear::CastResult;
 use crate::config::Cruise;
 use crate::pipeline::{Applied, CastOutcome, Comparisons, HeadingFit, group_of};
 use crate::products::{
-    Attitude, CastProduct, Comparison, CruiseProduct, DiffStats, ErrorField, HeadingRecord,
-    HeadingResult, InputFile, Profile, Profiles, Provenance, SadcpWindow, Table2Row, Track,
+    AttitudeSeries, CastProduct, CruiseProduct, DiffStats, ErrorField, HeadingRecord,
+    HeadingResult, InputFile, Profiles, Provenance, SadcpComparison, SadcpWindow, Table2Row, Track,
+    VelocityProfile,
 };
 use crate::provenance::{self, Sources};
 
-fn profile(p: &ladcp_shear::Profile) -> Profile {
-    Profile {
+fn profile(p: &ladcp_shear::Profile) -> VelocityProfile {
+    VelocityProfile {
         depth_m: p.depth_m.clone(),
         u_m_s: p.u_m_s.clone(),
         v_m_s: p.v_m_s.clone(),
@@ -41,8 +42,8 @@ fn window(w: &ladcp_sadcp::SadcpWindow) -> SadcpWindow {
 }
 
 /// SADCP - LADCP, as everywhere in the products.
-fn comparison(m: Metrics) -> Comparison {
-    Comparison {
+fn comparison(m: Metrics) -> SadcpComparison {
+    SadcpComparison {
         du_m_s: m.mean_du_m_s,
         dv_m_s: m.mean_dv_m_s,
         err_m_s: m.mean_diff_magnitude_m_s,
@@ -83,8 +84,8 @@ fn track(r: &CastResult) -> Track {
     out
 }
 
-fn attitude(r: &CastResult) -> Attitude {
-    let mut a = Attitude::default();
+fn attitude(r: &CastResult) -> AttitudeSeries {
+    let mut a = AttitudeSeries::default();
     for e in &r.cast.ensembles {
         if let Some(h) = &e.down {
             a.time.push(e.time);
@@ -342,8 +343,8 @@ pub fn cruise_product(
                     b_deg: app.b_deg,
                     amplitude_deg: s.amplitude_deg(),
                     phase_deg: s.phase_deg(),
-                    before: mb.map_or(Comparison::NONE, comparison),
-                    after: ma.map_or(Comparison::NONE, comparison),
+                    before: mb.map_or(SadcpComparison::NONE, comparison),
+                    after: ma.map_or(SadcpComparison::NONE, comparison),
                     dip_pole_distance_km: dip,
                     flags,
                     decision: format!(

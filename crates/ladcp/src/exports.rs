@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use crate::products::{CastProduct, CruiseProduct, Profile};
+use crate::products::{CastProduct, CruiseProduct, VelocityProfile};
 
 /// A number with `decimals` places, `NaN` when missing.
 fn fixed(x: f64, decimals: usize) -> String {
@@ -17,12 +17,12 @@ fn fixed(x: f64, decimals: usize) -> String {
 
 /// The velocity error of a level: the rms of the two components' standard
 /// errors, `sqrt((u_err^2 + v_err^2) / 2)`, m/s (one column, as LDEO's).
-fn error_m_s(p: &Profile, i: usize) -> f64 {
+fn error_m_s(p: &VelocityProfile, i: usize) -> f64 {
     let (eu, ev) = (p.u_err_m_s[i], p.v_err_m_s[i]);
     (0.5 * (eu * eu + ev * ev)).sqrt()
 }
 
-fn samples(p: &Profile, i: usize) -> String {
+fn samples(p: &VelocityProfile, i: usize) -> String {
     p.n_samples
         .get(i)
         .map_or_else(|| "NaN".to_string(), |n| n.to_string())

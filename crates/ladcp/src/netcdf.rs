@@ -62,7 +62,8 @@ use netcdf3::{DataSet, FileWriter, Version};
 
 use crate::atomic::{OutputError, write_atomic_buffered};
 use crate::products::{
-    CastProduct, Comparison, CruiseProduct, Profile, ProfileKind, Provenance, SadcpWindow,
+    CastProduct, CruiseProduct, ProfileKind, Provenance, SadcpComparison, SadcpWindow,
+    VelocityProfile,
 };
 
 /// The fill value written for missing doubles (NetCDF's `NC_FILL_DOUBLE`).
@@ -430,7 +431,7 @@ fn u_attrs<'a>(long_name: &'a str, extra: &'a str) -> [(&'a str, &'a str); 4] {
     ]
 }
 
-fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &Profile) -> Result<(), NetCdfError> {
+fn profile_vars(nc: &mut Nc, kind: ProfileKind, p: &VelocityProfile) -> Result<(), NetCdfError> {
     if let Some((series, len)) = p.mismatch() {
         return Err(NetCdfError::Length {
             product: format!("{} profile", kind.key()),
@@ -653,7 +654,7 @@ fn sadcp_vars(nc: &mut Nc, key: &str, w: &SadcpWindow) -> Result<(), NetCdfError
 
 /// The comparison with the SADCP, before or after the heading correction,
 /// as global attributes (`comparison_before_err_m_s`, ...).
-fn comparison_attrs(nc: &mut Nc, when: &str, c: &Comparison) -> Result<(), NetCdfError> {
+fn comparison_attrs(nc: &mut Nc, when: &str, c: &SadcpComparison) -> Result<(), NetCdfError> {
     for (what, value) in [
         ("err_m_s", c.err_m_s),
         ("du_m_s", c.du_m_s),

@@ -33,7 +33,8 @@ mod section;
 mod summary;
 
 use crate::products::{
-    CastProduct, CruiseProduct, ErrorField, HeadingResult, Profile, ProfileKind, SadcpWindow,
+    CastProduct, CruiseProduct, ErrorField, HeadingResult, ProfileKind, SadcpWindow,
+    VelocityProfile,
 };
 pub use summary::SUMMARY_SIZE;
 
@@ -673,7 +674,7 @@ enum Component {
 }
 
 impl Component {
-    fn of(self, p: &Profile) -> (&[f64], &[f64]) {
+    fn of(self, p: &VelocityProfile) -> (&[f64], &[f64]) {
         match self {
             Component::U => (&p.u_m_s, &p.u_err_m_s),
             Component::V => (&p.v_m_s, &p.v_err_m_s),
@@ -1497,7 +1498,8 @@ where
     }
 
     for (panel, comp) in panels[1..].iter().zip(["u", "v"]) {
-        let get = |c: &crate::products::Comparison| if comp == "u" { c.du_m_s } else { c.dv_m_s };
+        let get =
+            |c: &crate::products::SadcpComparison| if comp == "u" { c.du_m_s } else { c.dv_m_s };
         let yr = padded(
             extent(
                 hs.iter()
@@ -1698,9 +1700,9 @@ mod tests {
     use ladcp_units::UtcTime;
 
     /// A profile whose u is `u0 + depth / 1000` and v is `-u`, m/s.
-    pub(super) fn profile(depths_m: &[f64], u0: f64) -> Profile {
+    pub(super) fn profile(depths_m: &[f64], u0: f64) -> VelocityProfile {
         let u: Vec<f64> = depths_m.iter().map(|d| u0 + d / 1000.0).collect();
-        Profile {
+        VelocityProfile {
             depth_m: depths_m.to_vec(),
             v_m_s: u.iter().map(|u| -u).collect(),
             u_m_s: u,

@@ -13,7 +13,7 @@ use ladcp_units::UtcTime;
 
 /// One velocity profile on its own depth levels.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Profile {
+pub struct VelocityProfile {
     /// Depth of each level, m, positive down, increasing.
     pub depth_m: Vec<f64>,
     /// Eastward velocity, m/s.
@@ -29,7 +29,7 @@ pub struct Profile {
     pub n_samples: Vec<u32>,
 }
 
-impl Profile {
+impl VelocityProfile {
     /// Number of depth levels.
     pub fn len(&self) -> usize {
         self.depth_m.len()
@@ -55,7 +55,7 @@ impl Profile {
     }
 }
 
-/// Which solution a [`Profile`] is.
+/// Which solution a [`VelocityProfile`] is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ProfileKind {
     /// The final absolute profile (the one in `profiles/<cast>.csv`).
@@ -107,20 +107,20 @@ impl ProfileKind {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Profiles {
     /// The final absolute profile.
-    pub combined: Option<Profile>,
+    pub combined: Option<VelocityProfile>,
     /// Down-cast only.
-    pub down: Option<Profile>,
+    pub down: Option<VelocityProfile>,
     /// Up-cast only.
-    pub up: Option<Profile>,
+    pub up: Option<VelocityProfile>,
     /// Shear method.
-    pub shear: Option<Profile>,
+    pub shear: Option<VelocityProfile>,
     /// Bottom-track referenced.
-    pub bottom_track: Option<Profile>,
+    pub bottom_track: Option<VelocityProfile>,
 }
 
 impl Profiles {
     /// The profile of one kind, when present.
-    pub fn get(&self, kind: ProfileKind) -> Option<&Profile> {
+    pub fn get(&self, kind: ProfileKind) -> Option<&VelocityProfile> {
         match kind {
             ProfileKind::Combined => self.combined.as_ref(),
             ProfileKind::Down => self.down.as_ref(),
@@ -131,7 +131,7 @@ impl Profiles {
     }
 
     /// The present, non-empty profiles in [`ProfileKind::ALL`] order.
-    pub fn iter(&self) -> impl Iterator<Item = (ProfileKind, &Profile)> {
+    pub fn iter(&self) -> impl Iterator<Item = (ProfileKind, &VelocityProfile)> {
         ProfileKind::ALL
             .into_iter()
             .filter_map(|k| self.get(k).filter(|p| !p.is_empty()).map(|p| (k, p)))
@@ -173,7 +173,7 @@ pub struct Track {
 
 /// Package attitude over time, as used in processing.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct Attitude {
+pub struct AttitudeSeries {
     /// Sample times.
     pub time: Vec<UtcTime>,
     /// Heading, degrees clockwise from north.
@@ -184,7 +184,7 @@ pub struct Attitude {
     pub roll_deg: Vec<f64>,
 }
 
-impl Attitude {
+impl AttitudeSeries {
     /// Tilt from the vertical, degrees: `atan(hypot(tan pitch, tan roll))`.
     pub fn tilt_deg(&self) -> Vec<f64> {
         self.pitch_deg
@@ -204,7 +204,7 @@ impl Attitude {
 /// The LADCP-SADCP comparison of one cast: SADCP minus LADCP (the sign of the seed's Table 2), averaged over
 /// the compared depth cells of both windows.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Comparison {
+pub struct SadcpComparison {
     /// Mean eastward difference, m/s.
     pub du_m_s: f64,
     /// Mean northward difference, m/s.
@@ -215,9 +215,9 @@ pub struct Comparison {
     pub n_compared: u32,
 }
 
-impl Comparison {
+impl SadcpComparison {
     /// A comparison with nothing compared: all `NaN`, `n_compared` 0.
-    pub const NONE: Comparison = Comparison {
+    pub const NONE: SadcpComparison = SadcpComparison {
         du_m_s: f64::NAN,
         dv_m_s: f64::NAN,
         err_m_s: f64::NAN,
@@ -300,13 +300,13 @@ pub struct CastProduct {
     /// Package track relative to the ship.
     pub track: Track,
     /// Package attitude.
-    pub attitude: Attitude,
+    pub attitude: AttitudeSeries,
     /// Heading-error field, when heading fitting ran for this cast.
     pub error_field: Option<ErrorField>,
     /// LADCP-SADCP comparison before the heading correction.
-    pub before: Option<Comparison>,
+    pub before: Option<SadcpComparison>,
     /// LADCP-SADCP comparison after the heading correction.
-    pub after: Option<Comparison>,
+    pub after: Option<SadcpComparison>,
     /// Profile diagnostics, `(name, value)` with the unit in the name: the
     /// residual of each constraint and the barotropic velocity of each
     /// reference (NetCDF global attributes of the cast file).
@@ -409,9 +409,9 @@ pub struct HeadingResult {
     /// `atan2(B, A)`, degrees in `[0, 360)`.
     pub phase_deg: f64,
     /// Comparison with the SADCP without the correction.
-    pub before: Comparison,
+    pub before: SadcpComparison,
     /// Comparison with the SADCP with the correction.
-    pub after: Comparison,
+    pub after: SadcpComparison,
     /// Great-circle distance from the cast to the magnetic dip pole, km.
     pub dip_pole_distance_km: f64,
     /// Why the minimum is doubtful (empty when well defined).
@@ -482,7 +482,7 @@ mod tests {
 
     #[test]
     fn tilt_combines_pitch_and_roll() {
-        let att = Attitude {
+        let att = AttitudeSeries {
             time: vec![UtcTime(0.0); 3],
             heading_deg: vec![0.0; 3],
             pitch_deg: vec![0.0, 10.0, 45.0],
@@ -500,7 +500,7 @@ mod tests {
 
     #[test]
     fn profiles_iterate_present_ones_in_order() {
-        let p = Profile {
+        let p = VelocityProfile {
             depth_m: vec![10.0],
             u_m_s: vec![0.1],
             v_m_s: vec![0.2],
@@ -511,13 +511,13 @@ mod tests {
         let profiles = Profiles {
             up: Some(p.clone()),
             combined: Some(p.clone()),
-            shear: Some(Profile::default()),
+            shear: Some(VelocityProfile::default()),
             ..Profiles::default()
         };
         let kinds: Vec<_> = profiles.iter().map(|(k, _)| k).collect();
         assert_eq!(kinds, vec![ProfileKind::Combined, ProfileKind::Up]);
         assert_eq!(p.mismatch(), None);
-        let bad = Profile {
+        let bad = VelocityProfile {
             v_err_m_s: vec![],
             ..p
         };

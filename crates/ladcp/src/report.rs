@@ -16,7 +16,7 @@ use rayon::prelude::*;
 
 use crate::atomic::{OutputError, write_bytes_atomic};
 use crate::plot::{Figure, cast_figures, cruise_figures};
-use crate::products::{CastProduct, Comparison, CruiseProduct, DiffStats, HeadingResult};
+use crate::products::{CastProduct, CruiseProduct, DiffStats, HeadingResult, SadcpComparison};
 
 const CSS: &str = "body{font-family:DejaVu Sans,Verdana,sans-serif;margin:2em auto;max-width:1500px;padding:0 1em;color:#111}\
 h1{font-size:1.6em}h2{font-size:1.3em;margin-top:2em;border-bottom:1px solid #ccc}\
@@ -297,7 +297,10 @@ fn stats_cells(s: &DiffStats) -> [String; 6] {
     ]
 }
 
-fn comparison_rows(before: Option<&Comparison>, after: Option<&Comparison>) -> Vec<Vec<String>> {
+fn comparison_rows(
+    before: Option<&SadcpComparison>,
+    after: Option<&SadcpComparison>,
+) -> Vec<Vec<String>> {
     [("before correction", before), ("after correction", after)]
         .into_iter()
         .filter_map(|(label, c)| {

@@ -2,7 +2,7 @@
 //! distance and depth.
 
 use super::*;
-use crate::products::Profile;
+use crate::products::VelocityProfile;
 
 /// One cast of the section.
 #[derive(Debug)]
@@ -13,7 +13,7 @@ pub(super) struct SectionCast<'a> {
     pub distance_km: f64,
     pub bottom_depth_m: f64,
     /// The final profile.
-    pub profile: &'a Profile,
+    pub profile: &'a VelocityProfile,
 }
 
 /// The casts of the section in station order. A cast without a position

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use ladcp::netcdf::{FILL_F64, common_depth_grid, write_cast, write_cruise};
 use ladcp::plot::{Figure, Format, cast_figures, cruise_figures, write_figures};
-use ladcp::products::{CruiseProduct, Profile};
+use ladcp::products::{CruiseProduct, VelocityProfile};
 use netcdf3::FileReader;
 
 fn scratch(name: &str) -> PathBuf {
@@ -181,7 +181,7 @@ fn cruise_netcdf_puts_casts_on_a_common_grid() {
     // interpolation onto the 20 m grid must reproduce u = 0.001 z exactly
     // (to rounding) between its levels.
     let depth_m: Vec<f64> = (0..20).map(|k| 10.0 + 40.0 * f64::from(k)).collect();
-    cruise.casts[2].profiles.combined = Some(Profile {
+    cruise.casts[2].profiles.combined = Some(VelocityProfile {
         u_m_s: depth_m.iter().map(|z| 0.001 * z).collect(),
         v_m_s: vec![0.1; 20],
         u_err_m_s: vec![0.01; 20],

@@ -14,8 +14,8 @@
 //! "2" has a different phase).
 
 use ladcp::products::{
-    Attitude, CastProduct, Comparison, CruiseProduct, DiffStats, ErrorField, HeadingResult,
-    Profile, Profiles, SadcpWindow, Table2Row, Track,
+    AttitudeSeries, CastProduct, CruiseProduct, DiffStats, ErrorField, HeadingResult, Profiles,
+    SadcpComparison, SadcpWindow, Table2Row, Track, VelocityProfile,
 };
 use ladcp_units::UtcTime;
 
@@ -56,9 +56,9 @@ pub fn field_value(a: f64, b: f64, a0: f64, b0: f64) -> f64 {
     (e0 * e0 + k * k * ((a - a0).powi(2) + (b - b0).powi(2))).sqrt()
 }
 
-fn profile(i: usize, depth_m: Vec<f64>, du: impl Fn(f64) -> f64, err: f64) -> Profile {
+fn profile(i: usize, depth_m: Vec<f64>, du: impl Fn(f64) -> f64, err: f64) -> VelocityProfile {
     let max = depth_m.last().copied().unwrap_or(1.0);
-    Profile {
+    VelocityProfile {
         u_m_s: depth_m.iter().map(|&z| u_true(i, z) + du(z)).collect(),
         v_m_s: depth_m.iter().map(|&z| v_true(i, z) - du(z)).collect(),
         u_err_m_s: depth_m.iter().map(|&z| err * (1.0 + z / max)).collect(),
@@ -119,7 +119,7 @@ pub fn cast(i: usize, n: usize, grid_step_deg: f64) -> CastProduct {
             .map(|&s| -180.0 * (pi * s).sin() + 60.0 * (2.0 * pi * s).sin())
             .collect(),
     };
-    let attitude = Attitude {
+    let attitude = AttitudeSeries {
         time: times,
         heading_deg: (0..=720)
             .map(|k| {
@@ -205,17 +205,17 @@ pub fn cast(i: usize, n: usize, grid_step_deg: f64) -> CastProduct {
 /// LADCP-SADCP comparison before and after: before, a velocity of 0.2 m/s
 /// rotated by the mean heading error (about hypot(A0, B0) / 2 over the
 /// headings sampled); after, a residual of 0.02 m/s.
-fn comparisons(i: usize, a0: f64, b0: f64) -> (Comparison, Comparison) {
+fn comparisons(i: usize, a0: f64, b0: f64) -> (SadcpComparison, SadcpComparison) {
     let rot = (0.5 * a0.hypot(b0)).to_radians();
     let dir = (40.0 * i as f64).to_radians();
     let mag_before = 2.0 * 0.2 * (rot / 2.0).sin() + 0.02;
-    let before = Comparison {
+    let before = SadcpComparison {
         du_m_s: mag_before * dir.sin(),
         dv_m_s: mag_before * dir.cos(),
         err_m_s: mag_before,
         n_compared: 48,
     };
-    let after = Comparison {
+    let after = SadcpComparison {
         du_m_s: 0.02 * (dir + 1.0).sin(),
         dv_m_s: 0.02 * (dir + 1.0).cos(),
         err_m_s: 0.02 + 0.002 * (i % 4) as f64,
@@ -224,10 +224,10 @@ fn comparisons(i: usize, a0: f64, b0: f64) -> (Comparison, Comparison) {
     (before, after)
 }
 
-fn stats(rows: &[&HeadingResult], pick: fn(&HeadingResult) -> Comparison) -> DiffStats {
+fn stats(rows: &[&HeadingResult], pick: fn(&HeadingResult) -> SadcpComparison) -> DiffStats {
     let n = rows.len() as f64;
-    let c: Vec<Comparison> = rows.iter().map(|h| pick(h)).collect();
-    let mean = |f: fn(&Comparison) -> f64| c.iter().map(f).sum::<f64>() / n;
+    let c: Vec<SadcpComparison> = rows.iter().map(|h| pick(h)).collect();
+    let mean = |f: fn(&SadcpComparison) -> f64| c.iter().map(f).sum::<f64>() / n;
     DiffStats {
         mean_du_m_s: mean(|c| c.du_m_s),
         mean_dv_m_s: mean(|c| c.dv_m_s),
@@ -253,8 +253,8 @@ pub fn cruise(n: usize, grid_step_deg: f64) -> CruiseProduct {
                 b_deg: b,
                 amplitude_deg: a.hypot(b),
                 phase_deg: b.atan2(a).to_degrees().rem_euclid(360.0),
-                before: c.before.unwrap_or(Comparison::NONE),
-                after: c.after.unwrap_or(Comparison::NONE),
+                before: c.before.unwrap_or(SadcpComparison::NONE),
+                after: c.after.unwrap_or(SadcpComparison::NONE),
                 dip_pole_distance_km: distance_km((c.lat_deg, c.lon_deg), DIP_POLE),
                 flags: if i % 7 == 3 {
                     vec!["little heading coverage".to_string()]
