@@ -197,6 +197,52 @@ fn long_functions(file: &str, src: &str, max: usize) -> Vec<LongFn> {
     out
 }
 
+/// Comment blocks of `src` that quote a validation run: they name one of
+/// the validation cruises and hold a number with a unit (`cm/s`, `m/s`,
+/// `degrees`). Such numbers go stale in code; they belong in
+/// `docs/validation.md`, which the code may point to. Returns each block's
+/// first line number and text.
+fn lab_notes(src: &str) -> Vec<(usize, String)> {
+    const CRUISES: [&str; 6] = [
+        "`big`",
+        "big cruise",
+        "north-atlantic",
+        "example cruise",
+        "noise draws",
+        "noise seed",
+    ];
+    const UNITS: [&str; 4] = [" cm/s", " m/s", " degrees", " deg "];
+    let quotes = |block: &str| {
+        CRUISES.iter().any(|c| block.contains(c))
+            && UNITS.iter().any(|u| {
+                block.match_indices(u).any(|(i, _)| {
+                    block[..i]
+                        .chars()
+                        .next_back()
+                        .is_some_and(|c| c.is_ascii_digit())
+                })
+            })
+    };
+    let mut out = Vec::new();
+    let mut block: Option<(usize, String)> = None;
+    for (i, line) in src.lines().enumerate() {
+        match line.trim_start().strip_prefix("//") {
+            Some(text) => {
+                let b = block.get_or_insert_with(|| (i + 1, String::new()));
+                b.1.push(' ');
+                b.1.push_str(text.trim_start_matches(['/', '!']).trim());
+            }
+            None => {
+                if let Some(b) = block.take().filter(|b| quotes(&b.1)) {
+                    out.push(b);
+                }
+            }
+        }
+    }
+    out.extend(block.filter(|b| quotes(&b.1)));
+    out
+}
+
 /// The workspace root.
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -335,6 +381,46 @@ mod tests {
             stale.is_empty(),
             "no longer over {MAX_BODY_LINES} lines: remove from LONG_FUNCTIONS:\n{}",
             stale.join("\n")
+        );
+    }
+
+    /// A comment that quotes a validation run is found; one that points to
+    /// `docs/validation.md` without numbers, or gives a number without a
+    /// cruise, is not.
+    #[test]
+    fn lab_notes_are_found() {
+        let src = "/// Default 0.02 (`big` cruise:\n/// 17 cm/s off in a gap).\nfn a() {}\n\
+                   // Counting cells as independent misses it (docs/validation.md).\n\
+                   // A heading error of 2 degrees makes 1 cm/s.\nfn b() {}\n";
+        let notes = lab_notes(src);
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert_eq!(notes[0].0, 1);
+    }
+
+    /// No code comment in `crates/*/src` or `xtask/src` quotes a validation
+    /// run ([`lab_notes`]): the numbers live in `docs/validation.md`.
+    #[test]
+    fn no_validation_numbers_in_code_comments() {
+        let root = root();
+        let mut files = Vec::new();
+        for dir in crate_dirs(&root) {
+            rust_files(&dir.join("src"), &mut files);
+        }
+        rust_files(&root.join("xtask/src"), &mut files);
+        let found: Vec<String> = files
+            .iter()
+            .flat_map(|path| {
+                let src = std::fs::read_to_string(path).unwrap();
+                let rel = path.strip_prefix(&root).unwrap().display().to_string();
+                lab_notes(&src)
+                    .into_iter()
+                    .map(move |(line, text)| format!("{rel}:{line}:{text}"))
+            })
+            .collect();
+        assert!(
+            found.is_empty(),
+            "validation numbers in code comments (move them to docs/validation.md):\n{}",
+            found.join("\n")
         );
     }
 

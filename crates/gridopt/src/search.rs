@@ -708,7 +708,7 @@ pub(crate) fn meat_of(
 /// up-cast profile share the package velocities of one inversion). Where a
 /// correction moves the compared cells together, that vector moves the
 /// minimum as one sample, not as `n_c`; counting cells as independent
-/// misses it (`big` cruise: minima 4-5 degrees off with sigmas near 1).
+/// misses it (`docs/validation.md`, "Lab notes moved out of the code").
 /// `None` when `H` is not positive definite.
 pub(crate) fn sandwich(
     hessian: [f64; 3],

@@ -24,8 +24,8 @@
 //! gap is filled by the straight line between its edges, which the bins of
 //! the ensembles that straddle the gap tie to each other through their
 //! package velocities. The minimum-curvature curve there followed the
-//! edges' slopes, set by the ocean's fine structure, and overshot by up to
-//! 13 cm/s in a 96 m gap (`big` cruise).
+//! edges' slopes, set by the ocean's fine structure, and overshot
+//! (`docs/validation.md`, "Lab notes moved out of the code").
 //!
 //! `dt_i` is the time each used ensemble stands for (midpoints between used
 //! ensembles, the first and last reaching to the cast's first and last
@@ -96,13 +96,10 @@ pub struct InversionConfig {
     pub barotropic_sigma_m: f64,
     /// Standard error of the second difference of the profile between
     /// neighbouring cells (and, in a gap, of the first difference), m/s.
-    /// Default 0.02. With 0.1 a sparsely sampled cell at the edge of a gap
-    /// set a slope that the minimum-curvature fill carried on (`big`
-    /// cruise: 17 cm/s off in a 96 m gap, worst cast 2.87 cm/s RMS; 2.11
-    /// with 0.02). Against the hundreds of bins of a sampled cell it is
-    /// negligible: north-atlantic noise-free goes from 0.73 to 0.75 cm/s
-    /// worst. With noise it goes from 1.93 to 1.34; 0.01 over-smooths
-    /// (`big` 2.22).
+    /// Default 0.02. Looser, a sparsely sampled cell at the edge of a gap
+    /// sets a slope that the fill carries on; tighter over-smooths; against
+    /// the hundreds of bins of a sampled cell it is negligible (the runs:
+    /// `docs/validation.md`, "Lab notes moved out of the code").
     pub smoothness_sigma_m_s: f64,
     /// Smallest accepted reciprocal 1-norm condition number of the reduced
     /// system. Default 1e-12.
@@ -112,8 +109,8 @@ pub struct InversionConfig {
     /// part of a gap. Default 0.25: a layer that every ensemble loses
     /// (previous-ping interference) leaves a few values at its edges, whose
     /// noise, integrated by the shear method, offset the whole profile
-    /// below (`big` cruise: 0.57 m/s from one shear on each side of a 100 m
-    /// gap). The inversion fills a gap by the straight line between its
+    /// below (`docs/validation.md`, "Lab notes moved out of the code").
+    /// The inversion fills a gap by the straight line between its
     /// edges; the shear method bridges it with the velocity differences of
     /// the bin pairs that straddle it.
     pub gap_min_fraction: f64,

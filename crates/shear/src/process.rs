@@ -93,7 +93,7 @@ pub struct ProcessingConfig {
     /// up-cast). Default false: with it on, only the downlooker's headings
     /// inform a heading fit, and whether that or the uplooker on its own
     /// compass fits real casts better is not yet settled
-    /// (docs/validation.md, "Real-cast offset", session 6).
+    /// (docs/validation.md, "Real-cast offset").
     pub up_compass_from_down: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
