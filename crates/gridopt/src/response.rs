@@ -140,14 +140,21 @@ impl RotationSeries {
         ] {
             v.clear();
         }
+        // cos(n phi), sin(n phi) by the angle-addition recurrence (one
+        // sin_cos per candidate instead of one per harmonic; the rounding
+        // grows like n * 1e-16, far below the tolerances used).
+        let (s1, c1) = phi.sin_cos();
+        let (mut cnp, mut snp) = (1.0, 0.0);
         for (n, &jn) in bessel.iter().enumerate() {
+            if n > 0 {
+                (cnp, snp) = (cnp * c1 - snp * s1, snp * c1 + cnp * s1);
+            }
             // Coefficient of cos(n theta) in cos(R sin theta), of sin(n theta) in sin(R sin theta).
             let (c_n, s_n) = match n {
                 0 => (jn, 0.0),
                 _ if n % 2 == 0 => (2.0 * jn, 0.0),
                 _ => (0.0, 2.0 * jn),
             };
-            let (snp, cnp) = (n as f64 * phi).sin_cos();
             // cos(n theta) = cos(n phi) cos(nH) - sin(n phi) sin(nH)
             // sin(n theta) = sin(n phi) cos(nH) + cos(n phi) sin(nH)
             self.alpha.push(cd * c_n * cnp - sd * s_n * snp);
