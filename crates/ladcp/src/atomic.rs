@@ -73,9 +73,16 @@ fn sync_all(paths: Vec<PathBuf>) -> Result<(), OutputError> {
                     })
                 })
                 .collect();
-            workers
-                .into_iter()
-                .try_for_each(|w| w.join().unwrap_or(Ok(())))
+            // A worker that panicked flushed nothing it was given after
+            // that: an error, never a silent success.
+            workers.into_iter().try_for_each(|w| {
+                w.join().unwrap_or_else(|_| {
+                    Err(io_error(
+                        batch.first().map_or(Path::new("."), PathBuf::as_path),
+                        io::Error::other("a thread flushing the outputs to disk panicked"),
+                    ))
+                })
+            })
         })?;
     }
     Ok(())
