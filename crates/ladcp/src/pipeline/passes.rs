@@ -265,6 +265,19 @@ pub fn process_streaming(
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
+    streaming_with(cruise, inputs, correction, |_| Vec::new(), what, verbosity)
+}
+
+/// [`process_streaming`] with reference velocities `reference(k)` for cast
+/// `k` (the SADCP-constrained pass; none elsewhere).
+fn streaming_with(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    reference: impl Fn(usize) -> Vec<ReferenceVelocity> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
     for_each_cast(cruise, what, verbosity, |k, cast, progress| {
         let files = read_cast(cast).map_err(ReadError::from);
         let corr = correction(k);
@@ -274,7 +287,7 @@ pub fn process_streaming(
             files.as_ref(),
             inputs,
             corr.as_ref(),
-            &[],
+            &reference(k),
             progress,
         )
     })
@@ -339,28 +352,18 @@ pub fn constrained_pass(
 ) -> Option<Vec<CastOutcome>> {
     cruise.sadcp_constraint_sigma_m_s?;
     inputs.sadcp.as_ref()?;
-    Some(for_each_cast(
+    // A cast that failed fails again the same way, without references.
+    let reference = |k: usize| match &outcomes[k].result {
+        Ok(r) => sadcp_references(cruise, inputs, r),
+        Err(_) => Vec::new(),
+    };
+    Some(streaming_with(
         cruise,
+        inputs,
+        correction,
+        reference,
         "constrain",
         verbosity,
-        |k, cast, progress| {
-            // A cast that failed fails again the same way, without references.
-            let reference = match &outcomes[k].result {
-                Ok(r) => sadcp_references(cruise, inputs, r),
-                Err(_) => Vec::new(),
-            };
-            let files = read_cast(cast).map_err(ReadError::from);
-            let corr = correction(k);
-            outcome(
-                cruise,
-                cast,
-                files.as_ref(),
-                inputs,
-                corr.as_ref(),
-                &reference,
-                progress,
-            )
-        },
     ))
 }
 
