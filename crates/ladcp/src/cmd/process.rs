@@ -362,25 +362,15 @@ impl Run {
         verbosity: Verbosity,
         stages: &mut Stages,
     ) -> Option<Vec<CastOutcome>> {
-        let mut fin = match fit {
-            Some(f) => constrained_pass(
-                &self.cruise,
-                &self.inputs,
-                outcomes,
-                corrections(f),
-                verbosity,
-            ),
-            None => constrained_pass(
-                &self.cruise,
-                &self.inputs,
-                outcomes,
-                |_| {
-                    Box::new(ladcp_compass::NoCorrection)
-                        as Box<dyn ladcp_compass::HeadingCorrection>
-                },
-                verbosity,
-            ),
-        }?;
+        // Each cast's correction as the pass before had it: the fit's, or none.
+        let correction = |k: usize| match fit {
+            Some(f) => corrections(f)(k),
+            None => {
+                Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>
+            }
+        };
+        let mut fin =
+            constrained_pass(&self.cruise, &self.inputs, outcomes, correction, verbosity)?;
         if let Some(f) = fit {
             self.sadcp_warnings(f, &mut fin, Verbosity::Quiet);
         }
