@@ -93,7 +93,25 @@ enum Command {
         /// seed, target/validate/SCENARIO-seedN-realisations.md otherwise).
         #[arg(long, conflicts_with_all = ["out", "noise_free"])]
         realisations: Option<u64>,
+        /// Set a configuration key of the generated cruise, `section.key=value`
+        /// (TOML value; repeatable), as the Python `load` overrides do. The results then
+        /// go to target/validate/, never to docs/validation.md.
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_set)]
+        set: Vec<(String, toml::Value)>,
     },
+}
+
+/// `section.key=value`, the value parsed as TOML (a bare word that is not
+/// TOML is taken as a string).
+fn parse_set(s: &str) -> Result<(String, toml::Value), String> {
+    let (key, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected KEY=VALUE, got `{s}`"))?;
+    let value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()));
+    Ok((key.trim().to_string(), value))
 }
 
 fn project_root() -> PathBuf {
@@ -123,12 +141,18 @@ fn main() -> Result<()> {
             noise_free,
             seed,
             realisations,
+            set,
         } => {
             let root = project_root();
             let doc = root.join("docs/validation.md");
+            let run = validate::Run {
+                scenario: &scenario,
+                seed,
+                set: &set,
+            };
             match realisations {
-                Some(n) => realisations::run(&root, &scenario, seed, n, &doc),
-                None => validate::run(&root, &scenario, out, noise_free, seed, &doc),
+                Some(n) => realisations::run(&root, &run, n, &doc),
+                None => validate::run(&root, &run, out, noise_free, &doc),
             }
         }
         Command::BenchCruise { runs, reference } => {

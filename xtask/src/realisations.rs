@@ -16,14 +16,13 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
-use ladcp::config::Cruise;
 use ladcp::pipeline::{
     HeadingFit, Verbosity, comparisons, corrections, fit_headings, process_all,
     process_uncorrected, read_all, read_cruise_inputs,
 };
 
 use crate::validate::{
-    BAR_AB_DEG, MODELS, ab_error, generate, name, process_perfect, read_truth, rms_vs_truth,
+    BAR_AB_DEG, MODELS, Run, ab_error, generate, name, process_perfect, read_truth, rms_vs_truth,
     truth_by_cast, write_section,
 };
 
@@ -67,13 +66,16 @@ fn quantile(v: &mut [f64], q: f64) -> f64 {
 }
 
 /// Run `n` noise realisations of `scenario`'s cruise drawn with `seed`.
-pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result<()> {
+pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
+    let (scenario, seed) = (run.scenario, run.seed);
     let default_seed = seed == ladcp_sim::Scenario::DEFAULT_SEED;
-    let label = if default_seed {
+    let mut label = if default_seed {
         scenario.to_string()
     } else {
         format!("{scenario}-seed{seed}")
     };
+    label.push_str(&run.set_label());
+    let to_doc = default_seed && run.set.is_empty();
     let mut rows = String::from(
         "| noise seed | model | group | well-defined casts | max error (deg), well-defined | error / sigma, median | mean \\|LADCP - SADCP\\| / perfect | field model |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- |\n",
@@ -84,7 +86,7 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
             .join("target/validate")
             .join(format!("{label}-noise{noise_seed}"));
         generate(scenario, false, seed, noise_seed, &dir)?;
-        let cruise = Cruise::load(&dir.join("cruise.toml"))?;
+        let cruise = run.load(&dir)?;
         let (_, truth) = read_truth(&dir)?;
         let truth_of = truth_by_cast(&cruise, &truth)?;
         let quiet = Verbosity::Quiet;
@@ -195,16 +197,17 @@ pub fn run(root: &Path, scenario: &str, seed: u64, n: u64, doc: &Path) -> Result
          {summary}\n{rows}\n"
     );
     let command = format!(
-        "cargo xtask validate --scenario {scenario}{} --realisations {n}",
+        "cargo xtask validate --scenario {scenario}{} --realisations {n}{}",
         if default_seed {
             String::new()
         } else {
             format!(" --seed {seed}")
-        }
+        },
+        run.set_args()
     );
     let section = format!("{label}-realisations");
     print!("{body}");
-    let doc = if default_seed {
+    let doc = if to_doc {
         doc.to_path_buf()
     } else {
         root.join("target/validate").join(format!("{section}.md"))

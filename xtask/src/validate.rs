@@ -219,6 +219,37 @@ fn ok(met: Option<bool>) -> &'static str {
     }
 }
 
+/// What to validate: a scenario, the simulator's seed for it, and
+/// configuration keys set on the generated cruise (`--set`).
+pub struct Run<'a> {
+    pub scenario: &'a str,
+    pub seed: u64,
+    pub set: &'a [(String, toml::Value)],
+}
+
+impl Run<'_> {
+    /// The generated cruise's configuration with `set` applied.
+    pub fn load(&self, dir: &Path) -> Result<Cruise> {
+        Ok(ladcp::api::load(&dir.join("cruise.toml"), &[], self.set)?)
+    }
+
+    /// What the keys add to a section's label: `-set-KEY-VALUE...`.
+    pub fn set_label(&self) -> String {
+        self.set
+            .iter()
+            .map(|(k, v)| format!("-{k}-{v}").replace(['"', ' '], ""))
+            .collect()
+    }
+
+    /// The keys as command-line arguments.
+    pub fn set_args(&self) -> String {
+        self.set
+            .iter()
+            .map(|(k, v)| format!(" --set {k}={v}"))
+            .collect()
+    }
+}
+
 /// Run the validation of `scenario`: generate it into `out` (the example
 /// uses `fixtures/example` unless `out` is given), process, fit, compare,
 /// print, and write its section of `doc`.
@@ -230,12 +261,12 @@ fn ok(met: Option<bool>) -> &'static str {
 /// not to `doc`, as a check on the committed one.
 pub fn run(
     root: &Path,
-    scenario: &str,
+    run: &Run,
     out: Option<PathBuf>,
     noise_free: bool,
-    seed: u64,
     doc: &Path,
 ) -> Result<()> {
+    let (scenario, seed) = (run.scenario, run.seed);
     let mut label = if noise_free {
         format!("{scenario}-noise-free")
     } else {
@@ -245,7 +276,9 @@ pub fn run(
     if !default_seed {
         label = format!("{label}-seed{seed}");
     }
-    let dir = match (scenario, out, noise_free, default_seed) {
+    label.push_str(&run.set_label());
+    let to_doc = default_seed && run.set.is_empty();
+    let dir = match (scenario, out, noise_free, to_doc) {
         ("example", None, false, true) => root.join("fixtures/example"),
         (_, out, _, _) => {
             let dir = out.unwrap_or_else(|| root.join("target/validate").join(&label));
@@ -253,7 +286,7 @@ pub fn run(
             dir
         }
     };
-    let cruise = Cruise::load(&dir.join("cruise.toml"))?;
+    let cruise = run.load(&dir)?;
     let (ping_s, truth) = read_truth(&dir)?;
     let truth_of = truth_by_cast(&cruise, &truth)?;
     let quiet = Verbosity::Quiet;
@@ -336,19 +369,20 @@ pub fn run(
     }
     let _ = writeln!(section, "### Wall time\n\n{timing}");
     println!("{section}");
-    let doc = if default_seed {
+    let doc = if to_doc {
         doc.to_path_buf()
     } else {
         root.join("target/validate").join(format!("{label}.md"))
     };
     let command = format!(
-        "cargo xtask validate --scenario {scenario}{}{}",
+        "cargo xtask validate --scenario {scenario}{}{}{}",
         if noise_free { " --noise-free" } else { "" },
         if default_seed {
             String::new()
         } else {
             format!(" --seed {seed}")
-        }
+        },
+        run.set_args()
     );
     write_section(&doc, &label, &command, &section)?;
     println!("wrote the {label} section of {}", doc.display());
