@@ -87,13 +87,14 @@ pub struct ProcessingConfig {
     /// its velocities by the downlooker's heading (interpolated to the
     /// uplooker's ping time) plus the heads' mean heading difference (their
     /// mounting), minus its own heading. The two compasses' deviations
-    /// differ and depend on heading, so one constant offset between them
-    /// leaves opposite rotations where the package holds different
-    /// headings (TEST_CAST_004: 20 degrees on the down-cast, 200 on the
-    /// up-cast). Default false: with it on, only the downlooker's headings
-    /// inform a heading fit, and whether that or the uplooker on its own
-    /// compass fits real casts better is not yet settled
-    /// (docs/validation.md, "Real-cast offset").
+    /// differ and depend on heading (each sees the package's field from its
+    /// own mounting), so one constant offset between them leaves opposite
+    /// rotations where the package holds different headings, and a heading
+    /// correction of each head's own reading is not one function of the
+    /// package's heading. Default true: the heads are then one rigid
+    /// instrument with one compass, whose correction the heading fit
+    /// estimates (docs/validation.md, "Real-cast offset"). False keeps each
+    /// head on its own compass.
     pub up_compass_from_down: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
@@ -112,7 +113,7 @@ impl Default for ProcessingConfig {
             beam_min_percent_good: 1,
             min_pressure_dbar: 3.0,
             up_down_offset: true,
-            up_compass_from_down: false,
+            up_compass_from_down: true,
             nav_max_gap_s: 600.0,
             sound_speed_correction: true,
         }

@@ -216,7 +216,7 @@ fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
 /// so this test also measures how the real error composes.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 5.6 deg in A, 9.3 in B; misfit up to 1.10 x untouched, with apply = always); run with --ignored"]
+            spreads 7.4 deg in A, 4.0 in B; misfit up to 1.36 x untouched, with apply = always); run with --ignored"]
 fn injected_compass_errors_come_back_on_a_real_cast() {
     check("plain", false, None);
 }
@@ -227,7 +227,8 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 /// second order) can spread fitted - injected.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met; the two heads' compasses disagree, see docs/validation.md); run with --ignored"]
+            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched; the downlooker held two headings \
+            180 degrees apart, see docs/validation.md); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true, None);
 }
@@ -313,13 +314,15 @@ fn corrected_by_the_injected_error_a_real_cast_comes_back() {
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
 
-/// As the test above, with the uplooker on the downlooker's compass
-/// (`up_compass_from_down = true`, not the default). Only the downlooker's
-/// headings then enter the fit, and this cast held two headings (about 20
-/// and 200 degrees), so one combination of (A, B) is poorly determined.
+/// As the test above, with each head on its own compass
+/// (`up_compass_from_down = false`, not the default). The uplooker's
+/// headings (94 degrees from the downlooker's) then enter the fit as well;
+/// the injection writes the same sinusoid into both compasses at their own
+/// headings, which is what this mode assumes, so it is favoured by the
+/// test's construction.
 #[test]
-#[ignore = "issue 16 item 7 with up_compass_from_down, NOT MET (2026-12-17: fitted - injected \
-            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched); run with --ignored"]
-fn injected_sinusoids_with_the_uplooker_on_the_downlooker_compass() {
-    check("up-on-down-relative", true, Some(true));
+#[ignore = "issue 16 item 7, own compasses, NOT MET (2026-12-17: fitted - injected \
+            spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met); run with --ignored"]
+fn injected_sinusoids_with_each_head_on_its_own_compass() {
+    check("own-compass-relative", true, Some(false));
 }

@@ -68,14 +68,6 @@ fn run(f: &Files, nav: Option<&NavSeries>) -> CastResult {
     process_cast(&inputs(f, nav), &Config::default()).expect("cast processes")
 }
 
-/// As [`run`], with the uplooker on the downlooker's compass
-/// (`up_compass_from_down`, off by default until the heading fit models it).
-fn run_up_on_down(f: &Files, nav: Option<&NavSeries>) -> CastResult {
-    let mut cfg = Config::default();
-    cfg.processing.up_compass_from_down = true;
-    process_cast(&inputs(f, nav), &cfg).expect("cast processes")
-}
-
 fn finite(p: &Profile) -> bool {
     p.u_m_s
         .iter()
@@ -560,8 +552,8 @@ fn sadcp_offset(r: &CastResult) -> (f64, (f64, f64)) {
 fn test_cast_004_against_its_sadcp_without_offset() {
     let f = test_cast();
     let n = nav("TEST_CAST_004/WS1501_nav.csv");
-    let both = run_up_on_down(&f, Some(&n));
-    let bt_only = run_up_on_down(&f, None);
+    let both = run(&f, Some(&n));
+    let bt_only = run(&f, None);
     let (m_both, (du, dv)) = sadcp_offset(&both);
     let (m_bt, (bu, bv)) = sadcp_offset(&bt_only);
     eprintln!(
@@ -605,7 +597,7 @@ fn test_cast_004_against_its_sadcp_without_offset() {
 fn test_cast_004_against_its_sadcp_as_reached() {
     let f = test_cast();
     let n = nav("TEST_CAST_004/WS1501_nav.csv");
-    let (m, _) = sadcp_offset(&run_up_on_down(&f, Some(&n)));
+    let (m, _) = sadcp_offset(&run(&f, Some(&n)));
     eprintln!("TEST_CAST_004 navigation + bottom track: mean |SADCP - LADCP| {m:.4} m/s");
     assert!(m <= 0.023, "{m}");
 }
