@@ -109,6 +109,9 @@ pub enum LogEvent {
         rms_deg: f64,
         /// Uplooker pings used.
         n_pings: usize,
+        /// Whether the uplooker was put on the downlooker's compass (false:
+        /// mounted alike, each head kept its own compass).
+        applied: bool,
     },
     /// The compass offset removed from the uplooker's velocities (step 5).
     UpDownOffset {
@@ -238,9 +241,19 @@ impl fmt::Display for LogEvent {
                 mean_deg,
                 rms_deg,
                 n_pings,
+                applied: true,
             } => write!(
                 f,
                 "uplooker on the downlooker's compass: mean heading difference up - down {mean_deg:.2} deg (mounting), ping-by-ping deviation from it rms {rms_deg:.2} deg, {n_pings} pings"
+            ),
+            LogEvent::UpOnDownCompass {
+                mean_deg,
+                rms_deg,
+                n_pings,
+                applied: false,
+            } => write!(
+                f,
+                "heads mounted alike (mean heading difference up - down {mean_deg:.2} deg, rms {rms_deg:.2} deg, {n_pings} pings): each on its own compass"
             ),
             LogEvent::UpDownOffset { offset_deg } => {
                 write!(f, "uplooker compass offset {offset_deg:.2} deg removed")

@@ -94,8 +94,16 @@ pub struct ProcessingConfig {
     /// package's heading. Default true: the heads are then one rigid
     /// instrument with one compass, whose correction the heading fit
     /// estimates (docs/validation.md, "Real-cast offset"). False keeps each
-    /// head on its own compass.
+    /// head on its own compass. Heads mounted alike (mean heading
+    /// difference within [`MOUNTED_ALIKE_DEG`]) stay on their own
+    /// compasses either way: their compasses err alike at a heading.
     pub up_compass_from_down: bool,
+    /// Set by a heading fit for its uncorrected first pass (not a
+    /// configuration key): heads mounted alike get no up/down compass
+    /// offset, which estimated before the correction carries the heading
+    /// error (docs/heading.md, "Two heads, one compass").
+    #[serde(skip)]
+    pub first_pass_of_fit: bool,
     /// Longest navigation gap interpolated across at the start and end of
     /// the cast, seconds. Default 600.
     pub nav_max_gap_s: f64,
@@ -114,6 +122,7 @@ impl Default for ProcessingConfig {
             min_pressure_dbar: 3.0,
             up_down_offset: true,
             up_compass_from_down: true,
+            first_pass_of_fit: false,
             nav_max_gap_s: 600.0,
             sound_speed_correction: true,
         }
@@ -1060,16 +1069,19 @@ fn align_uplooker(
     // Up/down compass offset, between the CORRECTED velocities: the raw
     // ones of the two heads differ by the heading-dependent compass error
     // at their own (different) ping times, which is not an offset.
+    let mut alike = false;
     if pc.up_compass_from_down
         && let Some(m) = up_compass_from_down(cast, up_time_s)
     {
+        alike = !m.applied;
         log.push(LogEvent::UpOnDownCompass {
             mean_deg: m.mean_deg,
             rms_deg: m.rms_deg,
             n_pings: m.n,
+            applied: m.applied,
         });
     }
-    if !pc.up_down_offset || cast.up_setup.is_none() {
+    if !pc.up_down_offset || cast.up_setup.is_none() || (alike && pc.first_pass_of_fit) {
         return None;
     }
     let mask = edit(cast, &cfg.editing);
@@ -1143,7 +1155,19 @@ struct CompassDifference {
     rms_deg: f64,
     /// Uplooker pings with a downlooker heading on each side.
     n: usize,
+    /// Whether the uplooker was put on the downlooker's compass (false:
+    /// the heads are mounted alike and keep their own compasses).
+    applied: bool,
 }
+
+/// Largest mean heading difference (uplooker minus downlooker, degrees) of
+/// heads taken as mounted alike. Two compasses mounted alike see a package
+/// field from the same direction and err alike at the same heading; 5
+/// degrees mounted apart, two compasses with a 20-degree error differ by
+/// `2 x 20 x sin(2.5) = 1.7` degrees at most, about what the up/down offset
+/// estimated from uncorrected velocities misses by (docs/validation.md,
+/// "Real-cast offset").
+pub const MOUNTED_ALIKE_DEG: f64 = 5.0;
 
 /// Put the uplooker on the downlooker's compass (see
 /// [`ProcessingConfig::up_compass_from_down`]). Each uplooker ping with
@@ -1194,6 +1218,19 @@ fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDif
         return None;
     }
     let mean_deg = s.atan2(c).to_degrees();
+    if mean_deg.abs() <= MOUNTED_ALIKE_DEG {
+        let ss: f64 = pairs
+            .iter()
+            .flatten()
+            .map(|(_, d)| wrap(d - mean_deg).powi(2))
+            .sum();
+        return Some(CompassDifference {
+            mean_deg,
+            rms_deg: (ss / n as f64).sqrt(),
+            n,
+            applied: false,
+        });
+    }
     let mut ss = 0.0;
     for (e, pair) in cast.ensembles.iter_mut().zip(&pairs) {
         let (Some(h), Some((hd, d))) = (&mut e.up, pair) else {
@@ -1211,6 +1248,7 @@ fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDif
         mean_deg,
         rms_deg: (ss / n as f64).sqrt(),
         n,
+        applied: true,
     })
 }
 
@@ -1420,15 +1458,13 @@ mod tests {
         assert!((d - 7.0).abs() < 0.1, "{d}");
     }
 
-    // An uplooker mounted 40 degrees from the downlooker whose compass
-    // deviates from the downlooker's by 3 sin(H) degrees, pinging 0.5 s
-    // after it while the package turns 1.5 degrees per second: on the
-    // downlooker's compass its velocities are the downlooker's frame's to
-    // rounding, up to the constant mean of the deviation (left for the
-    // constant offset), and its heading is the downlooker's at its ping.
-    #[test]
-    fn uplooker_on_the_downlooker_compass_removes_a_heading_dependent_deviation() {
-        let (u0, v0) = (0.3, -0.1);
+    /// An uplooker mounted `mount_deg` from the downlooker whose compass
+    /// deviates from the downlooker's by 3 sin(H) degrees, pinging 0.5 s
+    /// after it while the package turns 1.5 degrees per second (two whole
+    /// turns), each head seeing (0.3, -0.1) m/s in its own frame; and the
+    /// uplooker's ping times.
+    fn turning_cast(mount_deg: f64) -> (Cast, Vec<f64>) {
+        let (u0, v0) = TURNING_FLOW;
         let hd = |t: f64| (10.0 + 1.5 * t).rem_euclid(360.0);
         let dev = |h: f64| 3.0 * h.to_radians().sin();
         let setup = HeadSetup {
@@ -1466,18 +1502,34 @@ mod tests {
                     time: UtcTime(t),
                     depth_m: 100.0,
                     down: Some(head(hd(t), 0.0)),
-                    up: Some(head(h_up_ping + 40.0 + dev(h_up_ping), dev(h_up_ping))),
+                    up: Some(head(h_up_ping + mount_deg + dev(h_up_ping), dev(h_up_ping))),
                 }
             })
             .collect();
-        let mut cast = Cast {
+        let cast = Cast {
             down_setup: setup.clone(),
             up_setup: Some(setup),
             ensembles,
             ship_displacement: None,
             reference: Vec::new(),
         };
+        (cast, up_time)
+    }
+
+    const TURNING_FLOW: (f64, f64) = (0.3, -0.1);
+
+    // Mounted 40 degrees apart: on the downlooker's compass the uplooker's
+    // velocities are the downlooker's frame's to rounding, up to the
+    // constant mean of the deviation (left for the constant offset), and
+    // its heading is the downlooker's at its ping.
+    #[test]
+    fn uplooker_on_the_downlooker_compass_removes_a_heading_dependent_deviation() {
+        let (u0, v0) = TURNING_FLOW;
+        let hd = |t: f64| (10.0 + 1.5 * t).rem_euclid(360.0);
+        let (mut cast, up_time) = turning_cast(40.0);
+        let n = cast.ensembles.len();
         let m = up_compass_from_down(&mut cast, &up_time).expect("pairs");
+        assert!(m.applied);
         // Two whole turns: the deviation averages out of the mean
         // difference to its value at the ends, a small fraction of a degree.
         let rest = m.mean_deg - 40.0;
@@ -1497,6 +1549,20 @@ mod tests {
             let dh = (h.heading_deg - hd(i as f64 + 0.5) + 180.0).rem_euclid(360.0) - 180.0;
             assert!(dh.abs() < 1e-9, "{i}: {}", h.heading_deg);
         }
+    }
+
+    // Mounted 2 degrees apart (within MOUNTED_ALIKE_DEG): the heads keep
+    // their own compasses, the uplooker's ensembles untouched, and the
+    // mounting is still reported.
+    #[test]
+    fn heads_mounted_alike_keep_their_own_compasses() {
+        let (mut cast, up_time) = turning_cast(2.0);
+        let before = cast.clone();
+        let m = up_compass_from_down(&mut cast, &up_time).expect("pairs");
+        assert!(!m.applied);
+        assert!((m.mean_deg - 2.0).abs() < 0.3, "{}", m.mean_deg);
+        assert!((m.rms_deg - 3.0 / 2f64.sqrt()).abs() < 0.2, "{}", m.rms_deg);
+        assert_eq!(cast, before);
     }
 
     // The configuration sections parse from TOML with every key defaulted

@@ -368,16 +368,16 @@ pub fn constrained_pass(
 }
 
 /// Process every cast without heading correction. For a heading fit
-/// (`for_fit`) with the uplooker on its own compass, the up/down compass
-/// offset is not estimated in this first pass: estimated from uncorrected
-/// velocities it absorbs part of the difference between the two compasses'
-/// errors, and the fit would start from rotated uplooker data. With the
-/// uplooker on the downlooker's compass both heads carry one compass error,
-/// the offset is the mounting left after the heading difference, and the
-/// first pass estimates it as the corrected pass does (without it the fit
-/// would take the mean heading difference, which the compass errors move
-/// by several degrees, as the mounting). The corrected pass
-/// ([`corrections`](super::corrections)) estimates it as configured.
+/// (`for_fit`) each head stays on its own compass and no up/down compass
+/// offset is estimated in this first pass, whatever `[processing]` says:
+/// the fit is sensitive to the uplooker's constant rotation at the level
+/// of a degree, and both ways of fixing it before the correction is known
+/// are off by that much (the offset estimated from uncorrected velocities
+/// carries the heading error; the mean heading difference carries the
+/// difference of the two compasses' errors). The corrected pass
+/// ([`corrections`](super::corrections)) processes as configured, by default
+/// with the uplooker on the downlooker's compass (docs/heading.md, "Two
+/// heads, one compass").
 pub fn process_uncorrected(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -395,13 +395,11 @@ pub fn process_uncorrected(
     )
 }
 
-/// The configuration of the uncorrected pass: for a heading fit with the
-/// uplooker on its own compass, without the up/down compass offset (see
+/// The configuration of the uncorrected pass: for a heading fit, each head
+/// on its own compass without the up/down compass offset (see
 /// [`process_uncorrected`]).
 pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     let mut first = cruise.clone();
-    if for_fit && !first.shear.processing.up_compass_from_down {
-        first.shear.processing.up_down_offset = false;
-    }
+    first.shear.processing.first_pass_of_fit = for_fit;
     first
 }

@@ -227,8 +227,8 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 /// second order) can spread fitted - injected.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched; the downlooker held two headings \
-            180 degrees apart, see docs/validation.md); run with --ignored"]
+            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched; heads mounted apart, see \
+            docs/validation.md, \"Real-cast offset\"); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true, None);
 }
@@ -312,17 +312,4 @@ fn corrected_by_the_injected_error_a_real_cast_comes_back() {
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
-}
-
-/// As the test above, with each head on its own compass
-/// (`up_compass_from_down = false`, not the default). The uplooker's
-/// headings (94 degrees from the downlooker's) then enter the fit as well;
-/// the injection writes the same sinusoid into both compasses at their own
-/// headings, which is what this mode assumes, so it is favoured by the
-/// test's construction.
-#[test]
-#[ignore = "issue 16 item 7, own compasses, NOT MET (2026-12-17: fitted - injected \
-            spreads 1.0 deg in A, 2.3 in B; misfit within 1.02 x, met); run with --ignored"]
-fn injected_sinusoids_with_each_head_on_its_own_compass() {
-    check("own-compass-relative", true, Some(false));
 }
