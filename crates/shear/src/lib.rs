@@ -98,8 +98,8 @@ pub use invert::{
     Profile, Referencing, invert,
 };
 pub use process::{
-    BarotropicReferences, CastError, CastInputs, CastResult, Config, ProcessingConfig, Summary,
-    process_cast,
+    BarotropicReferences, CastError, CastInputs, CastResult, Config, MOUNTED_ALIKE_DEG,
+    ProcessingConfig, Summary, process_cast,
 };
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};
 
