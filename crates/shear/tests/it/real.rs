@@ -601,3 +601,32 @@ fn test_cast_004_against_its_sadcp_as_reached() {
     eprintln!("TEST_CAST_004 navigation + bottom track: mean |SADCP - LADCP| {m:.4} m/s");
     assert!(m <= 0.023, "{m}");
 }
+
+// TEST_CAST_004's heads are mounted 94 degrees apart: the uplooker goes on
+// the downlooker's compass, and a heading fit's first pass estimates the
+// offset that remains as the corrected pass does (docs/heading.md, "Two
+// heads, one compass").
+#[test]
+fn test_cast_004_heads_mounted_apart_share_the_downlooker_compass() {
+    let f = test_cast();
+    let r = run(&f, None);
+    let (m, applied) = r
+        .log
+        .iter()
+        .find_map(|e| match e {
+            ladcp_shear::LogEvent::UpOnDownCompass {
+                mean_deg, applied, ..
+            } => Some((*mean_deg, *applied)),
+            _ => None,
+        })
+        .expect("mounting logged");
+    assert!(
+        (m + 94.0).abs() < 5.0 && applied,
+        "mounting {m}, applied {applied}"
+    );
+    let mut first = Config::default();
+    first.processing.first_pass_of_fit = true;
+    let fp = process_cast(&inputs(&f, None), &first).expect("processes");
+    assert_eq!(fp.up_down_offset_deg, r.up_down_offset_deg);
+    assert!(r.up_down_offset_deg.is_some());
+}

@@ -218,4 +218,18 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     // reaches 0.55 cm/s; 1 cm/s leaves room for the offset's remainder and
     // is a third of the old error.
     assert!(inv < 0.01, "inverse rms {inv}");
+    // The heads are mounted alike (north-atlantic: mounting 0): each keeps
+    // its own compass, and a heading fit's first pass estimates no offset.
+    let mounting = r.log.iter().find_map(|e| match e {
+        ladcp_shear::LogEvent::UpOnDownCompass {
+            mean_deg, applied, ..
+        } => Some((*mean_deg, *applied)),
+        _ => None,
+    });
+    let (m, applied) = mounting.expect("mounting logged");
+    assert!(m.abs() < 0.5 && !applied, "mounting {m}, applied {applied}");
+    let mut first = Config::default();
+    first.processing.first_pass_of_fit = true;
+    let f = process_cast(&inputs, &first).expect("processes");
+    assert_eq!(f.up_down_offset_deg, None);
 }
