@@ -99,7 +99,7 @@ pub use invert::{
 };
 pub use process::{
     BarotropicReferences, CastError, CastInputs, CastResult, Config, MOUNTED_ALIKE_DEG,
-    ProcessingConfig, Summary, process_cast,
+    ProcessingConfig, Summary, process_cast, residual_up_down_offset, with_more_up_down_offset,
 };
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};
 

@@ -1146,6 +1146,47 @@ fn compute_profiles(
     })
 }
 
+/// The up/down compass offset still in a processed cast's uplooker once the
+/// heading correction `correction` is applied, degrees clockwise: what the
+/// corrected processing would estimate and remove beyond the offset the
+/// cast's uplooker velocities already carry (`r.up_down_offset_deg`).
+/// `None` without an uplooker or with too few bins (as
+/// [`CastResult::up_down_offset_deg`]). The uplooker's pings are taken at
+/// their ensembles' times.
+///
+/// A heading fit needs it for heads mounted apart: their offset estimated
+/// before the correction is known carries the heading error, and the fit
+/// follows the uplooker's rotation closely (docs/heading.md, "Two heads,
+/// one compass").
+pub fn residual_up_down_offset(
+    r: &CastResult,
+    correction: &dyn HeadingCorrection,
+    cfg: &Config,
+) -> Option<f64> {
+    r.cast.up_setup.as_ref()?;
+    let headings = HeadingChanges {
+        correction,
+        declination_deg: r.summary.declination_deg,
+    };
+    let mask = edit(&r.cast, &cfg.editing);
+    up_down_offset(&r.cast, &mask, &headings.of(&r.cast), &[], &cfg.inversion)
+}
+
+/// `r` with its uplooker's velocities rotated by `offset_deg` more (and its
+/// recorded offset with them): the cast as processing with that much more
+/// up/down offset would have assembled it.
+pub fn with_more_up_down_offset(r: &CastResult, offset_deg: f64) -> CastResult {
+    let mut out = r.clone();
+    let (c, s) = (offset_deg.to_radians().cos(), offset_deg.to_radians().sin());
+    for h in out.cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
+        for b in &mut h.bins {
+            (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
+        }
+    }
+    out.up_down_offset_deg = Some(r.up_down_offset_deg.unwrap_or(0.0) + offset_deg);
+    out
+}
+
 /// What [`up_compass_from_down`] found.
 struct CompassDifference {
     /// Circular mean of the uplooker's heading minus the downlooker's at the

@@ -86,11 +86,74 @@ pub type Applied = Correction;
 /// about two coefficients against the SADCP's own centimetre noise.
 pub const MIN_SADCP_CELLS: usize = 6;
 
-/// Fit the heading correction on processed casts.
+/// Fit the heading correction on processed casts (the uncorrected first
+/// pass, [`first_pass`](super::first_pass)).
+///
+/// Where a cast's heads are mounted apart, its uplooker carries the up/down
+/// offset estimated before the correction was known, and the fit follows
+/// that offset's error (docs/heading.md, "Two heads, one compass"). Those
+/// casts' offsets are then estimated again under the fitted correction, as
+/// the corrected pass will estimate them, and the fit is done once more on
+/// the casts with their uplookers turned by the difference.
 pub fn fit_headings(
     cruise: &Cruise,
     inputs: &CruiseInputs,
     outcomes: &[CastOutcome],
+) -> Result<HeadingFit> {
+    let all: Vec<&CastOutcome> = outcomes.iter().collect();
+    let first = fit_once(cruise, inputs, &all)?;
+    let more: Vec<Option<f64>> = {
+        let correction = corrections(&first);
+        outcomes
+            .par_iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let r = o.result.as_ref().ok().filter(|r| heads_apart(r))?;
+                ladcp_shear::residual_up_down_offset(r, correction(k).as_ref(), &cruise.shear)
+            })
+            .collect()
+    };
+    if more.iter().all(Option::is_none) {
+        return Ok(first);
+    }
+    let turned: Vec<Option<CastOutcome>> = outcomes
+        .iter()
+        .zip(&more)
+        .map(|(o, d)| {
+            let (r, d) = (o.result.as_ref().ok()?, (*d)?);
+            Some(CastOutcome {
+                config: o.config.clone(),
+                result: Ok(ladcp_shear::with_more_up_down_offset(r, d)),
+                defects: o.defects.clone(),
+                sources: o.sources.clone(),
+            })
+        })
+        .collect();
+    let again: Vec<&CastOutcome> = outcomes
+        .iter()
+        .zip(&turned)
+        .map(|(o, t)| t.as_ref().unwrap_or(o))
+        .collect();
+    fit_once(cruise, inputs, &again)
+}
+
+/// Whether the uplooker of a processed cast went on the downlooker's
+/// compass (heads mounted apart) with an up/down offset estimated.
+fn heads_apart(r: &CastResult) -> bool {
+    r.up_down_offset_deg.is_some()
+        && r.log.iter().any(|e| {
+            matches!(
+                e,
+                ladcp_shear::LogEvent::UpOnDownCompass { applied: true, .. }
+            )
+        })
+}
+
+/// One fit of the heading correction on `outcomes`.
+fn fit_once(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    outcomes: &[&CastOutcome],
 ) -> Result<HeadingFit> {
     let sadcp = inputs.sadcp.as_ref().context(
         "heading fitting needs shipboard ADCP: add a [sadcp] section to the cruise file",

@@ -216,7 +216,7 @@ fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
 /// so this test also measures how the real error composes.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 7.4 deg in A, 4.0 in B; misfit up to 1.36 x untouched, with apply = always); run with --ignored"]
+            spreads 13.6 deg in A, 13.1 in B; misfit within 1.00 x untouched, met, with apply = always); run with --ignored"]
 fn injected_compass_errors_come_back_on_a_real_cast() {
     check("plain", false, None);
 }
@@ -227,7 +227,7 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 /// second order) can spread fitted - injected.
 #[test]
 #[ignore = "issue 16 item 7, NOT MET with the current estimator (2026-12-17: fitted - injected \
-            spreads 4.6 deg in A, 4.8 in B; misfit up to 1.33 x untouched; heads mounted apart, see \
+            spreads 5.2 deg in A, 11.6 in B; misfit within 1.01 x untouched, met; heads mounted apart, see \
             docs/validation.md, \"Real-cast offset\"); run with --ignored"]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true, None);

@@ -629,4 +629,20 @@ fn test_cast_004_heads_mounted_apart_share_the_downlooker_compass() {
     let fp = process_cast(&inputs(&f, None), &first).expect("processes");
     assert_eq!(fp.up_down_offset_deg, r.up_down_offset_deg);
     assert!(r.up_down_offset_deg.is_some());
+    // The offset left once the same (no) correction is applied is none, up
+    // to the uplooker's pings taken at their ensembles' times; turned by 3
+    // degrees more, the cast's uplooker has 3 degrees to take back. The
+    // estimate is linear in a rotation of the uplooker (0.05 degree for
+    // the ping times, measured 0.014).
+    let cfg = Config::default();
+    let none = ladcp_shear::residual_up_down_offset(&r, &NoCorrection, &cfg).expect("offset");
+    let turned = ladcp_shear::with_more_up_down_offset(&r, 3.0);
+    let back = ladcp_shear::residual_up_down_offset(&turned, &NoCorrection, &cfg).expect("offset");
+    eprintln!("residual offset {none:.4}, after 3 degrees more {back:.4}");
+    assert!(none.abs() < 0.05, "{none}");
+    assert!((back - none + 3.0).abs() < 1e-6, "{back} {none}");
+    assert_eq!(
+        turned.up_down_offset_deg,
+        r.up_down_offset_deg.map(|d| d + 3.0)
+    );
 }
