@@ -48,9 +48,10 @@ pub(crate) fn planar_series(
         1
     };
     let n = needed.min(max_harmonic);
-    RotationSeries::from_fn(|h| p.correction_deg(h), n, 0, tol).or_else(|| {
+    let (r, alpha) = (p.r(), p.alpha_deg());
+    RotationSeries::planar(r, alpha, n, tol).or_else(|| {
         (n < max_harmonic)
-            .then(|| RotationSeries::from_fn(|h| p.correction_deg(h), max_harmonic, 0, tol))
+            .then(|| RotationSeries::planar(r, alpha, max_harmonic, tol))
             .flatten()
     })
 }

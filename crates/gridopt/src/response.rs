@@ -181,8 +181,8 @@ impl RotationSeries {
         n_grid: usize,
         tol: f64,
     ) -> Option<Self> {
-        let m = n_grid.max(4 * (max_harmonic + 1)).next_power_of_two();
-        let mut z: Vec<(f64, f64)> = (0..m)
+        let m = grid_size(max_harmonic, n_grid);
+        let z: Vec<(f64, f64)> = (0..m)
             .map(|j| {
                 let (s, c) = delta_deg(360.0 * j as f64 / m as f64)
                     .to_radians()
@@ -190,6 +190,36 @@ impl RotationSeries {
                 (c, s)
             })
             .collect();
+        Self::from_samples(z, max_harmonic, tol)
+    }
+
+    /// The series of the exact 2-D correction `delta = asin(r sin(H +
+    /// alpha))` ([`ladcp_compass::Planar`]), as [`Self::from_fn`] of it on
+    /// its default grid, but sampled as `sin(delta) = r sin(H + alpha)`,
+    /// `cos(delta) = sqrt(1 - sin^2 delta)` with the grid's `sin H`,
+    /// `cos H` from a table: no `asin` and no `sin_cos` per sample (the
+    /// samples then differ from [`Self::from_fn`]'s in the last bits only).
+    /// `None` as [`Self::from_fn`]; the caller checks `0 <= r < 1`.
+    pub fn planar(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<Self> {
+        let m = grid_size(max_harmonic, 0);
+        let (sa, ca) = alpha_deg.to_radians().sin_cos();
+        let sample = |(sh, ch): (f64, f64)| {
+            let s = r * (sh * ca + ch * sa);
+            ((1.0 - s * s).sqrt(), s)
+        };
+        let z: Vec<(f64, f64)> = match unit_circle(m) {
+            Some(table) => table.copied().map(sample).collect(),
+            None => (0..m)
+                .map(|j| sample((std::f64::consts::TAU * j as f64 / m as f64).sin_cos()))
+                .collect(),
+        };
+        Self::from_samples(z, max_harmonic, tol)
+    }
+
+    /// [`Self::from_fn`] from the samples `(cos delta, sin delta)` on `m`
+    /// uniform headings (`m` a power of two).
+    fn from_samples(mut z: Vec<(f64, f64)>, max_harmonic: usize, tol: f64) -> Option<Self> {
+        let m = z.len();
         fft_forward(&mut z);
         // Z_n = C_n + i S_n with C, S the DFTs of cos(delta), sin(delta);
         // real signals: C_n = (Z_n + conj(Z_{m-n})) / 2, S_n = (Z_n - conj(Z_{m-n})) / 2i.
@@ -239,6 +269,31 @@ impl RotationSeries {
             eta: mix(&self.beta, &self.eta, sd, cd),
         }
     }
+}
+
+/// The heading grid of [`RotationSeries::from_fn`]: `n_grid` rounded up to
+/// a power of two of at least `4 (max_harmonic + 1)`.
+fn grid_size(max_harmonic: usize, n_grid: usize) -> usize {
+    n_grid.max(4 * (max_harmonic + 1)).next_power_of_two()
+}
+
+/// Largest grid [`unit_circle`] tabulates: that of [`DEFAULT_MAX_HARMONIC`].
+const TABLE_SIZE: usize = 512;
+
+/// `(sin H_j, cos H_j)` of the `m` uniform headings `H_j = 2 pi j / m`, for
+/// `m` a power of two up to [`TABLE_SIZE`] (else `None`): every `TABLE_SIZE / m`-th
+/// entry of one table computed once.
+fn unit_circle(m: usize) -> Option<impl Iterator<Item = &'static (f64, f64)>> {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    if m == 0 || m > TABLE_SIZE || !m.is_power_of_two() {
+        return None;
+    }
+    let table = TABLE.get_or_init(|| {
+        (0..TABLE_SIZE)
+            .map(|j| (std::f64::consts::TAU * j as f64 / TABLE_SIZE as f64).sin_cos())
+            .collect()
+    });
+    Some(table.iter().step_by(TABLE_SIZE / m))
 }
 
 /// In-place radix-2 decimation-in-time FFT, `X_n = sum_j x_j exp(-2 pi i n j / m)`,
@@ -598,6 +653,42 @@ mod tests {
         // q^n with q = r / (1 + sqrt(1 - r^2)) = 0.5; so fewer than 60 kept.
         assert!(s.len() < 60, "{}", s.len());
         assert!(s.alpha[1].abs() + s.alpha[3].abs() < 1e-13);
+    }
+
+    /// The tabulated planar series is the DFT of the exact 2-D correction:
+    /// the same harmonics kept and every coefficient within 1e-14 of
+    /// `from_fn` of `asin(r sin(H + alpha))` (the samples differ in their
+    /// last bits; a coefficient is a mean of `m` of them), on both the
+    /// tabulated grids and one beyond the table.
+    #[test]
+    fn planar_series_equals_the_dft_of_the_correction() {
+        for (r, alpha, n_max) in [
+            (0.02, 0.0, 16),
+            (0.3, 77.0, 31),
+            (0.85, 250.0, 96),
+            (0.93, -40.0, 96),
+            (0.6, 123.0, 200),
+        ] {
+            let exact = |h: f64| (r * (h + alpha).to_radians().sin()).asin().to_degrees();
+            let dft = RotationSeries::from_fn(exact, n_max, 0, 1e-12).unwrap();
+            let tab = RotationSeries::planar(r, alpha, n_max, 1e-12).unwrap();
+            assert_eq!(dft.len(), tab.len(), "r {r} alpha {alpha}");
+            for (x, y) in [
+                (&dft.alpha, &tab.alpha),
+                (&dft.beta, &tab.beta),
+                (&dft.gamma, &tab.gamma),
+                (&dft.eta, &tab.eta),
+            ] {
+                for (n, (x, y)) in x.iter().zip(y).enumerate() {
+                    assert!((x - y).abs() < 1e-14, "r {r} alpha {alpha} n {n}: {x} {y}");
+                }
+            }
+            // sin(delta) = r sin(H + alpha): one harmonic.
+            assert!((tab.gamma[1] - r * alpha.to_radians().sin()).abs() < 1e-14);
+            assert!((tab.eta[1] - r * alpha.to_radians().cos()).abs() < 1e-14);
+        }
+        // Too few harmonics for r = 0.93: refused, as from_fn refuses.
+        assert!(RotationSeries::planar(0.93, 10.0, 16, 1e-12).is_none());
     }
 
     /// Moments evaluation equals the direct sum on random entries.
