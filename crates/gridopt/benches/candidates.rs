@@ -139,3 +139,27 @@ fn cast_problem_setup(bencher: divan::Bencher) {
         .expect("problem")
     });
 }
+
+/// The heading moments alone (`HarmonicResponse::rotational`, as
+/// `cast_problem` builds them) at the size of a big-cruise cast under
+/// `auto`: 5000 entries (two heads of 2500 ensembles), 150 compared cells
+/// (u and v of 75), every harmonic the exact and field models keep.
+#[divan::bench(sample_count = 10)]
+fn harmonic_moments(bencher: divan::Bencher) {
+    use ladcp_gridopt::parts::{DEFAULT_MAX_HARMONIC, HarmonicResponse};
+    let (n_ent, n_out) = (5000, 150);
+    let mut state = 7u64;
+    let mut rnd = || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let heading_deg: Vec<f64> = (0..n_ent).map(|_| (rnd() + 0.5) * 360.0).collect();
+    let p: Vec<f64> = (0..n_ent * n_out).map(|_| rnd()).collect();
+    let base = vec![0.0; n_out];
+    bencher.bench_local(|| {
+        HarmonicResponse::rotational(&heading_deg, &p, &base, DEFAULT_MAX_HARMONIC)
+            .expect("moments")
+    });
+}

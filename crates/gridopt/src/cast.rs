@@ -4,7 +4,7 @@
 use ladcp_sadcp::{CastSadcp, CompareOptions, ComparisonPlan, Metrics};
 use ladcp_shear::{CastResult, InversionConfig, ProfileKind, ResponseSpec, heading_response};
 
-use crate::response::{EntryResponse, HarmonicResponse, RotationSeries};
+use crate::response::{HarmonicResponse, RotationSeries};
 use crate::search::{CastProblem, Comparison, Objective, heading_coverage};
 
 /// Why a cast could not be set up for the search.
@@ -194,25 +194,16 @@ pub fn cast_problem(
         k,
     };
     let n_ent = resp.entries().len();
+    // P_e = [alpha; beta] (and Q_e = [beta; -alpha], implied).
     let mut p = Vec::with_capacity(n_ent * 2 * k);
-    let mut q = Vec::with_capacity(n_ent * 2 * k);
     for e in 0..n_ent {
         if let Some((alpha, beta)) = resp.entry_vectors(e) {
-            // P_e = [alpha; beta], Q_e = [beta; -alpha].
             p.extend_from_slice(alpha);
             p.extend_from_slice(beta);
-            q.extend_from_slice(beta);
-            q.extend(alpha.iter().map(|a| -a));
         }
     }
     let heading_deg: Vec<f64> = resp.entries().iter().map(|e| e.heading_deg).collect();
-    let entries = EntryResponse {
-        heading_deg: &heading_deg,
-        p: &p,
-        q: &q,
-        base: resp.constant(),
-    };
-    let harmonic = HarmonicResponse::new(&entries, max_harmonic, false)?;
+    let harmonic = HarmonicResponse::rotational(&heading_deg, &p, resp.constant(), max_harmonic)?;
     // A comparison without a single compared cell (no LADCP data in the
     // SADCP's depth range) is no comparison: the cast is flagged, never
     // fitted to nothing.

@@ -68,6 +68,8 @@ pub struct HarmonicResponse {
     /// `(n_max + 1) x n_out` each, row n = harmonic n.
     cp: Vec<f64>,
     sp: Vec<f64>,
+    /// Empty for a rotational response ([`Self::rotational`]), whose `CQ`
+    /// and `SQ` are halves of `CP` and `SP`.
     cq: Vec<f64>,
     sq: Vec<f64>,
     /// Kept for direct evaluation (3-D models, reference checks) when asked.
@@ -418,29 +420,7 @@ impl HarmonicResponse {
                 return Err(ResponseError::NonFinite { what, index });
             }
         }
-        let rows = n_max + 1;
-        let mut cp = vec![0.0; rows * n_out];
-        let mut sp = vec![0.0; rows * n_out];
-        let mut cq = vec![0.0; rows * n_out];
-        let mut sq = vec![0.0; rows * n_out];
-        let mut cs = vec![(0.0, 0.0); rows];
-        for (i, h) in heading_deg.iter().enumerate() {
-            let (s1, c1) = h.to_radians().sin_cos();
-            // cos(nH), sin(nH) by the angle-addition recurrence; the rounding
-            // error grows like n * 1e-16, far below the tolerances used.
-            cs[0] = (1.0, 0.0);
-            for n in 1..rows {
-                let (c, s) = cs[n - 1];
-                cs[n] = (c * c1 - s * s1, s * c1 + c * s1);
-            }
-            let pi = &p[i * n_out..(i + 1) * n_out];
-            let qi = &q[i * n_out..(i + 1) * n_out];
-            for (n, &(c, s)) in cs.iter().enumerate() {
-                let row = n * n_out..(n + 1) * n_out;
-                axpy2(&mut cp[row.clone()], &mut sp[row.clone()], c, s, pi);
-                axpy2(&mut cq[row.clone()], &mut sq[row], c, s, qi);
-            }
-        }
+        let [cp, sp, cq, sq] = moments(heading_deg, p, Some(q), n_out, n_max);
         Ok(HarmonicResponse {
             n_out,
             n_max,
@@ -454,6 +434,46 @@ impl HarmonicResponse {
                 p: p.to_vec(),
                 q: q.to_vec(),
             }),
+        })
+    }
+
+    /// [`Self::new`] for a response of rotation form, that of
+    /// `ladcp-shear`'s heading response: `n_out = 2 K` (`u` of `K` cells,
+    /// then `v`), `P_i = [a_i; b_i]` given (`p`), and `Q_i = [b_i; -a_i]`
+    /// implied (a rotation by `delta` turns `(u, v)` into `(cos u + sin v,
+    /// cos v - sin u)`). Then `CQ` and `SQ` are halves of `CP` and `SP`
+    /// (`CQ = [CP_v; -CP_u]`): half the moments are computed and held, and
+    /// [`Self::evaluate`] gives the same `y` bit for bit as [`Self::new`]
+    /// with that `q` (a negated sum is the sum of the negated terms, and
+    /// `x + (-y)` is `x - y`, in floating point). No entries are kept.
+    pub fn rotational(
+        heading_deg: &[f64],
+        p: &[f64],
+        base: &[f64],
+        n_max: usize,
+    ) -> Result<Self, ResponseError> {
+        let n_out = base.len();
+        if !n_out.is_multiple_of(2) {
+            return Err(ResponseError::Shape { what: "base" });
+        }
+        if p.len() != heading_deg.len() * n_out {
+            return Err(ResponseError::Shape { what: "p" });
+        }
+        for (what, vals) in [("heading_deg", heading_deg), ("p", p), ("base", base)] {
+            if let Some(index) = vals.iter().position(|v| !v.is_finite()) {
+                return Err(ResponseError::NonFinite { what, index });
+            }
+        }
+        let [cp, sp, cq, sq] = moments(heading_deg, p, None, n_out, n_max);
+        Ok(HarmonicResponse {
+            n_out,
+            n_max,
+            base: base.to_vec(),
+            cp,
+            sp,
+            cq,
+            sq,
+            entries: None,
         })
     }
 
@@ -486,12 +506,20 @@ impl HarmonicResponse {
                 series.gamma[n],
                 series.eta[n],
             );
-            let (cp, sp, cq, sq) = (
-                &self.cp[row.clone()],
-                &self.sp[row.clone()],
-                &self.cq[row.clone()],
-                &self.sq[row],
-            );
+            let (cp, sp) = (&self.cp[row.clone()], &self.sp[row.clone()]);
+            if self.cq.is_empty() {
+                // Rotational: CQ = [CP_v; -CP_u], SQ = [SP_v; -SP_u].
+                let h = m / 2;
+                let (out_u, out_v) = out[..m].split_at_mut(h);
+                let (cu, cv) = cp.split_at(h);
+                let (su, sv) = sp.split_at(h);
+                for k in 0..h {
+                    out_u[k] += a * cu[k] + b * su[k] + g * cv[k] + e * sv[k];
+                    out_v[k] += a * cv[k] + b * sv[k] - g * cu[k] - e * su[k];
+                }
+                continue;
+            }
+            let (cq, sq) = (&self.cq[row.clone()], &self.sq[row]);
             for k in 0..m {
                 out[k] += a * cp[k] + b * sp[k] + g * cq[k] + e * sq[k];
             }
@@ -521,10 +549,103 @@ impl HarmonicResponse {
     }
 }
 
-fn axpy2(yc: &mut [f64], ys: &mut [f64], c: f64, s: f64, x: &[f64]) {
-    for ((yc, ys), x) in yc.iter_mut().zip(ys.iter_mut()).zip(x) {
-        *yc += c * x;
-        *ys += s * x;
+/// The heading moments `[CP, SP, CQ, SQ]` of entries `p` (and `q`; `None`:
+/// `CQ`, `SQ` left empty), `(n_max + 1) x n_out` each.
+fn moments(
+    heading_deg: &[f64],
+    p: &[f64],
+    q: Option<&[f64]>,
+    n_out: usize,
+    n_max: usize,
+) -> [Vec<f64>; 4] {
+    let n_ent = heading_deg.len();
+    let rows = n_max + 1;
+    let size = |with: bool| if with { rows * n_out } else { 0 };
+    let (mut cp, mut sp) = (vec![0.0; rows * n_out], vec![0.0; rows * n_out]);
+    let (mut cq, mut sq) = (vec![0.0; size(q.is_some())], vec![0.0; size(q.is_some())]);
+    // Entries in blocks: the block's cos(nH), sin(nH) first, then each
+    // harmonic's rows take the block's entries in order, a few cells at a
+    // time in registers. Every moment is still summed over the entries in
+    // their order, so the result is the same bit for bit as entry by entry,
+    // with the rows no longer streamed through the cache once per entry.
+    const BLOCK: usize = 32;
+    let mut cs = vec![(0.0, 0.0); BLOCK * rows];
+    for start in (0..n_ent).step_by(BLOCK) {
+        let block = start..(start + BLOCK).min(n_ent);
+        for (b, h) in heading_deg[block.clone()].iter().enumerate() {
+            let (s1, c1) = h.to_radians().sin_cos();
+            // cos(nH), sin(nH) by the angle-addition recurrence; the
+            // rounding error grows like n * 1e-16, far below the
+            // tolerances used.
+            let cs = &mut cs[b * rows..(b + 1) * rows];
+            cs[0] = (1.0, 0.0);
+            for n in 1..rows {
+                let (c, s) = cs[n - 1];
+                cs[n] = (c * c1 - s * s1, s * c1 + c * s1);
+            }
+        }
+        for n in 0..rows {
+            let row = n * n_out..(n + 1) * n_out;
+            let cs_n = |b: usize| cs[b * rows + n];
+            accumulate(
+                [&mut cp[row.clone()], &mut sp[row.clone()]],
+                block.clone(),
+                cs_n,
+                p,
+                n_out,
+            );
+            if let Some(q) = q {
+                accumulate(
+                    [&mut cq[row.clone()], &mut sq[row]],
+                    block.clone(),
+                    cs_n,
+                    q,
+                    n_out,
+                );
+            }
+        }
+    }
+    [cp, sp, cq, sq]
+}
+
+/// Cells per register tile of [`accumulate`].
+const TILE: usize = 8;
+
+/// One harmonic's two moment rows `[cx, sx]` of the entries `x` plus
+/// those of `block` (`cs(b)`: the `(cos nH, sin nH)` of the block's entry
+/// `b`): `cx += c X_i`, `sx += s X_i`, entry after entry. The rows are
+/// taken `TILE` cells at a time and held in registers through the block
+/// (the same additions in the same order as one entry at a time).
+fn accumulate(
+    [cx, sx]: [&mut [f64]; 2],
+    block: std::ops::Range<usize>,
+    cs: impl Fn(usize) -> (f64, f64),
+    x: &[f64],
+    n_out: usize,
+) {
+    let whole = n_out / TILE * TILE;
+    for k0 in (0..whole).step_by(TILE) {
+        let tile = k0..k0 + TILE;
+        let load = |r: &[f64]| -> [f64; TILE] { r[tile.clone()].try_into().expect("tile") };
+        let (mut ac, mut as_) = (load(cx), load(sx));
+        for (b, i) in block.clone().enumerate() {
+            let (c, s) = cs(b);
+            let xi = &x[i * n_out + k0..i * n_out + k0 + TILE];
+            for j in 0..TILE {
+                ac[j] += c * xi[j];
+                as_[j] += s * xi[j];
+            }
+        }
+        cx[tile.clone()].copy_from_slice(&ac);
+        sx[tile].copy_from_slice(&as_);
+    }
+    for (b, i) in block.enumerate() {
+        let (c, s) = cs(b);
+        for k in whole..n_out {
+            let xi = x[i * n_out + k];
+            cx[k] += c * xi;
+            sx[k] += s * xi;
+        }
     }
 }
 
@@ -726,6 +847,47 @@ mod tests {
                 slow[k]
             );
         }
+    }
+
+    /// The rotational response is the general one with `Q_i = [b_i; -a_i]`,
+    /// bit for bit, in its moments' evaluation (on an odd number of cells
+    /// per half, so that the register tiles leave a remainder).
+    #[test]
+    fn rotational_equals_general_bit_for_bit() {
+        let (n_ent, half) = (77, 11);
+        let mut state = 99u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let heading: Vec<f64> = (0..n_ent).map(|_| (rnd() + 0.5) * 360.0).collect();
+        let p: Vec<f64> = (0..n_ent * 2 * half).map(|_| rnd()).collect();
+        let q: Vec<f64> = p
+            .chunks(2 * half)
+            .flat_map(|e| {
+                let (a, b) = e.split_at(half);
+                b.iter()
+                    .copied()
+                    .chain(a.iter().map(|x| -x))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let base: Vec<f64> = (0..2 * half).map(|_| rnd()).collect();
+        let general = HarmonicResponse::new(&entries(&heading, &p, &q, &base), 40, false).unwrap();
+        let rot = HarmonicResponse::rotational(&heading, &p, &base, 40).unwrap();
+        for (a, b, d) in [(-45.0, 52.0, -14.0), (3.0, 0.5, 0.0), (60.0, -60.0, 20.0)] {
+            let series = RotationSeries::sinusoid(a, b, d, 1e-15);
+            let (mut x, mut y) = (vec![0.0; 2 * half], vec![0.0; 2 * half]);
+            general.evaluate(&series, &mut x);
+            rot.evaluate(&series, &mut y);
+            assert_eq!(x, y, "{a} {b} {d}");
+        }
+        assert_eq!(
+            HarmonicResponse::rotational(&heading, &p, &base[1..], 4).unwrap_err(),
+            ResponseError::Shape { what: "base" }
+        );
     }
 
     #[test]
