@@ -251,7 +251,11 @@ impl Figure<'_> {
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
         enc.set_compression(png::Compression::Fast);
-        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        // One filter for every row, Paeth: the adaptive choice tries all
+        // five per row for files only a few per cent smaller
+        // (docs/benchmarks.md, session 8).
+        enc.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
+        enc.set_filter(png::FilterType::Paeth);
         enc.write_header()
             .and_then(|mut wr| wr.write_image_data(&rgb).and_then(|()| wr.finish()))
             .map_err(|e| self.error(e.into()))?;
