@@ -298,6 +298,29 @@ fn unit_circle(m: usize) -> Option<impl Iterator<Item = &'static (f64, f64)>> {
     Some(table.iter().step_by(TABLE_SIZE / m))
 }
 
+/// Largest FFT whose twiddle factors [`twiddles`] tabulates.
+const TWIDDLES: usize = 1024;
+
+/// `sin_cos(-2 pi j / TWIDDLES)`, `j < TWIDDLES / 2`, computed once, for an
+/// FFT of `m <= TWIDDLES` points (else `None`). The stage of length `len`
+/// takes entry `k TWIDDLES / len` for its twiddle `k`: its angle `(-2 pi /
+/// len) k` is the same product as `(-2 pi / TWIDDLES) (k TWIDDLES / len)`
+/// up to powers of two, so the same double, and the FFT the same bit for
+/// bit as with each twiddle computed in place.
+fn twiddles(m: usize) -> Option<&'static [(f64, f64)]> {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    (m <= TWIDDLES).then(|| {
+        TABLE
+            .get_or_init(|| {
+                let ang = -std::f64::consts::TAU / TWIDDLES as f64;
+                (0..TWIDDLES / 2)
+                    .map(|j| (ang * j as f64).sin_cos())
+                    .collect()
+            })
+            .as_slice()
+    })
+}
+
 /// In-place radix-2 decimation-in-time FFT, `X_n = sum_j x_j exp(-2 pi i n j / m)`,
 /// for `m` a power of two.
 fn fft_forward(x: &mut [(f64, f64)]) {
@@ -314,13 +337,17 @@ fn fft_forward(x: &mut [(f64, f64)]) {
             x.swap(i, j);
         }
     }
+    let table = twiddles(m);
     let mut len = 2;
     while len <= m {
         let ang = -std::f64::consts::TAU / len as f64;
         // Each twiddle once per stage (not once per butterfly): the
         // butterflies of a stage are independent, so the order is free.
         for k in 0..len / 2 {
-            let (ws, wc) = (ang * k as f64).sin_cos();
+            let (ws, wc) = match table {
+                Some(t) => t[k * (TWIDDLES / len)],
+                None => (ang * k as f64).sin_cos(),
+            };
             for start in (0..m).step_by(len) {
                 let (ar, ai) = x[start + k];
                 let (br, bi) = x[start + k + len / 2];
@@ -810,6 +837,25 @@ mod tests {
         }
         // Too few harmonics for r = 0.93: refused, as from_fn refuses.
         assert!(RotationSeries::planar(0.93, 10.0, 16, 1e-12).is_none());
+    }
+
+    /// The tabulated twiddles are the ones computed in place, bit for bit.
+    #[test]
+    fn tabulated_twiddles_are_exact() {
+        let t = twiddles(TWIDDLES).unwrap();
+        let mut len = 2;
+        while len <= TWIDDLES {
+            let ang = -std::f64::consts::TAU / len as f64;
+            for k in 0..len / 2 {
+                assert_eq!(
+                    t[k * (TWIDDLES / len)],
+                    (ang * k as f64).sin_cos(),
+                    "{len} {k}"
+                );
+            }
+            len <<= 1;
+        }
+        assert!(twiddles(2 * TWIDDLES).is_none());
     }
 
     /// Moments evaluation equals the direct sum on random entries.
