@@ -84,6 +84,7 @@ mod events;
 mod invert;
 pub mod lag;
 mod process;
+mod reprocess;
 mod response;
 mod shearmethod;
 
@@ -101,6 +102,7 @@ pub use process::{
     BarotropicReferences, CastError, CastInputs, CastResult, Config, ProcessingConfig, Summary,
     process_cast,
 };
+pub use reprocess::{ReprocessError, reprocess_cast};
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};
 
 use invert::System;

@@ -327,6 +327,9 @@ pub struct CastResult {
     pub up_down_offset_deg: Option<f64>,
     /// The barotropic velocity from each reference separately.
     pub barotropic: BarotropicReferences,
+    /// True time of each ensemble's uplooker ping, seconds (NaN without
+    /// one): what the up/down offset of [`crate::reprocess_cast`] needs.
+    pub up_time_s: Vec<f64>,
     /// The steps taken and their diagnostics, in order (rendered one line
     /// each by their `Display`).
     pub log: Vec<LogEvent>,
@@ -638,6 +641,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         clock: clocks.down,
         up_down_offset_deg,
         barotropic: computed.barotropic,
+        up_time_s: matched.up_time_s,
         log,
     })
 }
@@ -1027,13 +1031,13 @@ fn declination(pc: &ProcessingConfig, nav: &Navigation) -> Result<f64, CastError
 
 /// The heading change of each head and ensemble: the compass correction of
 /// its measured attitude plus the declination.
-struct HeadingChanges<'a> {
-    correction: &'a dyn HeadingCorrection,
-    declination_deg: f64,
+pub(crate) struct HeadingChanges<'a> {
+    pub(crate) correction: &'a dyn HeadingCorrection,
+    pub(crate) declination_deg: f64,
 }
 
 impl HeadingChanges<'_> {
-    fn of(&self, cast: &Cast) -> Deltas {
+    pub(crate) fn of(&self, cast: &Cast) -> Deltas {
         Deltas::from_fn(cast, self.declination_deg, |h| {
             self.correction.correction_deg(&Attitude {
                 heading_deg: h.heading_deg,
@@ -1048,7 +1052,7 @@ impl HeadingChanges<'_> {
 /// the downlooker's compass (if configured), and the compass offset between
 /// the heads that remains estimated and removed from the uplooker's
 /// velocities. Returns that offset, degrees.
-fn align_uplooker(
+pub(crate) fn align_uplooker(
     cast: &mut Cast,
     up_time_s: &[f64],
     headings: &HeadingChanges,
@@ -1090,13 +1094,13 @@ fn align_uplooker(
 
 /// Step 7, last: editing, the inversion, the shear method, the barotropic
 /// velocity from each reference and the bottom-track profile.
-struct Computed {
-    profiles: Profiles,
-    barotropic: BarotropicReferences,
-    bottom_track_profile: Option<Profile>,
+pub(crate) struct Computed {
+    pub(crate) profiles: Profiles,
+    pub(crate) barotropic: BarotropicReferences,
+    pub(crate) bottom_track_profile: Option<Profile>,
 }
 
-fn compute_profiles(
+pub(crate) fn compute_profiles(
     cast: &Cast,
     deltas: &Deltas,
     cfg: &Config,

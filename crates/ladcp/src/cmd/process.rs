@@ -12,7 +12,8 @@ use crate::layout::Layout;
 use crate::pipeline::{
     CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
     create_dir, first_pass, fit_headings, process_streaming, progress_done, progress_println,
-    progress_stage, progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
+    progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables, write_heading,
+    write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -386,9 +387,10 @@ impl Run {
     ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
         let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
         stages.done("fit", Some("correct casts"));
-        let after = process_streaming(
+        let after = reprocess_all(
             &self.cruise,
             &self.inputs,
+            &self.before,
             corrections(&fit),
             "correct",
             verbosity,

@@ -6,7 +6,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Result;
 use ladcp_compass::{HeadingCorrection, NoCorrection};
-use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, ReferenceVelocity, process_cast};
+use ladcp_shear::{
+    CastInputs, CastResult, Config as ShearConfig, ReferenceVelocity, ReprocessError, process_cast,
+    reprocess_cast,
+};
 use rayon::prelude::*;
 
 use crate::config::{CastConfig, Cruise};
@@ -155,19 +158,23 @@ fn outcome(
         }
         Err(e) => (Err(e.clone().into()), Vec::new(), Sources::default()),
     };
-    let line = match &result {
-        Ok(r) => format!(
-            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
-            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
-        ),
-        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
-    };
-    progress.cast(&line);
+    progress.cast(&progress_line(cast, &result));
     CastOutcome {
         config: cast.clone(),
         result,
         defects,
         sources,
+    }
+}
+
+/// What the progress says of a cast's outcome.
+fn progress_line(cast: &CastConfig, result: &Result<CastResult, CastFailure>) -> String {
+    match result {
+        Ok(r) => format!(
+            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
+            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
+        ),
+        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
     }
 }
 
@@ -266,6 +273,55 @@ pub fn process_streaming(
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
     streaming_with(cruise, inputs, correction, |_| Vec::new(), what, verbosity)
+}
+
+/// The corrected pass: every cast of `first` (the uncorrected pass of
+/// [`first_pass`], in cruise order) processed again with `correction(k)`
+/// from its assembled cast ([`ladcp_shear::reprocess_cast`]: the same
+/// result as from its files, without reading, decoding and assembling them
+/// again), its defects and sources those of the first pass. A cast the
+/// first pass could not process, or whose uplooker it already aligned (the
+/// uplooker on the downlooker's compass), is read and processed from its
+/// files ([`process_streaming`]'s way). Memory: each result holds its cast
+/// as the first pass's does; nothing else is kept.
+pub fn reprocess_all(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    first: &[CastOutcome],
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
+        let corr = correction(k);
+        let again = first.get(k).and_then(|o| {
+            let r = o.result.as_ref().ok()?;
+            let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
+                Ok(r) => Ok(r),
+                Err(ReprocessError::Aligned) => return None,
+                Err(ReprocessError::Cast(e)) => Err(CastFailure::from(e)),
+            };
+            progress.cast(&progress_line(cast, &result));
+            Some(CastOutcome {
+                config: cast.clone(),
+                result,
+                defects: o.defects.clone(),
+                sources: o.sources.clone(),
+            })
+        });
+        again.unwrap_or_else(|| {
+            let files = read_cast(cast).map_err(ReadError::from);
+            outcome(
+                cruise,
+                cast,
+                files.as_ref(),
+                inputs,
+                corr.as_ref(),
+                &[],
+                progress,
+            )
+        })
+    })
 }
 
 /// [`process_streaming`] with reference velocities `reference(k)` for cast

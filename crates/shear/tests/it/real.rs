@@ -609,3 +609,49 @@ fn test_cast_004_against_its_sadcp_as_reached() {
     eprintln!("TEST_CAST_004 navigation + bottom track: mean |SADCP - LADCP| {m:.4} m/s");
     assert!(m <= 0.023, "{m}");
 }
+
+/// A cast processed again from its first processing's assembled cast
+/// (`reprocess_cast`) is the cast processed from its files with the new
+/// correction, bit for bit (no tolerance: the same arithmetic on the same
+/// assembled cast), with the up/down compass offset estimated anew; a first
+/// processing that aligned the uplooker is refused.
+#[test]
+fn reprocessing_the_assembled_cast_is_processing_the_files() {
+    let f = test_cast();
+    let nav = nav("TEST_CAST_004/WS1501_nav.csv");
+    let mut first_cfg = Config::default();
+    first_cfg.processing.up_down_offset = false;
+    let first = process_cast(&inputs(&f, Some(&nav)), &first_cfg).expect("first pass");
+    assert!(first.up_down_offset_deg.is_none());
+    let correction = ladcp_compass::Sinusoid {
+        a_deg: 4.0,
+        b_deg: -7.5,
+    };
+    let cfg = Config::default();
+    let again = ladcp_shear::reprocess_cast(&first, &correction, &cfg).expect("reprocesses");
+    let from_files = process_cast(
+        &CastInputs {
+            correction: &correction,
+            ..inputs(&f, Some(&nav))
+        },
+        &cfg,
+    )
+    .expect("corrected pass");
+    assert!(from_files.up_down_offset_deg.is_some(), "offset estimated");
+    // Compared by their Debug text: every double printed exactly (shortest
+    // round trip) and NaN equal to NaN, which `==` would not take.
+    let (a, b) = (format!("{again:?}"), format!("{from_files:?}"));
+    if a != b {
+        let at = a.bytes().zip(b.bytes()).take_while(|(x, y)| x == y).count();
+        let context = |s: &str| s[at.saturating_sub(200)..(at + 200).min(s.len())].to_string();
+        panic!(
+            "differ at byte {at}:\n{}\n---\n{}",
+            context(&a),
+            context(&b)
+        );
+    }
+    assert!(matches!(
+        ladcp_shear::reprocess_cast(&from_files, &correction, &cfg),
+        Err(ladcp_shear::ReprocessError::Aligned)
+    ));
+}
