@@ -11,8 +11,10 @@
 //! Peak resident memory is the child's `VmHWM`, polled from `/proc` until
 //! it exits (Linux only; "n/a" elsewhere). With `--reference BINARY`, that
 //! binary runs the same two benchmarks right after, for the ratio; the
-//! load average is read before each. Results go to standard output as
-//! Markdown tables.
+//! load average is read before each. With `--casts 50,100,150`, this
+//! binary's `heading` also runs on the big cruise's first 50, 100 and 150
+//! casts, for the peak memory against the number of casts. Results go to
+//! standard output as Markdown tables.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -149,9 +151,85 @@ fn stages(stderr: &str) -> Vec<(String, String)> {
         .collect()
 }
 
+/// The big cruise's first `n` casts: its `cruise.toml` cut after the
+/// `n`-th `[[cast]]` table, written beside it (its paths stay relative to
+/// the same folder).
+fn first_casts(cruise: &Path, n: usize) -> Result<std::path::PathBuf> {
+    let text =
+        std::fs::read_to_string(cruise).with_context(|| format!("reading {}", cruise.display()))?;
+    let mut parts = text.split("\n[[cast]]");
+    let head = parts.next().unwrap_or_default();
+    let casts: Vec<&str> = parts.take(n).collect();
+    if casts.len() < n {
+        bail!(
+            "{} has only {} casts, not {n}",
+            cruise.display(),
+            casts.len()
+        );
+    }
+    let mut out = head.to_string();
+    for c in casts {
+        out.push_str("\n[[cast]]");
+        out.push_str(c);
+    }
+    let path = cruise.with_file_name(format!("cruise-first-{n}.toml"));
+    std::fs::write(&path, out).with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+/// `ladcp heading` (default products, quiet) on the big cruise's first
+/// `n` casts for each `n` of `counts`: wall time and peak memory, as a
+/// Markdown table with the peak's growth per cast between rows.
+fn memory_vs_casts(bin: &Path, root: &Path, cruise: &Path, counts: &[usize]) -> Result<()> {
+    if counts.is_empty() {
+        return Ok(());
+    }
+    println!(
+        "\nPeak memory of `ladcp heading` against the number of casts (the big cruise's first N):\n"
+    );
+    println!(
+        "| casts | wall | peak memory (VmHWM) | growth per cast from the row above | load average at start |"
+    );
+    println!("| --- | --- | --- | --- | --- |");
+    let mut last: Option<(usize, u64)> = None;
+    for &n in counts {
+        let load = load_average();
+        let toml = first_casts(cruise, n)?;
+        let out = root.join(format!("target/bench-cruise/heading-{n}"));
+        let m = measure(
+            bin,
+            &[
+                "heading",
+                toml.to_str().context("path")?,
+                "--out",
+                out.to_str().context("path")?,
+                "--force",
+                "-q",
+            ],
+        )?;
+        let growth = match (last, m.vm_hwm_kb) {
+            (Some((n0, k0)), Some(k)) if n > n0 => {
+                format!(
+                    "{:.2} MB",
+                    (k as f64 - k0 as f64) / 1024.0 / (n - n0) as f64
+                )
+            }
+            _ => String::new(),
+        };
+        println!(
+            "| {n} | {:.2} s | {} | {growth} | {load} |",
+            m.wall_s,
+            mb(m.vm_hwm_kb)
+        );
+        last = m.vm_hwm_kb.map(|k| (n, k));
+    }
+    Ok(())
+}
+
 /// Run the benchmark; `runs` repetitions of the one-cast `process`, and
-/// the same with `reference` when given.
-pub fn run(root: &Path, runs: usize, reference: Option<&Path>) -> Result<()> {
+/// the same with `reference` when given; then, for each of `subsets`, this
+/// binary's `heading` on that many of the big cruise's casts.
+pub fn run(root: &Path, runs: usize, reference: Option<&Path>, subsets: &[usize]) -> Result<()> {
     let status = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .args([
             "build",
@@ -220,5 +298,5 @@ pub fn run(root: &Path, runs: usize, reference: Option<&Path>) -> Result<()> {
             .map_or("", |(_, s)| s.as_str());
         println!("| {name} | {secs} | {r} |");
     }
-    Ok(())
+    memory_vs_casts(&bin, root, &cruise, subsets)
 }

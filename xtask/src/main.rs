@@ -68,6 +68,11 @@ enum Command {
         /// run right after on the same inputs, for the ratio.
         #[arg(long, value_name = "BINARY")]
         reference: Option<std::path::PathBuf>,
+        /// Also `ladcp heading` on the big cruise's first N casts, for each
+        /// N given (`--casts 50,100,150`): peak memory against the number
+        /// of casts.
+        #[arg(long, value_delimiter = ',', value_name = "N,...")]
+        casts: Vec<usize>,
     },
     /// Run a synthetic cruise against its truth and write docs/validation.md.
     Validate {
@@ -131,9 +136,11 @@ fn main() -> Result<()> {
                 None => validate::run(&root, &scenario, out, noise_free, seed, &doc),
             }
         }
-        Command::BenchCruise { runs, reference } => {
-            bench::run(&project_root(), runs, reference.as_deref())
-        }
+        Command::BenchCruise {
+            runs,
+            reference,
+            casts,
+        } => bench::run(&project_root(), runs, reference.as_deref(), &casts),
         Command::Layering => {
             let v = layering::violations(&layering::workspace_metadata()?)?;
             if v.is_empty() {
