@@ -72,7 +72,7 @@ pub mod parts {
     pub use crate::models::{MAX_R, PlanarFit, fit_exact, fit_field};
     pub use crate::response::{
         DEFAULT_MAX_HARMONIC, EntryResponse, HarmonicResponse, ResponseError, RotationSeries,
-        SINUSOID_MAX_HARMONIC,
+        SINUSOID_MAX_HARMONIC, SinusoidBasis,
     };
     pub use crate::search::{
         Comparison, Field, Objective, Scratch, heading_coverage, search, windows,

@@ -130,10 +130,22 @@ impl RotationSeries {
         tol: f64,
         bessel: &mut Vec<f64>,
     ) {
-        let r = a_deg.to_radians().hypot(b_deg.to_radians());
-        let phi = b_deg.atan2(a_deg);
-        let (sd, cd) = d_deg.to_radians().sin_cos();
+        let (r, phi) = polar(a_deg, b_deg);
         bessel_j_into(r, tol, bessel);
+        self.set_sinusoid_parts(bessel, phi.sin_cos(), d_deg);
+    }
+
+    /// [`Self::set_sinusoid`] from the declination-free part `basis` of
+    /// (A, B), computed once for every cast that takes the same (A, B): the
+    /// same series bit for bit.
+    pub fn set_from_basis(&mut self, basis: &SinusoidBasis, d_deg: f64) {
+        self.set_sinusoid_parts(&basis.bessel, basis.phi_sin_cos, d_deg);
+    }
+
+    /// The series from `J_n(R)` (`bessel`), `(sin phi, cos phi)` and the
+    /// constant rotation `d_deg`.
+    fn set_sinusoid_parts(&mut self, bessel: &[f64], (s1, c1): (f64, f64), d_deg: f64) {
+        let (sd, cd) = d_deg.to_radians().sin_cos();
         for v in [
             &mut self.alpha,
             &mut self.beta,
@@ -145,7 +157,6 @@ impl RotationSeries {
         // cos(n phi), sin(n phi) by the angle-addition recurrence (one
         // sin_cos per candidate instead of one per harmonic; the rounding
         // grows like n * 1e-16, far below the tolerances used).
-        let (s1, c1) = phi.sin_cos();
         let (mut cnp, mut snp) = (1.0, 0.0);
         for (n, &jn) in bessel.iter().enumerate() {
             if n > 0 {
@@ -296,6 +307,38 @@ fn unit_circle(m: usize) -> Option<impl Iterator<Item = &'static (f64, f64)>> {
             .collect()
     });
     Some(table.iter().step_by(TABLE_SIZE / m))
+}
+
+/// `R = hypot(A, B)` in radians and `phi = atan2(B, A)` of the first-order
+/// model (`RotationSeries::sinusoid`).
+fn polar(a_deg: f64, b_deg: f64) -> (f64, f64) {
+    (
+        a_deg.to_radians().hypot(b_deg.to_radians()),
+        b_deg.atan2(a_deg),
+    )
+}
+
+/// The part of the first-order series at (A, B) that does not depend on
+/// the constant rotation (the declination): `J_n(R)` to the tolerance and
+/// `(sin phi, cos phi)`. A grid search computes it once per grid point for
+/// every cast ([`RotationSeries::set_from_basis`]).
+#[derive(Clone, Debug, Default)]
+pub struct SinusoidBasis {
+    bessel: Vec<f64>,
+    phi_sin_cos: (f64, f64),
+}
+
+impl SinusoidBasis {
+    /// The basis at (`a_deg`, `b_deg`), Bessel functions to `tol`.
+    pub fn new(a_deg: f64, b_deg: f64, tol: f64) -> Self {
+        let (r, phi) = polar(a_deg, b_deg);
+        let mut bessel = Vec::new();
+        bessel_j_into(r, tol, &mut bessel);
+        SinusoidBasis {
+            bessel,
+            phi_sin_cos: phi.sin_cos(),
+        }
+    }
 }
 
 /// Largest FFT whose twiddle factors [`twiddles`] tabulates.
@@ -745,6 +788,20 @@ mod tests {
                 assert!((c - delta.cos()).abs() < 1e-13, "cos at {a} {b} {d} {k}");
                 assert!((sn - delta.sin()).abs() < 1e-13, "sin at {a} {b} {d} {k}");
             }
+        }
+    }
+
+    /// The series from a basis is the series, bit for bit.
+    #[test]
+    fn series_from_a_basis_is_the_series() {
+        for &(a, b, d) in &[(10.0, -25.0, 0.0), (-49.5, 49.5, -17.3), (0.0, 0.0, 5.0)] {
+            let direct = RotationSeries::sinusoid(a, b, d, 1e-12);
+            let mut s = RotationSeries::default();
+            s.set_from_basis(&SinusoidBasis::new(a, b, 1e-12), d);
+            assert_eq!(
+                (&s.alpha, &s.beta, &s.gamma, &s.eta),
+                (&direct.alpha, &direct.beta, &direct.gamma, &direct.eta)
+            );
         }
     }
 

@@ -6,7 +6,7 @@
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::response::{HarmonicResponse, RotationSeries};
+use crate::response::{HarmonicResponse, RotationSeries, SinusoidBasis};
 
 /// How well a corrected LADCP cast agrees with the SADCP (SADCP - LADCP).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -295,6 +295,15 @@ impl CastProblem {
         Some(obj.cost(&scratch.y, &mut scratch.work))
     }
 
+    /// [`Self::cost`] at the (A, B) of `basis` (the same value bit for bit).
+    pub fn cost_basis(&self, basis: &SinusoidBasis, scratch: &mut Scratch) -> Option<f64> {
+        let (resp, obj) = self.compared.as_ref()?;
+        scratch.series.set_from_basis(basis, self.declination_deg);
+        scratch.y.resize(resp.n_out(), 0.0);
+        resp.evaluate(&scratch.series, &mut scratch.y);
+        Some(obj.cost(&scratch.y, &mut scratch.work))
+    }
+
     /// The compared profile cells under the correction (A, B), degrees.
     pub fn corrected_cells(&self, a_deg: f64, b_deg: f64, tol: f64) -> Option<Vec<f64>> {
         let (resp, _) = self.compared.as_ref()?;
@@ -321,13 +330,18 @@ pub(crate) fn raw_fields(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<Optio
         .filter(|(_, c)| c.compared.is_some())
         .flat_map(|(j, _)| (0..n).map(move |row| (j, row)))
         .collect();
+    // The declination-free part of each grid point's series, once for
+    // every cast (the Bessel functions are most of a candidate's series).
+    let bases: Vec<SinusoidBasis> = (0..n * n)
+        .into_par_iter()
+        .map(|k| SinusoidBasis::new(axis[k / n], axis[k % n], cfg.series_tol))
+        .collect();
     let rows: Vec<(usize, usize, Vec<f64>)> = jobs
         .par_iter()
         .map_init(Scratch::default, |buf, &(j, row)| {
-            let a = axis[row];
-            let vals = axis
+            let vals = bases[row * n..(row + 1) * n]
                 .iter()
-                .map(|&b| casts[j].cost(a, b, cfg.series_tol, buf).unwrap_or(f64::NAN))
+                .map(|basis| casts[j].cost_basis(basis, buf).unwrap_or(f64::NAN))
                 .collect();
             (j, row, vals)
         })
