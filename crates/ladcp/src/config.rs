@@ -616,6 +616,7 @@ impl Cruise {
                 editing: raw.editing,
                 inversion: raw.inversion,
                 lag: (&raw.lag).into(),
+                ..ladcp_shear::Config::default()
             },
             heading: raw.heading,
             output: raw.output,

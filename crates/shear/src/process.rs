@@ -130,6 +130,12 @@ pub struct Config {
     pub inversion: InversionConfig,
     /// Clock-offset estimation.
     pub lag: LagConfig,
+    /// Leave out the barotropic velocity of each reference alone (two more
+    /// inversions of a cast with navigation and bottom track): the result's
+    /// and the log's [`BarotropicReferences`] then hold the final
+    /// profile's only. For a pass whose results only feed a heading fit
+    /// (the driver's first pass of `heading`). Default false.
+    pub skip_barotropic_references: bool,
 }
 
 /// The data of one cast.
@@ -257,6 +263,15 @@ pub struct BarotropicReferences {
 }
 
 impl BarotropicReferences {
+    /// The depth mean of `combined` only, no reference left out.
+    fn final_only(combined: &Profile) -> Self {
+        BarotropicReferences {
+            final_m_s: depth_mean(combined),
+            navigation_only_m_s: None,
+            bottom_track_only_m_s: None,
+        }
+    }
+
     /// Re-invert the cast without each reference in turn.
     fn new(
         cast: &Cast,
@@ -265,13 +280,7 @@ impl BarotropicReferences {
         cfg: &InversionConfig,
         combined: &Profile,
     ) -> Self {
-        let mean = |p: &Profile| {
-            let n = p.u_m_s.len().max(1) as f64;
-            (
-                p.u_m_s.iter().sum::<f64>() / n,
-                p.v_m_s.iter().sum::<f64>() / n,
-            )
-        };
+        let mean = depth_mean;
         let final_m_s = mean(combined);
         let has_nav = cast.ship_displacement.is_some();
         let has_bt = mask.bottom_track.iter().any(|&b| b);
@@ -305,6 +314,15 @@ impl BarotropicReferences {
             bottom_track_only_m_s,
         }
     }
+}
+
+/// The mean of a profile's u and v over its cells, m/s.
+fn depth_mean(p: &Profile) -> (f64, f64) {
+    let n = p.u_m_s.len().max(1) as f64;
+    (
+        p.u_m_s.iter().sum::<f64>() / n,
+        p.v_m_s.iter().sum::<f64>() / n,
+    )
 }
 
 /// Everything the processing of one cast produced.
@@ -1113,13 +1131,17 @@ pub(crate) fn compute_profiles(
     if d.referencing == crate::Referencing::Relative {
         log.push(LogEvent::Warning(CastWarning::RelativeOnly));
     }
-    let barotropic = BarotropicReferences::new(
-        cast,
-        &profiles.mask,
-        deltas,
-        &cfg.inversion,
-        &profiles.inversion.combined,
-    );
+    let barotropic = if cfg.skip_barotropic_references {
+        BarotropicReferences::final_only(&profiles.inversion.combined)
+    } else {
+        BarotropicReferences::new(
+            cast,
+            &profiles.mask,
+            deltas,
+            &cfg.inversion,
+            &profiles.inversion.combined,
+        )
+    };
     log.push(LogEvent::Constraints {
         diagnostics: Box::new(d.clone()),
         barotropic,

@@ -453,11 +453,15 @@ pub fn process_uncorrected(
 
 /// The configuration of the uncorrected pass: for a heading fit with the
 /// uplooker on its own compass, without the up/down compass offset (see
-/// [`process_uncorrected`]).
+/// [`process_uncorrected`]); for a heading fit, without the barotropic
+/// velocity of each reference alone (`skip_barotropic_references`).
 pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     let mut first = cruise.clone();
     if for_fit && !first.shear.processing.up_compass_from_down {
         first.shear.processing.up_down_offset = false;
     }
+    // Its results feed the fit; the products take the corrected pass's,
+    // which re-inverts without each reference ([`reprocess_all`]).
+    first.shear.skip_barotropic_references = for_fit;
     first
 }
