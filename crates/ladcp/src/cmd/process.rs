@@ -379,9 +379,11 @@ impl Run {
         Some(fin)
     }
 
-    /// Fit the heading correction and reprocess every cast with it.
+    /// Fit the heading correction and reprocess every cast with it (the
+    /// first pass's assembled casts move to the corrected results:
+    /// [`reprocess_all`]).
     fn fit_and_correct(
-        &self,
+        &mut self,
         verbosity: Verbosity,
         stages: &mut Stages,
     ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
@@ -390,7 +392,7 @@ impl Run {
         let after = reprocess_all(
             &self.cruise,
             &self.inputs,
-            &self.before,
+            &mut self.before,
             corrections(&fit),
             "correct",
             verbosity,
@@ -437,7 +439,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     }
     let out = Layout::new(dir.path());
     let mut stages = Stages::new(verbosity);
-    let run = Run::start(cruise, verbosity, Fit::Required)?;
+    let mut run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process", Some("fit"));
     let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
@@ -494,7 +496,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
 /// SADCP) and write the HTML report.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let (cruise, dir) = load(args, false)?;
-    let run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
+    let mut run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {
         let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;

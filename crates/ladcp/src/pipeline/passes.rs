@@ -282,46 +282,62 @@ pub fn process_streaming(
 /// again), its defects and sources those of the first pass. A cast the
 /// first pass could not process, or whose uplooker it already aligned (the
 /// uplooker on the downlooker's compass), is read and processed from its
-/// files ([`process_streaming`]'s way). Memory: each result holds its cast
-/// as the first pass's does; nothing else is kept.
+/// files ([`process_streaming`]'s way).
+///
+/// Memory: once a cast's corrected result holds its assembled cast, the
+/// first pass's copy is emptied (no ensembles, no references: its
+/// profiles, summary and log stay), so that the run holds one assembled
+/// cast per cast, not two.
 pub fn reprocess_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
-    first: &[CastOutcome],
+    first: &mut [CastOutcome],
     correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    for_each_cast(cruise, what, verbosity, |k, cast, progress| {
-        let corr = correction(k);
-        let again = first.get(k).and_then(|o| {
-            let r = o.result.as_ref().ok()?;
-            let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
-                Ok(r) => Ok(r),
-                Err(ReprocessError::Aligned) => return None,
-                Err(ReprocessError::Cast(e)) => Err(CastFailure::from(e)),
-            };
-            progress.cast(&progress_line(cast, &result));
-            Some(CastOutcome {
-                config: cast.clone(),
-                result,
-                defects: o.defects.clone(),
-                sources: o.sources.clone(),
-            })
-        });
-        again.unwrap_or_else(|| {
-            let files = read_cast(cast).map_err(ReadError::from);
-            outcome(
-                cruise,
-                cast,
-                files.as_ref(),
-                inputs,
-                corr.as_ref(),
-                &[],
-                progress,
-            )
+    let progress = Progress::new(what, cruise.casts.len(), verbosity);
+    first
+        .par_iter_mut()
+        .zip(cruise.casts.par_iter())
+        .enumerate()
+        .map(|(k, (o, cast))| {
+            let corr = correction(k);
+            let again = o.result.as_mut().ok().and_then(|r| {
+                let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
+                    Ok(again) => {
+                        r.cast.ensembles = Vec::new();
+                        r.cast.reference = Vec::new();
+                        Ok(again)
+                    }
+                    Err(ReprocessError::Aligned) => return None,
+                    Err(ReprocessError::Cast(e)) => Err(CastFailure::from(e)),
+                };
+                progress.cast(&progress_line(cast, &result));
+                Some(result)
+            });
+            match again {
+                Some(result) => CastOutcome {
+                    config: cast.clone(),
+                    result,
+                    defects: o.defects.clone(),
+                    sources: o.sources.clone(),
+                },
+                None => {
+                    let files = read_cast(cast).map_err(ReadError::from);
+                    outcome(
+                        cruise,
+                        cast,
+                        files.as_ref(),
+                        inputs,
+                        corr.as_ref(),
+                        &[],
+                        &progress,
+                    )
+                }
+            }
         })
-    })
+        .collect()
 }
 
 /// [`process_streaming`] with reference velocities `reference(k)` for cast
