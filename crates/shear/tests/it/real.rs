@@ -619,10 +619,14 @@ fn test_cast_004_against_its_sadcp_as_reached() {
 fn reprocessing_the_assembled_cast_is_processing_the_files() {
     let f = test_cast();
     let nav = nav("TEST_CAST_004/WS1501_nav.csv");
+    // The first pass as the driver's heading fit makes it: no up/down
+    // offset, no barotropic velocity of each reference alone.
     let mut first_cfg = Config::default();
     first_cfg.processing.up_down_offset = false;
+    first_cfg.skip_barotropic_references = true;
     let first = process_cast(&inputs(&f, Some(&nav)), &first_cfg).expect("first pass");
     assert!(first.up_down_offset_deg.is_none());
+    assert!(first.barotropic.navigation_only_m_s.is_none());
     let correction = ladcp_compass::Sinusoid {
         a_deg: 4.0,
         b_deg: -7.5,
@@ -638,6 +642,7 @@ fn reprocessing_the_assembled_cast_is_processing_the_files() {
     )
     .expect("corrected pass");
     assert!(from_files.up_down_offset_deg.is_some(), "offset estimated");
+    assert!(from_files.barotropic.navigation_only_m_s.is_some());
     // Compared by their Debug text: every double printed exactly (shortest
     // round trip) and NaN equal to NaN, which `==` would not take.
     let (a, b) = (format!("{again:?}"), format!("{from_files:?}"));
