@@ -68,6 +68,8 @@ pub struct HarmonicResponse {
     /// `(n_max + 1) x n_out` each, row n = harmonic n.
     cp: Vec<f64>,
     sp: Vec<f64>,
+    /// Empty for a rotational response ([`Self::rotational`]), whose `CQ`
+    /// and `SQ` are halves of `CP` and `SP`.
     cq: Vec<f64>,
     sq: Vec<f64>,
     /// Kept for direct evaluation (3-D models, reference checks) when asked.
@@ -128,10 +130,22 @@ impl RotationSeries {
         tol: f64,
         bessel: &mut Vec<f64>,
     ) {
-        let r = a_deg.to_radians().hypot(b_deg.to_radians());
-        let phi = b_deg.atan2(a_deg);
-        let (sd, cd) = d_deg.to_radians().sin_cos();
+        let (r, phi) = polar(a_deg, b_deg);
         bessel_j_into(r, tol, bessel);
+        self.set_sinusoid_parts(bessel, phi.sin_cos(), d_deg);
+    }
+
+    /// [`Self::set_sinusoid`] from the declination-free part `basis` of
+    /// (A, B), computed once for every cast that takes the same (A, B): the
+    /// same series bit for bit.
+    pub fn set_from_basis(&mut self, basis: &SinusoidBasis, d_deg: f64) {
+        self.set_sinusoid_parts(&basis.bessel, basis.phi_sin_cos, d_deg);
+    }
+
+    /// The series from `J_n(R)` (`bessel`), `(sin phi, cos phi)` and the
+    /// constant rotation `d_deg`.
+    fn set_sinusoid_parts(&mut self, bessel: &[f64], (s1, c1): (f64, f64), d_deg: f64) {
+        let (sd, cd) = d_deg.to_radians().sin_cos();
         for v in [
             &mut self.alpha,
             &mut self.beta,
@@ -143,7 +157,6 @@ impl RotationSeries {
         // cos(n phi), sin(n phi) by the angle-addition recurrence (one
         // sin_cos per candidate instead of one per harmonic; the rounding
         // grows like n * 1e-16, far below the tolerances used).
-        let (s1, c1) = phi.sin_cos();
         let (mut cnp, mut snp) = (1.0, 0.0);
         for (n, &jn) in bessel.iter().enumerate() {
             if n > 0 {
@@ -181,8 +194,8 @@ impl RotationSeries {
         n_grid: usize,
         tol: f64,
     ) -> Option<Self> {
-        let m = n_grid.max(4 * (max_harmonic + 1)).next_power_of_two();
-        let mut z: Vec<(f64, f64)> = (0..m)
+        let m = grid_size(max_harmonic, n_grid);
+        let z: Vec<(f64, f64)> = (0..m)
             .map(|j| {
                 let (s, c) = delta_deg(360.0 * j as f64 / m as f64)
                     .to_radians()
@@ -190,6 +203,36 @@ impl RotationSeries {
                 (c, s)
             })
             .collect();
+        Self::from_samples(z, max_harmonic, tol)
+    }
+
+    /// The series of the exact 2-D correction `delta = asin(r sin(H +
+    /// alpha))` ([`ladcp_compass::Planar`]), as [`Self::from_fn`] of it on
+    /// its default grid, but sampled as `sin(delta) = r sin(H + alpha)`,
+    /// `cos(delta) = sqrt(1 - sin^2 delta)` with the grid's `sin H`,
+    /// `cos H` from a table: no `asin` and no `sin_cos` per sample (the
+    /// samples then differ from [`Self::from_fn`]'s in the last bits only).
+    /// `None` as [`Self::from_fn`]; the caller checks `0 <= r < 1`.
+    pub fn planar(r: f64, alpha_deg: f64, max_harmonic: usize, tol: f64) -> Option<Self> {
+        let m = grid_size(max_harmonic, 0);
+        let (sa, ca) = alpha_deg.to_radians().sin_cos();
+        let sample = |(sh, ch): (f64, f64)| {
+            let s = r * (sh * ca + ch * sa);
+            ((1.0 - s * s).sqrt(), s)
+        };
+        let z: Vec<(f64, f64)> = match unit_circle(m) {
+            Some(table) => table.copied().map(sample).collect(),
+            None => (0..m)
+                .map(|j| sample((std::f64::consts::TAU * j as f64 / m as f64).sin_cos()))
+                .collect(),
+        };
+        Self::from_samples(z, max_harmonic, tol)
+    }
+
+    /// [`Self::from_fn`] from the samples `(cos delta, sin delta)` on `m`
+    /// uniform headings (`m` a power of two).
+    fn from_samples(mut z: Vec<(f64, f64)>, max_harmonic: usize, tol: f64) -> Option<Self> {
+        let m = z.len();
         fft_forward(&mut z);
         // Z_n = C_n + i S_n with C, S the DFTs of cos(delta), sin(delta);
         // real signals: C_n = (Z_n + conj(Z_{m-n})) / 2, S_n = (Z_n - conj(Z_{m-n})) / 2i.
@@ -241,6 +284,86 @@ impl RotationSeries {
     }
 }
 
+/// The heading grid of [`RotationSeries::from_fn`]: `n_grid` rounded up to
+/// a power of two of at least `4 (max_harmonic + 1)`.
+fn grid_size(max_harmonic: usize, n_grid: usize) -> usize {
+    n_grid.max(4 * (max_harmonic + 1)).next_power_of_two()
+}
+
+/// Largest grid [`unit_circle`] tabulates: that of [`DEFAULT_MAX_HARMONIC`].
+const TABLE_SIZE: usize = 512;
+
+/// `(sin H_j, cos H_j)` of the `m` uniform headings `H_j = 2 pi j / m`, for
+/// `m` a power of two up to [`TABLE_SIZE`] (else `None`): every `TABLE_SIZE / m`-th
+/// entry of one table computed once.
+fn unit_circle(m: usize) -> Option<impl Iterator<Item = &'static (f64, f64)>> {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    if m == 0 || m > TABLE_SIZE || !m.is_power_of_two() {
+        return None;
+    }
+    let table = TABLE.get_or_init(|| {
+        (0..TABLE_SIZE)
+            .map(|j| (std::f64::consts::TAU * j as f64 / TABLE_SIZE as f64).sin_cos())
+            .collect()
+    });
+    Some(table.iter().step_by(TABLE_SIZE / m))
+}
+
+/// `R = hypot(A, B)` in radians and `phi = atan2(B, A)` of the first-order
+/// model (`RotationSeries::sinusoid`).
+fn polar(a_deg: f64, b_deg: f64) -> (f64, f64) {
+    (
+        a_deg.to_radians().hypot(b_deg.to_radians()),
+        b_deg.atan2(a_deg),
+    )
+}
+
+/// The part of the first-order series at (A, B) that does not depend on
+/// the constant rotation (the declination): `J_n(R)` to the tolerance and
+/// `(sin phi, cos phi)`. A grid search computes it once per grid point for
+/// every cast ([`RotationSeries::set_from_basis`]).
+#[derive(Clone, Debug, Default)]
+pub struct SinusoidBasis {
+    bessel: Vec<f64>,
+    phi_sin_cos: (f64, f64),
+}
+
+impl SinusoidBasis {
+    /// The basis at (`a_deg`, `b_deg`), Bessel functions to `tol`.
+    pub fn new(a_deg: f64, b_deg: f64, tol: f64) -> Self {
+        let (r, phi) = polar(a_deg, b_deg);
+        let mut bessel = Vec::new();
+        bessel_j_into(r, tol, &mut bessel);
+        SinusoidBasis {
+            bessel,
+            phi_sin_cos: phi.sin_cos(),
+        }
+    }
+}
+
+/// Largest FFT whose twiddle factors [`twiddles`] tabulates.
+const TWIDDLES: usize = 1024;
+
+/// `sin_cos(-2 pi j / TWIDDLES)`, `j < TWIDDLES / 2`, computed once, for an
+/// FFT of `m <= TWIDDLES` points (else `None`). The stage of length `len`
+/// takes entry `k TWIDDLES / len` for its twiddle `k`: its angle `(-2 pi /
+/// len) k` is the same product as `(-2 pi / TWIDDLES) (k TWIDDLES / len)`
+/// up to powers of two, so the same double, and the FFT the same bit for
+/// bit as with each twiddle computed in place.
+fn twiddles(m: usize) -> Option<&'static [(f64, f64)]> {
+    static TABLE: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    (m <= TWIDDLES).then(|| {
+        TABLE
+            .get_or_init(|| {
+                let ang = -std::f64::consts::TAU / TWIDDLES as f64;
+                (0..TWIDDLES / 2)
+                    .map(|j| (ang * j as f64).sin_cos())
+                    .collect()
+            })
+            .as_slice()
+    })
+}
+
 /// In-place radix-2 decimation-in-time FFT, `X_n = sum_j x_j exp(-2 pi i n j / m)`,
 /// for `m` a power of two.
 fn fft_forward(x: &mut [(f64, f64)]) {
@@ -257,13 +380,17 @@ fn fft_forward(x: &mut [(f64, f64)]) {
             x.swap(i, j);
         }
     }
+    let table = twiddles(m);
     let mut len = 2;
     while len <= m {
         let ang = -std::f64::consts::TAU / len as f64;
         // Each twiddle once per stage (not once per butterfly): the
         // butterflies of a stage are independent, so the order is free.
         for k in 0..len / 2 {
-            let (ws, wc) = (ang * k as f64).sin_cos();
+            let (ws, wc) = match table {
+                Some(t) => t[k * (TWIDDLES / len)],
+                None => (ang * k as f64).sin_cos(),
+            };
             for start in (0..m).step_by(len) {
                 let (ar, ai) = x[start + k];
                 let (br, bi) = x[start + k + len / 2];
@@ -363,29 +490,7 @@ impl HarmonicResponse {
                 return Err(ResponseError::NonFinite { what, index });
             }
         }
-        let rows = n_max + 1;
-        let mut cp = vec![0.0; rows * n_out];
-        let mut sp = vec![0.0; rows * n_out];
-        let mut cq = vec![0.0; rows * n_out];
-        let mut sq = vec![0.0; rows * n_out];
-        let mut cs = vec![(0.0, 0.0); rows];
-        for (i, h) in heading_deg.iter().enumerate() {
-            let (s1, c1) = h.to_radians().sin_cos();
-            // cos(nH), sin(nH) by the angle-addition recurrence; the rounding
-            // error grows like n * 1e-16, far below the tolerances used.
-            cs[0] = (1.0, 0.0);
-            for n in 1..rows {
-                let (c, s) = cs[n - 1];
-                cs[n] = (c * c1 - s * s1, s * c1 + c * s1);
-            }
-            let pi = &p[i * n_out..(i + 1) * n_out];
-            let qi = &q[i * n_out..(i + 1) * n_out];
-            for (n, &(c, s)) in cs.iter().enumerate() {
-                let row = n * n_out..(n + 1) * n_out;
-                axpy2(&mut cp[row.clone()], &mut sp[row.clone()], c, s, pi);
-                axpy2(&mut cq[row.clone()], &mut sq[row], c, s, qi);
-            }
-        }
+        let [cp, sp, cq, sq] = moments(heading_deg, p, Some(q), n_out, n_max);
         Ok(HarmonicResponse {
             n_out,
             n_max,
@@ -399,6 +504,46 @@ impl HarmonicResponse {
                 p: p.to_vec(),
                 q: q.to_vec(),
             }),
+        })
+    }
+
+    /// [`Self::new`] for a response of rotation form, that of
+    /// `ladcp-shear`'s heading response: `n_out = 2 K` (`u` of `K` cells,
+    /// then `v`), `P_i = [a_i; b_i]` given (`p`), and `Q_i = [b_i; -a_i]`
+    /// implied (a rotation by `delta` turns `(u, v)` into `(cos u + sin v,
+    /// cos v - sin u)`). Then `CQ` and `SQ` are halves of `CP` and `SP`
+    /// (`CQ = [CP_v; -CP_u]`): half the moments are computed and held, and
+    /// [`Self::evaluate`] gives the same `y` bit for bit as [`Self::new`]
+    /// with that `q` (a negated sum is the sum of the negated terms, and
+    /// `x + (-y)` is `x - y`, in floating point). No entries are kept.
+    pub fn rotational(
+        heading_deg: &[f64],
+        p: &[f64],
+        base: &[f64],
+        n_max: usize,
+    ) -> Result<Self, ResponseError> {
+        let n_out = base.len();
+        if !n_out.is_multiple_of(2) {
+            return Err(ResponseError::Shape { what: "base" });
+        }
+        if p.len() != heading_deg.len() * n_out {
+            return Err(ResponseError::Shape { what: "p" });
+        }
+        for (what, vals) in [("heading_deg", heading_deg), ("p", p), ("base", base)] {
+            if let Some(index) = vals.iter().position(|v| !v.is_finite()) {
+                return Err(ResponseError::NonFinite { what, index });
+            }
+        }
+        let [cp, sp, cq, sq] = moments(heading_deg, p, None, n_out, n_max);
+        Ok(HarmonicResponse {
+            n_out,
+            n_max,
+            base: base.to_vec(),
+            cp,
+            sp,
+            cq,
+            sq,
+            entries: None,
         })
     }
 
@@ -431,12 +576,20 @@ impl HarmonicResponse {
                 series.gamma[n],
                 series.eta[n],
             );
-            let (cp, sp, cq, sq) = (
-                &self.cp[row.clone()],
-                &self.sp[row.clone()],
-                &self.cq[row.clone()],
-                &self.sq[row],
-            );
+            let (cp, sp) = (&self.cp[row.clone()], &self.sp[row.clone()]);
+            if self.cq.is_empty() {
+                // Rotational: CQ = [CP_v; -CP_u], SQ = [SP_v; -SP_u].
+                let h = m / 2;
+                let (out_u, out_v) = out[..m].split_at_mut(h);
+                let (cu, cv) = cp.split_at(h);
+                let (su, sv) = sp.split_at(h);
+                for k in 0..h {
+                    out_u[k] += a * cu[k] + b * su[k] + g * cv[k] + e * sv[k];
+                    out_v[k] += a * cv[k] + b * sv[k] - g * cu[k] - e * su[k];
+                }
+                continue;
+            }
+            let (cq, sq) = (&self.cq[row.clone()], &self.sq[row]);
             for k in 0..m {
                 out[k] += a * cp[k] + b * sp[k] + g * cq[k] + e * sq[k];
             }
@@ -466,10 +619,103 @@ impl HarmonicResponse {
     }
 }
 
-fn axpy2(yc: &mut [f64], ys: &mut [f64], c: f64, s: f64, x: &[f64]) {
-    for ((yc, ys), x) in yc.iter_mut().zip(ys.iter_mut()).zip(x) {
-        *yc += c * x;
-        *ys += s * x;
+/// The heading moments `[CP, SP, CQ, SQ]` of entries `p` (and `q`; `None`:
+/// `CQ`, `SQ` left empty), `(n_max + 1) x n_out` each.
+fn moments(
+    heading_deg: &[f64],
+    p: &[f64],
+    q: Option<&[f64]>,
+    n_out: usize,
+    n_max: usize,
+) -> [Vec<f64>; 4] {
+    let n_ent = heading_deg.len();
+    let rows = n_max + 1;
+    let size = |with: bool| if with { rows * n_out } else { 0 };
+    let (mut cp, mut sp) = (vec![0.0; rows * n_out], vec![0.0; rows * n_out]);
+    let (mut cq, mut sq) = (vec![0.0; size(q.is_some())], vec![0.0; size(q.is_some())]);
+    // Entries in blocks: the block's cos(nH), sin(nH) first, then each
+    // harmonic's rows take the block's entries in order, a few cells at a
+    // time in registers. Every moment is still summed over the entries in
+    // their order, so the result is the same bit for bit as entry by entry,
+    // with the rows no longer streamed through the cache once per entry.
+    const BLOCK: usize = 32;
+    let mut cs = vec![(0.0, 0.0); BLOCK * rows];
+    for start in (0..n_ent).step_by(BLOCK) {
+        let block = start..(start + BLOCK).min(n_ent);
+        for (b, h) in heading_deg[block.clone()].iter().enumerate() {
+            let (s1, c1) = h.to_radians().sin_cos();
+            // cos(nH), sin(nH) by the angle-addition recurrence; the
+            // rounding error grows like n * 1e-16, far below the
+            // tolerances used.
+            let cs = &mut cs[b * rows..(b + 1) * rows];
+            cs[0] = (1.0, 0.0);
+            for n in 1..rows {
+                let (c, s) = cs[n - 1];
+                cs[n] = (c * c1 - s * s1, s * c1 + c * s1);
+            }
+        }
+        for n in 0..rows {
+            let row = n * n_out..(n + 1) * n_out;
+            let cs_n = |b: usize| cs[b * rows + n];
+            accumulate(
+                [&mut cp[row.clone()], &mut sp[row.clone()]],
+                block.clone(),
+                cs_n,
+                p,
+                n_out,
+            );
+            if let Some(q) = q {
+                accumulate(
+                    [&mut cq[row.clone()], &mut sq[row]],
+                    block.clone(),
+                    cs_n,
+                    q,
+                    n_out,
+                );
+            }
+        }
+    }
+    [cp, sp, cq, sq]
+}
+
+/// Cells per register tile of [`accumulate`].
+const TILE: usize = 8;
+
+/// One harmonic's two moment rows `[cx, sx]` of the entries `x` plus
+/// those of `block` (`cs(b)`: the `(cos nH, sin nH)` of the block's entry
+/// `b`): `cx += c X_i`, `sx += s X_i`, entry after entry. The rows are
+/// taken `TILE` cells at a time and held in registers through the block
+/// (the same additions in the same order as one entry at a time).
+fn accumulate(
+    [cx, sx]: [&mut [f64]; 2],
+    block: std::ops::Range<usize>,
+    cs: impl Fn(usize) -> (f64, f64),
+    x: &[f64],
+    n_out: usize,
+) {
+    let whole = n_out / TILE * TILE;
+    for k0 in (0..whole).step_by(TILE) {
+        let tile = k0..k0 + TILE;
+        let load = |r: &[f64]| -> [f64; TILE] { r[tile.clone()].try_into().expect("tile") };
+        let (mut ac, mut as_) = (load(cx), load(sx));
+        for (b, i) in block.clone().enumerate() {
+            let (c, s) = cs(b);
+            let xi = &x[i * n_out + k0..i * n_out + k0 + TILE];
+            for j in 0..TILE {
+                ac[j] += c * xi[j];
+                as_[j] += s * xi[j];
+            }
+        }
+        cx[tile.clone()].copy_from_slice(&ac);
+        sx[tile].copy_from_slice(&as_);
+    }
+    for (b, i) in block.enumerate() {
+        let (c, s) = cs(b);
+        for k in whole..n_out {
+            let xi = x[i * n_out + k];
+            cx[k] += c * xi;
+            sx[k] += s * xi;
+        }
     }
 }
 
@@ -545,6 +791,20 @@ mod tests {
         }
     }
 
+    /// The series from a basis is the series, bit for bit.
+    #[test]
+    fn series_from_a_basis_is_the_series() {
+        for &(a, b, d) in &[(10.0, -25.0, 0.0), (-49.5, 49.5, -17.3), (0.0, 0.0, 5.0)] {
+            let direct = RotationSeries::sinusoid(a, b, d, 1e-12);
+            let mut s = RotationSeries::default();
+            s.set_from_basis(&SinusoidBasis::new(a, b, 1e-12), d);
+            assert_eq!(
+                (&s.alpha, &s.beta, &s.gamma, &s.eta),
+                (&direct.alpha, &direct.beta, &direct.gamma, &direct.eta)
+            );
+        }
+    }
+
     #[test]
     fn dft_series_equals_closed_form_for_the_sinusoid() {
         let (a, b, d) = (31.0, -12.0, 3.5);
@@ -600,6 +860,61 @@ mod tests {
         assert!(s.alpha[1].abs() + s.alpha[3].abs() < 1e-13);
     }
 
+    /// The tabulated planar series is the DFT of the exact 2-D correction:
+    /// the same harmonics kept and every coefficient within 1e-14 of
+    /// `from_fn` of `asin(r sin(H + alpha))` (the samples differ in their
+    /// last bits; a coefficient is a mean of `m` of them), on both the
+    /// tabulated grids and one beyond the table.
+    #[test]
+    fn planar_series_equals_the_dft_of_the_correction() {
+        for (r, alpha, n_max) in [
+            (0.02, 0.0, 16),
+            (0.3, 77.0, 31),
+            (0.85, 250.0, 96),
+            (0.93, -40.0, 96),
+            (0.6, 123.0, 200),
+        ] {
+            let exact = |h: f64| (r * (h + alpha).to_radians().sin()).asin().to_degrees();
+            let dft = RotationSeries::from_fn(exact, n_max, 0, 1e-12).unwrap();
+            let tab = RotationSeries::planar(r, alpha, n_max, 1e-12).unwrap();
+            assert_eq!(dft.len(), tab.len(), "r {r} alpha {alpha}");
+            for (x, y) in [
+                (&dft.alpha, &tab.alpha),
+                (&dft.beta, &tab.beta),
+                (&dft.gamma, &tab.gamma),
+                (&dft.eta, &tab.eta),
+            ] {
+                for (n, (x, y)) in x.iter().zip(y).enumerate() {
+                    assert!((x - y).abs() < 1e-14, "r {r} alpha {alpha} n {n}: {x} {y}");
+                }
+            }
+            // sin(delta) = r sin(H + alpha): one harmonic.
+            assert!((tab.gamma[1] - r * alpha.to_radians().sin()).abs() < 1e-14);
+            assert!((tab.eta[1] - r * alpha.to_radians().cos()).abs() < 1e-14);
+        }
+        // Too few harmonics for r = 0.93: refused, as from_fn refuses.
+        assert!(RotationSeries::planar(0.93, 10.0, 16, 1e-12).is_none());
+    }
+
+    /// The tabulated twiddles are the ones computed in place, bit for bit.
+    #[test]
+    fn tabulated_twiddles_are_exact() {
+        let t = twiddles(TWIDDLES).unwrap();
+        let mut len = 2;
+        while len <= TWIDDLES {
+            let ang = -std::f64::consts::TAU / len as f64;
+            for k in 0..len / 2 {
+                assert_eq!(
+                    t[k * (TWIDDLES / len)],
+                    (ang * k as f64).sin_cos(),
+                    "{len} {k}"
+                );
+            }
+            len <<= 1;
+        }
+        assert!(twiddles(2 * TWIDDLES).is_none());
+    }
+
     /// Moments evaluation equals the direct sum on random entries.
     #[test]
     fn moments_equal_direct_sum() {
@@ -635,6 +950,47 @@ mod tests {
                 slow[k]
             );
         }
+    }
+
+    /// The rotational response is the general one with `Q_i = [b_i; -a_i]`,
+    /// bit for bit, in its moments' evaluation (on an odd number of cells
+    /// per half, so that the register tiles leave a remainder).
+    #[test]
+    fn rotational_equals_general_bit_for_bit() {
+        let (n_ent, half) = (77, 11);
+        let mut state = 99u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let heading: Vec<f64> = (0..n_ent).map(|_| (rnd() + 0.5) * 360.0).collect();
+        let p: Vec<f64> = (0..n_ent * 2 * half).map(|_| rnd()).collect();
+        let q: Vec<f64> = p
+            .chunks(2 * half)
+            .flat_map(|e| {
+                let (a, b) = e.split_at(half);
+                b.iter()
+                    .copied()
+                    .chain(a.iter().map(|x| -x))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let base: Vec<f64> = (0..2 * half).map(|_| rnd()).collect();
+        let general = HarmonicResponse::new(&entries(&heading, &p, &q, &base), 40, false).unwrap();
+        let rot = HarmonicResponse::rotational(&heading, &p, &base, 40).unwrap();
+        for (a, b, d) in [(-45.0, 52.0, -14.0), (3.0, 0.5, 0.0), (60.0, -60.0, 20.0)] {
+            let series = RotationSeries::sinusoid(a, b, d, 1e-15);
+            let (mut x, mut y) = (vec![0.0; 2 * half], vec![0.0; 2 * half]);
+            general.evaluate(&series, &mut x);
+            rot.evaluate(&series, &mut y);
+            assert_eq!(x, y, "{a} {b} {d}");
+        }
+        assert_eq!(
+            HarmonicResponse::rotational(&heading, &p, &base[1..], 4).unwrap_err(),
+            ResponseError::Shape { what: "base" }
+        );
     }
 
     #[test]

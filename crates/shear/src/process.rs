@@ -140,6 +140,12 @@ pub struct Config {
     pub inversion: InversionConfig,
     /// Clock-offset estimation.
     pub lag: LagConfig,
+    /// Leave out the barotropic velocity of each reference alone (two more
+    /// inversions of a cast with navigation and bottom track): the result's
+    /// and the log's [`BarotropicReferences`] then hold the final
+    /// profile's only. For a pass whose results only feed a heading fit
+    /// (the driver's first pass of `heading`). Default false.
+    pub skip_barotropic_references: bool,
 }
 
 /// The data of one cast.
@@ -267,6 +273,15 @@ pub struct BarotropicReferences {
 }
 
 impl BarotropicReferences {
+    /// The depth mean of `combined` only, no reference left out.
+    fn final_only(combined: &Profile) -> Self {
+        BarotropicReferences {
+            final_m_s: depth_mean(combined),
+            navigation_only_m_s: None,
+            bottom_track_only_m_s: None,
+        }
+    }
+
     /// Re-invert the cast without each reference in turn.
     fn new(
         cast: &Cast,
@@ -275,13 +290,7 @@ impl BarotropicReferences {
         cfg: &InversionConfig,
         combined: &Profile,
     ) -> Self {
-        let mean = |p: &Profile| {
-            let n = p.u_m_s.len().max(1) as f64;
-            (
-                p.u_m_s.iter().sum::<f64>() / n,
-                p.v_m_s.iter().sum::<f64>() / n,
-            )
-        };
+        let mean = depth_mean;
         let final_m_s = mean(combined);
         let has_nav = cast.ship_displacement.is_some();
         let has_bt = mask.bottom_track.iter().any(|&b| b);
@@ -317,6 +326,15 @@ impl BarotropicReferences {
     }
 }
 
+/// The mean of a profile's u and v over its cells, m/s.
+fn depth_mean(p: &Profile) -> (f64, f64) {
+    let n = p.u_m_s.len().max(1) as f64;
+    (
+        p.u_m_s.iter().sum::<f64>() / n,
+        p.v_m_s.iter().sum::<f64>() / n,
+    )
+}
+
 /// Everything the processing of one cast produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CastResult {
@@ -337,6 +355,9 @@ pub struct CastResult {
     pub up_down_offset_deg: Option<f64>,
     /// The barotropic velocity from each reference separately.
     pub barotropic: BarotropicReferences,
+    /// True time of each ensemble's uplooker ping, seconds (NaN without
+    /// one): what the up/down offset of [`crate::reprocess_cast`] needs.
+    pub up_time_s: Vec<f64>,
     /// The steps taken and their diagnostics, in order (rendered one line
     /// each by their `Display`).
     pub log: Vec<LogEvent>,
@@ -648,6 +669,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         clock: clocks.down,
         up_down_offset_deg,
         barotropic: computed.barotropic,
+        up_time_s: matched.up_time_s,
         log,
     })
 }
@@ -1037,13 +1059,13 @@ fn declination(pc: &ProcessingConfig, nav: &Navigation) -> Result<f64, CastError
 
 /// The heading change of each head and ensemble: the compass correction of
 /// its measured attitude plus the declination.
-struct HeadingChanges<'a> {
-    correction: &'a dyn HeadingCorrection,
-    declination_deg: f64,
+pub(crate) struct HeadingChanges<'a> {
+    pub(crate) correction: &'a dyn HeadingCorrection,
+    pub(crate) declination_deg: f64,
 }
 
 impl HeadingChanges<'_> {
-    fn of(&self, cast: &Cast) -> Deltas {
+    pub(crate) fn of(&self, cast: &Cast) -> Deltas {
         Deltas::from_fn(cast, self.declination_deg, |h| {
             self.correction.correction_deg(&Attitude {
                 heading_deg: h.heading_deg,
@@ -1058,7 +1080,7 @@ impl HeadingChanges<'_> {
 /// the downlooker's compass (if configured), and the compass offset between
 /// the heads that remains estimated and removed from the uplooker's
 /// velocities. Returns that offset, degrees.
-fn align_uplooker(
+pub(crate) fn align_uplooker(
     cast: &mut Cast,
     up_time_s: &[f64],
     headings: &HeadingChanges,
@@ -1103,13 +1125,13 @@ fn align_uplooker(
 
 /// Step 7, last: editing, the inversion, the shear method, the barotropic
 /// velocity from each reference and the bottom-track profile.
-struct Computed {
-    profiles: Profiles,
-    barotropic: BarotropicReferences,
-    bottom_track_profile: Option<Profile>,
+pub(crate) struct Computed {
+    pub(crate) profiles: Profiles,
+    pub(crate) barotropic: BarotropicReferences,
+    pub(crate) bottom_track_profile: Option<Profile>,
 }
 
-fn compute_profiles(
+pub(crate) fn compute_profiles(
     cast: &Cast,
     deltas: &Deltas,
     cfg: &Config,
@@ -1122,13 +1144,17 @@ fn compute_profiles(
     if d.referencing == crate::Referencing::Relative {
         log.push(LogEvent::Warning(CastWarning::RelativeOnly));
     }
-    let barotropic = BarotropicReferences::new(
-        cast,
-        &profiles.mask,
-        deltas,
-        &cfg.inversion,
-        &profiles.inversion.combined,
-    );
+    let barotropic = if cfg.skip_barotropic_references {
+        BarotropicReferences::final_only(&profiles.inversion.combined)
+    } else {
+        BarotropicReferences::new(
+            cast,
+            &profiles.mask,
+            deltas,
+            &cfg.inversion,
+            &profiles.inversion.combined,
+        )
+    };
     log.push(LogEvent::Constraints {
         diagnostics: Box::new(d.clone()),
         barotropic,

@@ -12,7 +12,8 @@ use crate::layout::Layout;
 use crate::pipeline::{
     CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
     create_dir, first_pass, fit_headings, process_streaming, progress_done, progress_println,
-    progress_stage, progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
+    progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables, write_heading,
+    write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -378,17 +379,20 @@ impl Run {
         Some(fin)
     }
 
-    /// Fit the heading correction and reprocess every cast with it.
+    /// Fit the heading correction and reprocess every cast with it (the
+    /// first pass's assembled casts move to the corrected results:
+    /// [`reprocess_all`]).
     fn fit_and_correct(
-        &self,
+        &mut self,
         verbosity: Verbosity,
         stages: &mut Stages,
     ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
         let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
         stages.done("fit", Some("correct casts"));
-        let after = process_streaming(
+        let after = reprocess_all(
             &self.cruise,
             &self.inputs,
+            &mut self.before,
             corrections(&fit),
             "correct",
             verbosity,
@@ -435,7 +439,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     }
     let out = Layout::new(dir.path());
     let mut stages = Stages::new(verbosity);
-    let run = Run::start(cruise, verbosity, Fit::Required)?;
+    let mut run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process", Some("fit"));
     let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
@@ -492,7 +496,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
 /// SADCP) and write the HTML report.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
     let (cruise, dir) = load(args, false)?;
-    let run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
+    let mut run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {
         let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;

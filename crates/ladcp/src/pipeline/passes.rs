@@ -6,7 +6,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use anyhow::Result;
 use ladcp_compass::{HeadingCorrection, NoCorrection};
-use ladcp_shear::{CastInputs, CastResult, Config as ShearConfig, ReferenceVelocity, process_cast};
+use ladcp_shear::{
+    CastInputs, CastResult, Config as ShearConfig, ReferenceVelocity, ReprocessError, process_cast,
+    reprocess_cast,
+};
 use rayon::prelude::*;
 
 use crate::config::{CastConfig, Cruise};
@@ -155,19 +158,23 @@ fn outcome(
         }
         Err(e) => (Err(e.clone().into()), Vec::new(), Sources::default()),
     };
-    let line = match &result {
-        Ok(r) => format!(
-            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
-            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
-        ),
-        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
-    };
-    progress.cast(&line);
+    progress.cast(&progress_line(cast, &result));
     CastOutcome {
         config: cast.clone(),
         result,
         defects,
         sources,
+    }
+}
+
+/// What the progress says of a cast's outcome.
+fn progress_line(cast: &CastConfig, result: &Result<CastResult, CastFailure>) -> String {
+    match result {
+        Ok(r) => format!(
+            "cast {}: {} ensembles to {:.0} m, clock offset {:.1} s",
+            cast.id, r.summary.n_ensembles, r.summary.max_depth_m, r.summary.clock_offset_s
+        ),
+        Err(e) => format!("cast {}: FAILED: {e}", cast.id),
     }
 }
 
@@ -266,6 +273,71 @@ pub fn process_streaming(
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
     streaming_with(cruise, inputs, correction, |_| Vec::new(), what, verbosity)
+}
+
+/// The corrected pass: every cast of `first` (the uncorrected pass of
+/// [`first_pass`], in cruise order) processed again with `correction(k)`
+/// from its assembled cast ([`ladcp_shear::reprocess_cast`]: the same
+/// result as from its files, without reading, decoding and assembling them
+/// again), its defects and sources those of the first pass. A cast the
+/// first pass could not process, or whose uplooker it already aligned (the
+/// uplooker on the downlooker's compass), is read and processed from its
+/// files ([`process_streaming`]'s way).
+///
+/// Memory: once a cast's corrected result holds its assembled cast, the
+/// first pass's copy is emptied (no ensembles, no references: its
+/// profiles, summary and log stay), so that the run holds one assembled
+/// cast per cast, not two.
+pub fn reprocess_all(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    first: &mut [CastOutcome],
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    let progress = Progress::new(what, cruise.casts.len(), verbosity);
+    first
+        .par_iter_mut()
+        .zip(cruise.casts.par_iter())
+        .enumerate()
+        .map(|(k, (o, cast))| {
+            let corr = correction(k);
+            let again = o.result.as_mut().ok().and_then(|r| {
+                let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
+                    Ok(again) => {
+                        r.cast.ensembles = Vec::new();
+                        r.cast.reference = Vec::new();
+                        Ok(again)
+                    }
+                    Err(ReprocessError::Aligned) => return None,
+                    Err(ReprocessError::Cast(e)) => Err(CastFailure::from(e)),
+                };
+                progress.cast(&progress_line(cast, &result));
+                Some(result)
+            });
+            match again {
+                Some(result) => CastOutcome {
+                    config: cast.clone(),
+                    result,
+                    defects: o.defects.clone(),
+                    sources: o.sources.clone(),
+                },
+                None => {
+                    let files = read_cast(cast).map_err(ReadError::from);
+                    outcome(
+                        cruise,
+                        cast,
+                        files.as_ref(),
+                        inputs,
+                        corr.as_ref(),
+                        &[],
+                        &progress,
+                    )
+                }
+            }
+        })
+        .collect()
 }
 
 /// [`process_streaming`] with reference velocities `reference(k)` for cast
@@ -368,16 +440,14 @@ pub fn constrained_pass(
 }
 
 /// Process every cast without heading correction. For a heading fit
-/// (`for_fit`) each head stays on its own compass and no up/down compass
-/// offset is estimated in this first pass, whatever `[processing]` says:
-/// the fit is sensitive to the uplooker's constant rotation at the level
-/// of a degree, and both ways of fixing it before the correction is known
-/// are off by that much (the offset estimated from uncorrected velocities
-/// carries the heading error; the mean heading difference carries the
-/// difference of the two compasses' errors). The corrected pass
-/// ([`corrections`](super::corrections)) processes as configured, by default
-/// with the uplooker on the downlooker's compass (docs/heading.md, "Two
-/// heads, one compass").
+/// (`for_fit`), heads mounted alike estimate no up/down compass offset in
+/// this first pass: estimated before the correction is known it carries
+/// the heading error, and the fit follows the uplooker's rotation closely;
+/// heads mounted alike need none. Heads mounted apart go on the
+/// downlooker's compass with the offset estimated, and the fit estimates it
+/// again under its correction (`fit_headings`). The corrected pass
+/// ([`corrections`](super::corrections)) processes as configured
+/// (docs/heading.md, "Two heads, one compass").
 pub fn process_uncorrected(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -395,11 +465,15 @@ pub fn process_uncorrected(
     )
 }
 
-/// The configuration of the uncorrected pass: for a heading fit, each head
-/// on its own compass without the up/down compass offset (see
-/// [`process_uncorrected`]).
+/// The configuration of the uncorrected pass: for a heading fit, marked as
+/// its first pass (`first_pass_of_fit`: heads mounted alike get no up/down
+/// offset, see [`process_uncorrected`]) and without the barotropic velocity
+/// of each reference alone (`skip_barotropic_references`).
 pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     let mut first = cruise.clone();
     first.shear.processing.first_pass_of_fit = for_fit;
+    // Its results feed the fit; the products take the corrected pass's,
+    // which re-inverts without each reference ([`reprocess_all`]).
+    first.shear.skip_barotropic_references = for_fit;
     first
 }
