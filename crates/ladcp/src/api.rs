@@ -30,7 +30,7 @@ use crate::convert::cruise_product;
 use crate::netcdf;
 use crate::pipeline::{
     CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    first_pass, fit_headings, group_of, process_streaming, read_inputs,
+    first_pass, fit_headings, group_of, process_streaming, read_inputs, reprocess_all,
 };
 use crate::products::CastProduct;
 
@@ -204,11 +204,13 @@ pub fn heading(cruise: &Cruise) -> Result<Processed, ApiError> {
         .into());
     }
     let inputs = read_inputs(cruise, true).map_err(ApiError::Input)?;
-    let before = uncorrected(&first_pass(cruise, true), &inputs);
+    let mut before = uncorrected(&first_pass(cruise, true), &inputs);
     let fit = fit_headings(cruise, &inputs, &before).map_err(ApiError::Input)?;
-    let after = process_streaming(
+    // As `ladcp heading`: from the first pass's assembled casts.
+    let after = reprocess_all(
         cruise,
         &inputs,
+        &mut before,
         corrections(&fit),
         "correct",
         Verbosity::Quiet,

@@ -100,8 +100,8 @@ pub fn fit_headings(
     inputs: &CruiseInputs,
     outcomes: &[CastOutcome],
 ) -> Result<HeadingFit> {
-    let all: Vec<&CastOutcome> = outcomes.iter().collect();
-    let first = fit_once(cruise, inputs, &all)?;
+    let none = vec![None; outcomes.len()];
+    let first = fit_once(cruise, inputs, outcomes, &none)?;
     let more: Vec<Option<f64>> = {
         let correction = corrections(&first);
         outcomes
@@ -116,25 +116,7 @@ pub fn fit_headings(
     if more.iter().all(Option::is_none) {
         return Ok(first);
     }
-    let turned: Vec<Option<CastOutcome>> = outcomes
-        .iter()
-        .zip(&more)
-        .map(|(o, d)| {
-            let (r, d) = (o.result.as_ref().ok()?, (*d)?);
-            Some(CastOutcome {
-                config: o.config.clone(),
-                result: Ok(ladcp_shear::with_more_up_down_offset(r, d)),
-                defects: o.defects.clone(),
-                sources: o.sources.clone(),
-            })
-        })
-        .collect();
-    let again: Vec<&CastOutcome> = outcomes
-        .iter()
-        .zip(&turned)
-        .map(|(o, t)| t.as_ref().unwrap_or(o))
-        .collect();
-    fit_once(cruise, inputs, &again)
+    fit_once(cruise, inputs, outcomes, &more)
 }
 
 /// Whether the uplooker of a processed cast went on the downlooker's
@@ -149,11 +131,14 @@ fn heads_apart(r: &CastResult) -> bool {
         })
 }
 
-/// One fit of the heading correction on `outcomes`.
+/// One fit of the heading correction on `outcomes`, the uplooker of cast
+/// `k` turned by `turn[k]` degrees more of up/down offset where given (each
+/// turned copy made and dropped with its cast's problem).
 fn fit_once(
     cruise: &Cruise,
     inputs: &CruiseInputs,
-    outcomes: &[&CastOutcome],
+    outcomes: &[CastOutcome],
+    turn: &[Option<f64>],
 ) -> Result<HeadingFit> {
     let sadcp = inputs.sadcp.as_ref().context(
         "heading fitting needs shipboard ADCP: add a [sadcp] section to the cruise file",
@@ -218,6 +203,8 @@ fn fit_once(
         .enumerate()
         .filter_map(|(k, o)| {
             let r = o.result.as_ref().ok()?;
+            let turned = turn[k].map(|d| ladcp_shear::with_more_up_down_offset(r, d));
+            let r = turned.as_ref().unwrap_or(r);
             let group = o.config.group.as_deref().unwrap_or("default");
             let make = |w| {
                 cast_problem(
