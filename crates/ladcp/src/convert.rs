@@ -230,6 +230,15 @@ fn diagnostics(r: &CastResult) -> Vec<(String, f64)> {
         d.bottom_track_residual_mean_m_s,
     );
     pair("down_minus_up_mean", UV, d.down_up_mean_m_s);
+    // The heads' mean heading difference (their mounting) and whether the
+    // uplooker went on the downlooker's compass (docs/heading.md, "Two
+    // heads, one compass").
+    let mounting = r.log.iter().find_map(|e| match e {
+        ladcp_shear::LogEvent::UpOnDownCompass {
+            mean_deg, applied, ..
+        } => Some((*mean_deg, *applied)),
+        _ => None,
+    });
     let singles = [
         (
             "bottom_track_residual_rms_m_s",
@@ -239,6 +248,11 @@ fn diagnostics(r: &CastResult) -> Vec<(String, f64)> {
         ("down_minus_up_rms_m_s", d.down_up_rms_m_s),
         ("bin_residual_rms_m_s", Some(d.bin_residual_rms_m_s)),
         ("up_down_compass_offset_deg", r.up_down_offset_deg),
+        ("up_down_heading_difference_deg", mounting.map(|m| m.0)),
+        (
+            "uplooker_on_downlooker_compass",
+            mounting.map(|m| if m.1 { 1.0 } else { 0.0 }),
+        ),
     ];
     out.extend(
         singles

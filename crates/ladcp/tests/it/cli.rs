@@ -1000,3 +1000,40 @@ fn sadcp_constrained_final_inversion_never_reaches_the_fit() {
     assert!(after < before, "constrained {after} vs {before}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The real cast AB1705_004's heads read 18.5-25.9 degrees apart as the
+/// package turned (docs/validation.md, "Real-cast offset"): mounted apart,
+/// so its NetCDF says the uplooker went on the downlooker's compass, with
+/// the mounting and the offset that remained.
+#[test]
+fn a_real_cast_netcdf_says_which_compass_the_uplooker_used() {
+    let cruise = Path::new(ROOT).join("fixtures/AB1705/cruise.toml");
+    let out = temp("ab1705-compass");
+    let o = run(&[
+        "process",
+        cruise.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let nc = std::fs::read_dir(out.join("nc"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| {
+            p.file_stem()
+                .is_some_and(|s| s.to_string_lossy().contains("004"))
+        })
+        .expect("the cast's NetCDF");
+    let r = netcdf3::FileReader::open(&nc).unwrap();
+    let ds = r.data_set();
+    let attr = |k: &str| {
+        ds.get_global_attr_f64(k)
+            .unwrap_or_else(|| panic!("no attribute {k}"))[0]
+    };
+    assert_eq!(attr("uplooker_on_downlooker_compass"), 1.0);
+    let m = attr("up_down_heading_difference_deg");
+    assert!((15.0..30.0).contains(&m), "mounting {m}");
+    assert!(attr("up_down_compass_offset_deg").abs() < 10.0);
+    let _ = std::fs::remove_dir_all(&out);
+}
