@@ -233,12 +233,7 @@ fn diagnostics(r: &CastResult) -> Vec<(String, f64)> {
     // The heads' mean heading difference (their mounting) and whether the
     // uplooker went on the downlooker's compass (docs/heading.md, "Two
     // heads, one compass").
-    let mounting = r.log.iter().find_map(|e| match e {
-        ladcp_shear::LogEvent::UpOnDownCompass {
-            mean_deg, applied, ..
-        } => Some((*mean_deg, *applied)),
-        _ => None,
-    });
+    let mounting = r.mounting();
     let singles = [
         (
             "bottom_track_residual_rms_m_s",

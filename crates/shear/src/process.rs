@@ -369,6 +369,20 @@ impl CastResult {
     pub fn final_profile(&self) -> &Profile {
         &self.profiles.inversion.combined
     }
+
+    /// The heads' mean heading difference (uplooker minus downlooker,
+    /// degrees: their mounting) and whether the uplooker was put on the
+    /// downlooker's compass (heads mounted apart), as step 5 logged them;
+    /// `None` where it did not look (no uplooker, too few pings, or
+    /// `up_compass_from_down = false`).
+    pub fn mounting(&self) -> Option<(f64, bool)> {
+        self.log.iter().find_map(|e| match e {
+            LogEvent::UpOnDownCompass {
+                mean_deg, applied, ..
+            } => Some((*mean_deg, *applied)),
+            _ => None,
+        })
+    }
 }
 
 /// One head's ensembles converted, on the LADCP clock.
@@ -1106,13 +1120,12 @@ pub(crate) fn align_uplooker(
     if !pc.up_down_offset || cast.up_setup.is_none() || (alike && pc.first_pass_of_fit) {
         return None;
     }
-    let mask = edit(cast, &cfg.editing);
     // The offset rotates the uplooker's velocities only: its heading
     // stays the compass reading whose error they carry, so the heading
     // correction is still evaluated at that reading and one estimate is
     // exact (a corrected cast is then the same whatever compass error
     // the correction removes: `tests/it/injection.rs` in `ladcp`).
-    let d = up_down_offset(cast, &mask, &headings.of(cast), up_time_s, &cfg.inversion)?;
+    let d = offset_under(cast, up_time_s, headings, cfg)?;
     let (c, s) = (d.to_radians().cos(), d.to_radians().sin());
     for h in cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
         for b in &mut h.bins {
@@ -1194,8 +1207,19 @@ pub fn residual_up_down_offset(
         correction,
         declination_deg: r.summary.declination_deg,
     };
-    let mask = edit(&r.cast, &cfg.editing);
-    up_down_offset(&r.cast, &mask, &headings.of(&r.cast), &[], &cfg.inversion)
+    offset_under(&r.cast, &[], &headings, cfg)
+}
+
+/// The up/down compass offset of `cast`'s uplooker under the heading
+/// changes `headings`, over the bins the editing keeps ([`up_down_offset`]).
+fn offset_under(
+    cast: &Cast,
+    up_time_s: &[f64],
+    headings: &HeadingChanges,
+    cfg: &Config,
+) -> Option<f64> {
+    let mask = edit(cast, &cfg.editing);
+    up_down_offset(cast, &mask, &headings.of(cast), up_time_s, &cfg.inversion)
 }
 
 /// `r` with its uplooker's velocities rotated by `offset_deg` more (and its
@@ -1285,37 +1309,30 @@ fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDif
         return None;
     }
     let mean_deg = s.atan2(c).to_degrees();
-    if mean_deg.abs() <= MOUNTED_ALIKE_DEG {
-        let ss: f64 = pairs
-            .iter()
-            .flatten()
-            .map(|(_, d)| wrap(d - mean_deg).powi(2))
-            .sum();
-        return Some(CompassDifference {
-            mean_deg,
-            rms_deg: (ss / n as f64).sqrt(),
-            n,
-            applied: false,
-        });
-    }
-    let mut ss = 0.0;
-    for (e, pair) in cast.ensembles.iter_mut().zip(&pairs) {
-        let (Some(h), Some((hd, d))) = (&mut e.up, pair) else {
-            continue;
-        };
-        let r = wrap(mean_deg - d);
-        ss += r * r;
-        let (cr, sr) = (r.to_radians().cos(), r.to_radians().sin());
-        for b in &mut h.bins {
-            (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, cr, sr);
+    let ss: f64 = pairs
+        .iter()
+        .flatten()
+        .map(|(_, d)| wrap(mean_deg - d).powi(2))
+        .sum();
+    let applied = mean_deg.abs() > MOUNTED_ALIKE_DEG;
+    if applied {
+        for (e, pair) in cast.ensembles.iter_mut().zip(&pairs) {
+            let (Some(h), Some((hd, d))) = (&mut e.up, pair) else {
+                continue;
+            };
+            let r = wrap(mean_deg - d);
+            let (cr, sr) = (r.to_radians().cos(), r.to_radians().sin());
+            for b in &mut h.bins {
+                (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, cr, sr);
+            }
+            h.heading_deg = hd.rem_euclid(360.0);
         }
-        h.heading_deg = hd.rem_euclid(360.0);
     }
     Some(CompassDifference {
         mean_deg,
         rms_deg: (ss / n as f64).sqrt(),
         n,
-        applied: true,
+        applied,
     })
 }
 

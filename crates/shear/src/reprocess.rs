@@ -44,11 +44,7 @@ pub fn reprocess_cast(
     correction: &dyn HeadingCorrection,
     cfg: &Config,
 ) -> Result<CastResult, ReprocessError> {
-    let aligned = first.up_down_offset_deg.is_some()
-        || first
-            .log
-            .iter()
-            .any(|e| matches!(e, LogEvent::UpOnDownCompass { applied: true, .. }));
+    let aligned = first.up_down_offset_deg.is_some() || first.mounting().is_some_and(|m| m.1);
     let assembled = first
         .log
         .iter()

@@ -122,13 +122,7 @@ pub fn fit_headings(
 /// Whether the uplooker of a processed cast went on the downlooker's
 /// compass (heads mounted apart) with an up/down offset estimated.
 fn heads_apart(r: &CastResult) -> bool {
-    r.up_down_offset_deg.is_some()
-        && r.log.iter().any(|e| {
-            matches!(
-                e,
-                ladcp_shear::LogEvent::UpOnDownCompass { applied: true, .. }
-            )
-        })
+    r.up_down_offset_deg.is_some() && r.mounting().is_some_and(|m| m.1)
 }
 
 /// One fit of the heading correction on `outcomes`, the uplooker of cast

@@ -610,16 +610,7 @@ fn test_cast_004_against_its_sadcp_as_reached() {
 fn test_cast_004_heads_mounted_apart_share_the_downlooker_compass() {
     let f = test_cast();
     let r = run(&f, None);
-    let (m, applied) = r
-        .log
-        .iter()
-        .find_map(|e| match e {
-            ladcp_shear::LogEvent::UpOnDownCompass {
-                mean_deg, applied, ..
-            } => Some((*mean_deg, *applied)),
-            _ => None,
-        })
-        .expect("mounting logged");
+    let (m, applied) = r.mounting().expect("mounting logged");
     assert!(
         (m + 94.0).abs() < 5.0 && applied,
         "mounting {m}, applied {applied}"

@@ -220,13 +220,7 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     assert!(inv < 0.01, "inverse rms {inv}");
     // The heads are mounted alike (north-atlantic: mounting 0): each keeps
     // its own compass, and a heading fit's first pass estimates no offset.
-    let mounting = r.log.iter().find_map(|e| match e {
-        ladcp_shear::LogEvent::UpOnDownCompass {
-            mean_deg, applied, ..
-        } => Some((*mean_deg, *applied)),
-        _ => None,
-    });
-    let (m, applied) = mounting.expect("mounting logged");
+    let (m, applied) = r.mounting().expect("mounting logged");
     assert!(m.abs() < 0.5 && !applied, "mounting {m}, applied {applied}");
     let mut first = Config::default();
     first.processing.first_pass_of_fit = true;
