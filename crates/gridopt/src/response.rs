@@ -458,6 +458,16 @@ pub struct EntryResponse<'a> {
     pub base: &'a [f64],
 }
 
+/// The first value of the named inputs that is not finite, as an error.
+fn all_finite(named: &[(&'static str, &[f64])]) -> Result<(), ResponseError> {
+    for &(what, vals) in named {
+        if let Some(index) = vals.iter().position(|v| !v.is_finite()) {
+            return Err(ResponseError::NonFinite { what, index });
+        }
+    }
+    Ok(())
+}
+
 impl HarmonicResponse {
     /// Reduce a linear response to heading moments up to `n_max`. With
     /// `keep_entries`, the entries are kept for [`Self::evaluate_direct`].
@@ -480,16 +490,12 @@ impl HarmonicResponse {
         if q.len() != n_ent * n_out {
             return Err(ResponseError::Shape { what: "q" });
         }
-        for (what, vals) in [
+        all_finite(&[
             ("heading_deg", heading_deg),
             ("p", p),
             ("q", q),
             ("base", base),
-        ] {
-            if let Some(index) = vals.iter().position(|v| !v.is_finite()) {
-                return Err(ResponseError::NonFinite { what, index });
-            }
-        }
+        ])?;
         let [cp, sp, cq, sq] = moments(heading_deg, p, Some(q), n_out, n_max);
         Ok(HarmonicResponse {
             n_out,
@@ -529,11 +535,7 @@ impl HarmonicResponse {
         if p.len() != heading_deg.len() * n_out {
             return Err(ResponseError::Shape { what: "p" });
         }
-        for (what, vals) in [("heading_deg", heading_deg), ("p", p), ("base", base)] {
-            if let Some(index) = vals.iter().position(|v| !v.is_finite()) {
-                return Err(ResponseError::NonFinite { what, index });
-            }
-        }
+        all_finite(&[("heading_deg", heading_deg), ("p", p), ("base", base)])?;
         let [cp, sp, cq, sq] = moments(heading_deg, p, None, n_out, n_max);
         Ok(HarmonicResponse {
             n_out,

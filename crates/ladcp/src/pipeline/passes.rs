@@ -323,18 +323,7 @@ pub fn reprocess_all(
                     defects: o.defects.clone(),
                     sources: o.sources.clone(),
                 },
-                None => {
-                    let files = read_cast(cast).map_err(ReadError::from);
-                    outcome(
-                        cruise,
-                        cast,
-                        files.as_ref(),
-                        inputs,
-                        corr.as_ref(),
-                        &[],
-                        &progress,
-                    )
-                }
+                None => from_files(cruise, cast, inputs, corr.as_ref(), &[], &progress),
             }
         })
         .collect()
@@ -351,18 +340,36 @@ fn streaming_with(
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
     for_each_cast(cruise, what, verbosity, |k, cast, progress| {
-        let files = read_cast(cast).map_err(ReadError::from);
-        let corr = correction(k);
-        outcome(
+        from_files(
             cruise,
             cast,
-            files.as_ref(),
             inputs,
-            corr.as_ref(),
+            correction(k).as_ref(),
             &reference(k),
             progress,
         )
     })
+}
+
+/// Read one cast's files and process them (a read failure is its outcome).
+fn from_files(
+    cruise: &Cruise,
+    cast: &CastConfig,
+    inputs: &CruiseInputs,
+    correction: &dyn HeadingCorrection,
+    reference: &[ReferenceVelocity],
+    progress: &Progress,
+) -> CastOutcome {
+    let files = read_cast(cast).map_err(ReadError::from);
+    outcome(
+        cruise,
+        cast,
+        files.as_ref(),
+        inputs,
+        correction,
+        reference,
+        progress,
+    )
 }
 
 /// The shipboard ADCP over a processed cast as reference velocities for the
