@@ -30,6 +30,15 @@ pub enum LogEvent {
         /// Median ensemble interval, seconds.
         ensemble_interval_s: Option<f64>,
     },
+    /// A head's instrument added a heading bias (RDI's `EB`) to its stored
+    /// headings; it was removed (step 1), so the declination is applied
+    /// once ([`crate::ProcessingConfig::remove_heading_bias`]).
+    HeadingBiasRemoved {
+        /// The head.
+        looking: Looking,
+        /// The bias removed, degrees clockwise.
+        bias_deg: f64,
+    },
     /// The configured clock offset, LADCP minus CTD, was used (step 2).
     ClockConfigured {
         /// Seconds.
@@ -181,6 +190,14 @@ impl fmt::Display for LogEvent {
                 cell_m,
                 ..
             } => write!(f, "uplooker: {n_ensembles} ensembles, cell {cell_m} m"),
+            LogEvent::HeadingBiasRemoved { looking, bias_deg } => write!(
+                f,
+                "{}: the instrument's heading bias (EB) of {bias_deg} deg removed from its headings and earth velocities; the declination is applied instead",
+                match looking {
+                    Looking::Down => "downlooker",
+                    Looking::Up => "uplooker",
+                }
+            ),
             LogEvent::ClockConfigured { offset_s } => {
                 write!(f, "clock offset configured: {offset_s} s")
             }

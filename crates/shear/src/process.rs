@@ -8,7 +8,9 @@
 //!    velocities screened by correlation and percent good, then the 4-beam or
 //!    RDI 3-beam solution and the instrument-to-earth rotation with the
 //!    MEASURED attitude (`ladcp-rdi`); earth-coordinate files are taken as
-//!    they are. Bin vertical ranges are `(bin-1 distance + j cell) cos(tilt)`.
+//!    they are. A heading bias the instrument was set to add (`EB`) is
+//!    removed from the headings and from earth-coordinate velocities
+//!    ([`ProcessingConfig::remove_heading_bias`]). Bin vertical ranges are `(bin-1 distance + j cell) cos(tilt)`.
 //! 2. Clock offset, LADCP minus CTD ([`crate::lag`]), from the package's
 //!    vertical velocity (minus the mean `w` of the downlooker's good bins) and
 //!    the CTD pressure; or the configured offset. The uplooker's own
@@ -72,6 +74,14 @@ pub struct ProcessingConfig {
     pub clock_offset_s: Option<f64>,
     /// Declination, degrees east, to use instead of IGRF-14. Default: IGRF.
     pub declination_deg: Option<f64>,
+    /// Remove the heading bias an instrument was set to add to its
+    /// headings (RDI's `EB` command, the fixed leader's heading bias), so
+    /// that headings are the compass's own (magnetic) readings and the
+    /// declination is applied once, here (docs/conventions.md, "Headings").
+    /// Default true. False keeps the stored headings as they are, for an
+    /// `EB` that corrected something other than the declination (and then
+    /// set `declination_deg` accordingly).
+    pub remove_heading_bias: bool,
     /// Smallest beam correlation accepted before the beam-to-earth
     /// transform, counts. Default 64.
     pub beam_min_correlation: u8,
@@ -117,6 +127,7 @@ impl Default for ProcessingConfig {
         ProcessingConfig {
             clock_offset_s: None,
             declination_deg: None,
+            remove_heading_bias: true,
             beam_min_correlation: 64,
             beam_min_percent_good: 1,
             min_pressure_dbar: 3.0,
@@ -393,18 +404,25 @@ struct HeadSeries {
     /// Package vertical velocity (up) of each ensemble, m/s ([`package_w`]).
     package_w_m_s: Vec<f64>,
     setup: HeadSetup,
+    /// The instrument's heading bias (`EB`) removed from the stored
+    /// headings, degrees, when it was not zero (the first ensemble's).
+    heading_bias_deg: Option<f64>,
 }
 
 impl HeadSeries {
-    /// The log event of this head's conversion.
-    fn event(&self, looking: Looking) -> LogEvent {
-        LogEvent::Head {
+    /// The log events of this head's conversion.
+    fn events(&self, looking: Looking) -> impl Iterator<Item = LogEvent> {
+        let head = LogEvent::Head {
             looking,
             n_ensembles: self.heads.len(),
             beam_angle_deg: self.setup.beam_angle_deg,
             cell_m: self.setup.cell_m,
             ensemble_interval_s: self.setup.ping_interval_s,
-        }
+        };
+        let bias = self
+            .heading_bias_deg
+            .map(|bias_deg| LogEvent::HeadingBiasRemoved { looking, bias_deg });
+        std::iter::once(head).chain(bias)
     }
 }
 
@@ -445,6 +463,7 @@ fn convert_head(
     let mut sound = Vec::with_capacity(ens.len());
     let mut heads = Vec::with_capacity(ens.len());
     let mut setup = None;
+    let mut heading_bias_deg = None;
     for e in ens {
         let (Some(t), Some(vel)) = (e.unix_seconds(), e.velocity.as_ref()) else {
             continue;
@@ -454,8 +473,24 @@ fn convert_head(
         }
         let geom =
             BeamGeometry::from_fixed_leader(&e.fixed).ok_or(CastError::BeamAngle { head })?;
+        // The heading bias the instrument added: beam velocities are
+        // turned to earth with the compass's own heading, and earth
+        // velocities, which the instrument turned with the biased one, are
+        // turned back by the bias.
+        let bias_deg = if cfg.remove_heading_bias {
+            f64::from(e.fixed.heading_bias_cdeg) / 100.0
+        } else {
+            0.0
+        };
+        if bias_deg != 0.0 && heading_bias_deg.is_none() {
+            heading_bias_deg = Some(bias_deg);
+        }
+        let (cos_b, sin_b) = (
+            (-bias_deg).to_radians().cos(),
+            (-bias_deg).to_radians().sin(),
+        );
         let att = ladcp_rdi::Attitude {
-            heading_deg: e.heading_deg(),
+            heading_deg: (e.heading_deg() - bias_deg).rem_euclid(360.0),
             pitch_deg: e.pitch_deg(),
             roll_deg: e.roll_deg(),
             up: head == Looking::Up,
@@ -520,8 +555,7 @@ fn convert_head(
                 }
                 CoordinateSystem::Earth => {
                     let c = |b| e.velocity_m_s(j, b).unwrap_or(f64::NAN);
-                    bin.u_m_s = c(0);
-                    bin.v_m_s = c(1);
+                    (bin.u_m_s, bin.v_m_s) = rotate(c(0), c(1), cos_b, sin_b);
                     bin.w_m_s = c(2);
                     bin.err_m_s = c(3);
                     // Earth-coordinate percent good: 3-beam plus 4-beam solutions.
@@ -550,7 +584,10 @@ fn convert_head(
                     .beam_to_instrument_3(vels)
                     .map(|iv| rot.instrument_to_earth(iv.xyz)),
                 CoordinateSystem::Earth => match vels {
-                    [Some(u), Some(v), Some(w), _] => Some([u, v, w]),
+                    [Some(u), Some(v), Some(w), _] => {
+                        let (u, v) = rotate(u, v, cos_b, sin_b);
+                        Some([u, v, w])
+                    }
                     _ => None,
                 },
                 _ => None,
@@ -584,6 +621,7 @@ fn convert_head(
         package_w_m_s: heads.iter().map(package_w).collect(),
         heads,
         setup,
+        heading_bias_deg,
     })
 }
 
@@ -700,11 +738,11 @@ fn convert_heads(
     log: &mut Vec<LogEvent>,
 ) -> Result<Heads, CastError> {
     let down = convert_head(inputs.down, Looking::Down, pc)?;
-    log.push(down.event(Looking::Down));
+    log.extend(down.events(Looking::Down));
     let up = match inputs.up {
         Some(u) => {
             let h = convert_head(u, Looking::Up, pc)?;
-            log.push(h.event(Looking::Up));
+            log.extend(h.events(Looking::Up));
             Some(h)
         }
         None => None,

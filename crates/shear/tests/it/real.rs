@@ -692,3 +692,126 @@ fn reprocessing_the_assembled_cast_is_processing_the_files() {
         Err(ladcp_shear::ReprocessError::Aligned)
     ));
 }
+
+/// The cast's files as an instrument set to add a heading bias of
+/// `bias_cdeg` (RDI's `EB`) would have stored them: headings plus the bias,
+/// the bias in the fixed leader, and (`earth`) velocities turned to earth
+/// coordinates with the biased heading, in the format's 1 mm/s units. The
+/// earth transform uses `ladcp-rdi`'s geometry and rotation, as the
+/// instrument's firmware does; four-beam solutions only.
+fn as_stored(ens: &[ladcp_rdi::Ensemble], bias_cdeg: i16, earth: bool) -> Vec<ladcp_rdi::Ensemble> {
+    use ladcp_rdi::{Attitude, BeamGeometry, Rotation};
+    let mut out = ens.to_vec();
+    for e in &mut out {
+        let heading_cdeg =
+            (i32::from(e.variable.heading_cdeg) + i32::from(bias_cdeg)).rem_euclid(36000);
+        e.variable.heading_cdeg = heading_cdeg as u16;
+        e.fixed.heading_bias_cdeg = bias_cdeg;
+        if !earth {
+            continue;
+        }
+        let geom = BeamGeometry::from_fixed_leader(&e.fixed).expect("beam angle");
+        let rot = Rotation::from_attitude(&Attitude {
+            heading_deg: e.heading_deg(),
+            pitch_deg: e.pitch_deg(),
+            roll_deg: e.roll_deg(),
+            up: e.fixed.is_up_looking(),
+        });
+        let to_earth = |beams: [Option<f64>; 4]| -> Option<[i16; 4]> {
+            let iv = geom
+                .beam_to_instrument_3(beams)
+                .filter(|_| beams.iter().all(Option::is_some))?;
+            let [u, v, w] = rot.instrument_to_earth(iv.xyz);
+            Some([u, v, w, iv.error.unwrap_or(0.0)].map(|x| (x * 1000.0).round() as i16))
+        };
+        if let Some(bt) = e.bottom_track.as_mut() {
+            bt.velocity_mm_s = to_earth(bt.velocity_m_s()).unwrap_or([i16::MIN; 4]);
+        }
+        let Some(vel) = e.velocity.as_ref() else {
+            continue;
+        };
+        let mut data = vec![i16::MIN; vel.data.len()];
+        for j in 0..vel.n_cells {
+            if let Some(x) = to_earth(std::array::from_fn(|b| e.velocity_m_s(j, b))) {
+                data[j * vel.n_beams..j * vel.n_beams + 4].copy_from_slice(&x);
+            }
+        }
+        e.velocity = ladcp_rdi::CellBeam::new(vel.n_cells, vel.n_beams, data);
+        e.fixed.coord_transform = (e.fixed.coord_transform & !0x18) | 0x18;
+    }
+    out
+}
+
+fn run_as_stored(
+    f: &Files,
+    nav: &NavSeries,
+    bias_cdeg: i16,
+    earth: bool,
+    remove: bool,
+) -> CastResult {
+    let down = as_stored(&f.down, bias_cdeg, earth);
+    let up = as_stored(&f.up, bias_cdeg, earth);
+    let mut cfg = Config::default();
+    cfg.processing.remove_heading_bias = remove;
+    let inputs = CastInputs {
+        down: &down,
+        up: Some(&up),
+        ctd: Some(&f.ctd),
+        nav: Some(nav),
+        correction: &NoCorrection,
+        reference: &[],
+    };
+    process_cast(&inputs, &cfg).expect("cast processes")
+}
+
+/// Largest difference of two profiles' components over their common cells, m/s.
+fn max_diff(a: &Profile, b: &Profile) -> f64 {
+    assert_eq!(a.depth_m, b.depth_m);
+    a.u_m_s
+        .iter()
+        .zip(&b.u_m_s)
+        .chain(a.v_m_s.iter().zip(&b.v_m_s))
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+// An instrument set to add a heading bias (RDI's `EB`, often the
+// declination) stores biased headings, and in earth coordinates velocities
+// turned with them. The bias is removed where the files are read, so the
+// declination is applied once: the cast processes as if the bias were 0.
+// Beam coordinates: the same stored numbers but the headings, so the
+// profile is the same to rounding (1e-9 m/s). Earth coordinates: both
+// versions are rounded to the format's 1 mm/s, differently, so they agree
+// to within that rounding (1 mm/s; a profile cell averages many bins). Keeping
+// the bias turns the profile by 7.5 degrees: centimetres in the 1.3 m/s
+// Florida Current, far beyond either tolerance.
+#[test]
+fn an_instruments_heading_bias_is_removed_once() {
+    let f = test_cast();
+    let n = nav("TEST_CAST_004/WS1501_nav.csv");
+    let plain = run(&f, Some(&n));
+    let biased = run_as_stored(&f, &n, 750, false, true);
+    let d = max_diff(plain.final_profile(), biased.final_profile());
+    assert!(d < 1e-9, "beam coordinates: {d} m/s");
+    assert!(biased.log.iter().any(|e| matches!(
+        e,
+        LogEvent::HeadingBiasRemoved { looking: Looking::Up, bias_deg } if *bias_deg == 7.5
+    )));
+    assert!(
+        !plain
+            .log
+            .iter()
+            .any(|e| matches!(e, LogEvent::HeadingBiasRemoved { .. }))
+    );
+    let kept = run_as_stored(&f, &n, 750, false, false);
+    let d = max_diff(plain.final_profile(), kept.final_profile());
+    assert!(d > 0.05, "bias kept: {d} m/s");
+
+    let earth = run_as_stored(&f, &n, 0, true, true);
+    let earth_biased = run_as_stored(&f, &n, 750, true, true);
+    let d = max_diff(earth.final_profile(), earth_biased.final_profile());
+    assert!(d < 0.001, "earth coordinates: {d} m/s");
+    let earth_kept = run_as_stored(&f, &n, 750, true, false);
+    let d = max_diff(earth.final_profile(), earth_kept.final_profile());
+    assert!(d > 0.05, "earth coordinates, bias kept: {d} m/s");
+}
