@@ -125,6 +125,39 @@ impl Planar {
         (1.0 + self.r * psi.cos()).hypot(self.r * psi.sin())
     }
 
+    /// The 2-D model whose correction's first harmonic (least squares over a
+    /// turn) is `s`. The correction `asin(r sin(H + alpha))` is odd in
+    /// `H + alpha`, so its first harmonic is `c1(r) sin(H + alpha)`: alpha
+    /// is the sinusoid's phase, and `r` solves `c1(r) = R` (bisection;
+    /// `c1` grows from 0 to `4 / pi` radians, 72.9 degrees, as `r` goes to
+    /// 1). Fails for an amplitude no 2-D model reaches.
+    pub fn from_first_harmonic(s: &Sinusoid) -> Result<Planar, CompassError> {
+        let amplitude = s.amplitude_deg();
+        let c1 = |r: f64| {
+            let p = Planar { r, alpha_deg: 0.0 };
+            first_harmonic(|h| p.correction_deg(h), 720)
+                .sinusoid
+                .amplitude_deg()
+        };
+        let (mut lo, mut hi) = (0.0, 0.999);
+        if !(amplitude.is_finite() && amplitude < c1(hi)) {
+            return Err(CompassError::BadParameter {
+                name: "amplitude_deg",
+                value: amplitude,
+                reason: "beyond the first harmonic of any 2-D model (r < 0.999)",
+            });
+        }
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if c1(mid) < amplitude {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Planar::new(0.5 * (lo + hi), s.phase_deg())
+    }
+
     /// The first-order sinusoid of this model: `A = r cos alpha`,
     /// `B = r sin alpha` (r in radians turned to degrees).
     pub fn first_order(&self) -> Sinusoid {

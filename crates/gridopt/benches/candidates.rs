@@ -78,6 +78,7 @@ fn fast_candidate(bencher: divan::Bencher) {
         Some(&sadcp),
         &CompareOptions::default(),
         SINUSOID_MAX_HARMONIC,
+        None,
     )
     .expect("problem");
     let mut scratch = Scratch::default();
@@ -135,6 +136,7 @@ fn cast_problem_setup(bencher: divan::Bencher) {
             Some(&sadcp),
             &CompareOptions::default(),
             SINUSOID_MAX_HARMONIC,
+            None,
         )
         .expect("problem")
     });

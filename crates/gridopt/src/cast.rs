@@ -2,7 +2,10 @@
 //! (`ladcp-sadcp`) to the [`CastProblem`] the search works on.
 
 use ladcp_sadcp::{CastSadcp, CompareOptions, ComparisonPlan, Metrics};
-use ladcp_shear::{CastResult, InversionConfig, ProfileKind, ResponseSpec, heading_response};
+use ladcp_shear::{
+    CastResult, ConsistencyConfig, InversionConfig, ProfileKind, ResponseSpec, fit_consistency,
+    heading_response,
+};
 
 use crate::response::{HarmonicResponse, RotationSeries};
 use crate::search::{CastProblem, Comparison, Objective, heading_coverage};
@@ -124,7 +127,10 @@ pub(crate) fn relative_flow_m_s(result: &CastResult) -> f64 {
 /// `max_harmonic` ([`crate::parts::SINUSOID_MAX_HARMONIC`] for the sinusoid,
 /// [`crate::parts::DEFAULT_MAX_HARMONIC`] for the exact and field models). `sadcp` is `None` when the cast has no
 /// SADCP overlap: it is then part of the search (its neighbours' fields and
-/// the cruise-wide model give it a correction) but flagged.
+/// the cruise-wide model give it a correction) but flagged. With
+/// `consistency`, the cast's own consistency fit is made too
+/// ([`CastProblem::consistency`]).
+#[allow(clippy::too_many_arguments)]
 pub fn cast_problem(
     id: &str,
     group: &str,
@@ -133,6 +139,7 @@ pub fn cast_problem(
     sadcp: Option<&CastSadcp>,
     options: &CompareOptions,
     max_harmonic: usize,
+    consistency: Option<&ConsistencyConfig>,
 ) -> Result<CastProblem, CastProblemError> {
     let headings: Vec<f64> = result
         .cast
@@ -154,6 +161,9 @@ pub fn cast_problem(
                 .filter(|h| h.is_finite() && *h > 0.0)
         },
         compared: None,
+        // A cast without the curvature to say anything has no fit: the
+        // models' corrections stand alone there.
+        consistency: consistency.and_then(|c| fit_consistency(result, inv_cfg, c).ok()),
     };
     let Some(sadcp) = sadcp else {
         return Ok(problem);

@@ -179,6 +179,24 @@ pub struct Correction {
     pub flags: Vec<Flag>,
     /// Whether, and why (not), it is applied.
     pub why: Why,
+    /// The model's own fit (against the SADCP) before it was combined with
+    /// the cast's own evidence (`None`: not combined, `a_deg` and `b_deg`
+    /// are the model's).
+    pub model_fit: Option<Evidence>,
+    /// The correction under which the cast's own pings agree best
+    /// ([`CastProblem::consistency`]), where fitted.
+    pub own: Option<Evidence>,
+}
+
+/// One estimate of a cast's first harmonic, with its 1-sigma.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Evidence {
+    /// A, degrees.
+    pub a_deg: f64,
+    /// B, degrees.
+    pub b_deg: f64,
+    /// 1-sigma of A and B, degrees.
+    pub sigma_deg: Option<(f64, f64)>,
 }
 
 impl Correction {
@@ -300,6 +318,273 @@ fn with_model_error(
         sa.max(oa).max((own.a_deg - other.a_deg).abs()),
         sb.max(ob).max((own.b_deg - other.b_deg).abs()),
     ))
+}
+
+/// The chi-square (2 degrees of freedom) beyond which a model's correction
+/// and the cast's own evidence disagree: a 0.1 % chance.
+const DISAGREE_CHI2: f64 = 13.8;
+
+/// `corr` combined with the cast's own evidence `own`: the
+/// precision-weighted mean of the two first harmonics (they are independent:
+/// the model's from the SADCP comparisons, the cast's own from its pings'
+/// agreement), with the covariance of that mean. A model without a sigma
+/// gives way to the cast's own fit. Where they disagree beyond their
+/// sigmas (`OwnEvidenceDisagrees`), the sigma is widened per component to
+/// half their distance, so that it covers both. The 2-D models stay 2-D
+/// (the model of the combined first harmonic); `FlatField` is judged again
+/// on the combined sigma.
+fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &SearchConfig) {
+    let model = Evidence {
+        a_deg: corr.a_deg,
+        b_deg: corr.b_deg,
+        sigma_deg: corr.sigma_deg,
+    };
+    let [ia, ib, ic] = own.cov_deg2;
+    let det_i = ia * ic - ib * ib;
+    if !(ia > 0.0 && det_i > 0.0) {
+        return;
+    }
+    let (mut a, mut b, mut sigma) = match corr.sigma_deg {
+        Some((sa, sb)) if sa > 0.0 && sb > 0.0 && sa.is_finite() && sb.is_finite() => {
+            // Precisions: the model's diagonal, the own fit's full 2 x 2.
+            let (pa, pb) = (1.0 / (sa * sa), 1.0 / (sb * sb));
+            let (qa, qb, qc) = (ic / det_i, -ib / det_i, ia / det_i);
+            let (ta, tb, tc) = (pa + qa, qb, pb + qc);
+            let det = ta * tc - tb * tb;
+            let (ca, cb, cc) = (tc / det, -tb / det, ta / det);
+            let (ra, rb) = (
+                pa * model.a_deg + qa * own.a_deg + qb * own.b_deg,
+                pb * model.b_deg + qb * own.a_deg + qc * own.b_deg,
+            );
+            let (a, b) = (ca * ra + cb * rb, cb * ra + cc * rb);
+            // Their difference against the sum of their covariances.
+            let (da, db) = (model.a_deg - own.a_deg, model.b_deg - own.b_deg);
+            let (sa2, sb2, sab) = (sa * sa + ia, sb * sb + ic, ib);
+            let det_s = sa2 * sb2 - sab * sab;
+            let d2 = (sb2 * da * da - 2.0 * sab * da * db + sa2 * db * db) / det_s;
+            let mut sigma = (ca.sqrt(), cc.sqrt());
+            if d2 > DISAGREE_CHI2 {
+                corr.flags.push(Flag::OwnEvidenceDisagrees);
+                sigma = (sigma.0.max(0.5 * da.abs()), sigma.1.max(0.5 * db.abs()));
+            }
+            (a, b, sigma)
+        }
+        _ => (own.a_deg, own.b_deg, own.sigma_deg()),
+    };
+    if !(a.is_finite() && b.is_finite()) {
+        return;
+    }
+    corr.planar = match corr.planar {
+        Some(_) => Planar::from_first_harmonic(&Sinusoid { a_deg: a, b_deg: b }).ok(),
+        None => None,
+    };
+    if let Some(p) = corr.planar {
+        // The 2-D model's own first harmonic (equal to (a, b) to the
+        // inversion's tolerance).
+        let s = ladcp_compass::first_harmonic(|h| p.correction_deg(h), 720).sinusoid;
+        (a, b) = (s.a_deg, s.b_deg);
+    }
+    if !(sigma.0.is_finite() && sigma.1.is_finite()) {
+        sigma = own.sigma_deg();
+    }
+    corr.a_deg = a;
+    corr.b_deg = b;
+    corr.sigma_deg = Some(sigma);
+    corr.model_fit = Some(model);
+    corr.flags.retain(|f| *f != Flag::FlatField);
+    if flat(corr.sigma_deg, cfg) {
+        corr.flags.push(Flag::FlatField);
+    }
+}
+
+/// The first harmonic `(A, B)` of the 2-D model a field `(u, v)` nT
+/// (strength times the cosine and sine of its angle) makes at a cast of
+/// horizontal intensity `h_nt`, and that model; `None` where `r >= 0.999`.
+fn field_harmonic(u: f64, v: f64, h_nt: f64) -> Option<((f64, f64), Planar)> {
+    let p = Planar::new(u.hypot(v) / h_nt, v.atan2(u).to_degrees().rem_euclid(360.0)).ok()?;
+    let s = ladcp_compass::first_harmonic(|h| p.correction_deg(h), 720).sinusoid;
+    Some(((s.a_deg, s.b_deg), p))
+}
+
+/// The Jacobian of [`field_harmonic`]'s `(A, B)` in `(u, v)` at a cast,
+/// by central differences of 1e-4 of the strength.
+fn field_jacobian(u: f64, v: f64, h_nt: f64) -> Option<[[f64; 2]; 2]> {
+    let e = 1e-4 * u.hypot(v).max(1.0);
+    let d = |du: f64, dv: f64| -> Option<(f64, f64)> {
+        let (p, _) = field_harmonic(u + du, v + dv, h_nt)?;
+        let (m, _) = field_harmonic(u - du, v - dv, h_nt)?;
+        Some(((p.0 - m.0) / (2.0 * e), (p.1 - m.1) / (2.0 * e)))
+    };
+    let (au, bu) = d(e, 0.0)?;
+    let (av, bv) = d(0.0, e)?;
+    Some([[au, av], [bu, bv]])
+}
+
+/// A 2 x 2 symmetric matrix (xx, xy, yy) inverted, `None` unless positive
+/// definite.
+fn inv2(m: [f64; 3]) -> Option<[f64; 3]> {
+    let det = m[0] * m[2] - m[1] * m[1];
+    (m[0] > 0.0 && det > 0.0).then(|| [m[2] / det, -m[1] / det, m[0] / det])
+}
+
+/// The field model's group `field` with its casts' own evidence pooled in:
+/// the field that best explains the casts' own first harmonics (weighted by
+/// their covariances; Gauss-Newton from the SADCP's field) is combined with
+/// the SADCP's field by their precisions, and every cast's correction is
+/// the combined field's 2-D model at its own horizontal intensity. So a
+/// cast whose own evidence is weak (a vane) takes the field its spinning
+/// neighbours fix, as it takes the SADCP's. Where the two fields disagree
+/// beyond their covariances (chi-square above [`DISAGREE_CHI2`]), every
+/// cast of the group is flagged `OwnEvidenceDisagrees` and the combined
+/// covariance widened by a quarter of the difference's outer product (half
+/// the distance, as [`combine`]).
+fn pool_field(
+    casts: &[CastProblem],
+    members: &[usize],
+    field: &FieldFit,
+    cfg: &SearchConfig,
+    out: &mut [Option<Correction>],
+) {
+    let Some((ss, sa)) = field.sigma else { return };
+    let a0 = field.alpha_deg.to_radians();
+    let (us, vs) = (field.strength_nt * a0.cos(), field.strength_nt * a0.sin());
+    // The SADCP field's covariance in (u, v): strength along, angle across.
+    let (c, s) = (a0.cos(), a0.sin());
+    let (sl, st) = (ss * ss, (field.strength_nt * sa.to_radians()).powi(2));
+    let cov_s = [
+        c * c * sl + s * s * st,
+        c * s * (sl - st),
+        s * s * sl + c * c * st,
+    ];
+    // The casts' own evidence: (h, (A, B), inverse covariance).
+    let own: Vec<(f64, (f64, f64), [f64; 3])> = members
+        .iter()
+        .filter_map(|&k| {
+            let f = casts[k].consistency.as_ref()?;
+            let h = casts[k].horizontal_nt?;
+            Some((h, (f.a_deg, f.b_deg), inv2(f.cov_deg2)?))
+        })
+        .collect();
+    if own.is_empty() {
+        return;
+    }
+    // Gauss-Newton on sum_c d_c^T W_c d_c, d_c = model_c(u, v) - own_c.
+    let (mut u, mut v) = (us, vs);
+    let mut normal = None;
+    for _ in 0..20 {
+        let (mut h, mut g) = ([0.0; 3], [0.0; 2]);
+        for &(hn, (oa, ob), w) in &own {
+            let (Some(((ma, mb), _)), Some(j)) =
+                (field_harmonic(u, v, hn), field_jacobian(u, v, hn))
+            else {
+                return;
+            };
+            let (da, db) = (ma - oa, mb - ob);
+            // W d and W J.
+            let wd = [w[0] * da + w[1] * db, w[1] * da + w[2] * db];
+            let wj = [
+                [
+                    w[0] * j[0][0] + w[1] * j[1][0],
+                    w[0] * j[0][1] + w[1] * j[1][1],
+                ],
+                [
+                    w[1] * j[0][0] + w[2] * j[1][0],
+                    w[1] * j[0][1] + w[2] * j[1][1],
+                ],
+            ];
+            h[0] += j[0][0] * wj[0][0] + j[1][0] * wj[1][0];
+            h[1] += j[0][0] * wj[0][1] + j[1][0] * wj[1][1];
+            h[2] += j[0][1] * wj[0][1] + j[1][1] * wj[1][1];
+            g[0] += j[0][0] * wd[0] + j[1][0] * wd[1];
+            g[1] += j[0][1] * wd[0] + j[1][1] * wd[1];
+        }
+        let Some(hi) = inv2(h) else { return };
+        let (du, dv) = (
+            -(hi[0] * g[0] + hi[1] * g[1]),
+            -(hi[1] * g[0] + hi[2] * g[1]),
+        );
+        u += du;
+        v += dv;
+        normal = Some(h);
+        if du.hypot(dv) < 1e-6 * u.hypot(v).max(1.0) {
+            break;
+        }
+    }
+    let Some(cov_o) = normal.and_then(inv2) else {
+        return;
+    };
+    let (Some(ps), Some(po)) = (inv2(cov_s), inv2(cov_o)) else {
+        return;
+    };
+    let p = [ps[0] + po[0], ps[1] + po[1], ps[2] + po[2]];
+    let Some(mut cov) = inv2(p) else { return };
+    let r = [
+        ps[0] * us + ps[1] * vs + po[0] * u + po[1] * v,
+        ps[1] * us + ps[2] * vs + po[1] * u + po[2] * v,
+    ];
+    let (uc, vc) = (cov[0] * r[0] + cov[1] * r[1], cov[1] * r[0] + cov[2] * r[1]);
+    // The two fields against the sum of their covariances.
+    let (du, dv) = (us - u, vs - v);
+    let disagree = inv2([
+        cov_s[0] + cov_o[0],
+        cov_s[1] + cov_o[1],
+        cov_s[2] + cov_o[2],
+    ])
+    .is_some_and(|q| q[0] * du * du + 2.0 * q[1] * du * dv + q[2] * dv * dv > DISAGREE_CHI2);
+    if disagree {
+        cov = [
+            cov[0] + 0.25 * du * du,
+            cov[1] + 0.25 * du * dv,
+            cov[2] + 0.25 * dv * dv,
+        ];
+    }
+    for &k in members {
+        let Some(corr) = out[k].as_mut() else {
+            continue;
+        };
+        let Some(hn) = casts[k].horizontal_nt else {
+            continue;
+        };
+        let (Some(((a, b), planar)), Some(j)) =
+            (field_harmonic(uc, vc, hn), field_jacobian(uc, vc, hn))
+        else {
+            continue;
+        };
+        // J cov J^T, the diagonal.
+        let var = |row: [f64; 2]| {
+            row[0] * row[0] * cov[0] + 2.0 * row[0] * row[1] * cov[1] + row[1] * row[1] * cov[2]
+        };
+        corr.model_fit = Some(Evidence {
+            a_deg: corr.a_deg,
+            b_deg: corr.b_deg,
+            sigma_deg: corr.sigma_deg,
+        });
+        corr.a_deg = a;
+        corr.b_deg = b;
+        corr.planar = Some(planar);
+        corr.sigma_deg = Some((var(j[0]).sqrt(), var(j[1]).sqrt()));
+        if disagree {
+            corr.flags.push(Flag::OwnEvidenceDisagrees);
+        }
+        corr.flags.retain(|f| *f != Flag::FlatField);
+        if flat(corr.sigma_deg, cfg) {
+            corr.flags.push(Flag::FlatField);
+        }
+    }
+}
+
+/// Whether a correction combined with the cast's own evidence is told from
+/// no correction by its own sigma: `(A / sigma_A)^2 + (B / sigma_B)^2`
+/// above [`DISAGREE_CHI2`] (a 0.1 % chance for a zero correction). A
+/// correction the SADCP alone cannot tell from its noise is then still
+/// supported, by the cast's pings.
+fn tells_from_zero(corr: &Correction) -> bool {
+    match (corr.model_fit, corr.sigma_deg) {
+        (Some(_), Some((sa, sb))) if sa > 0.0 && sb > 0.0 => {
+            (corr.a_deg / sa).powi(2) + (corr.b_deg / sb).powi(2) > DISAGREE_CHI2
+        }
+        _ => false,
+    }
 }
 
 /// A sigma that leaves A or B less certain than `max_sigma_deg`.
@@ -526,6 +811,12 @@ pub fn fit(
                 sigma_deg: c.sigma_deg,
                 flags: c.flags.clone(),
                 why: Why::Supported,
+                model_fit: None,
+                own: casts[k].consistency.as_ref().map(|f| Evidence {
+                    a_deg: f.a_deg,
+                    b_deg: f.b_deg,
+                    sigma_deg: Some(f.sigma_deg()),
+                }),
             };
             // The first-order model's own error: as far as the exact
             // model's first harmonic is, where that was fitted.
@@ -544,7 +835,23 @@ pub fn fit(
                     corr.sigma_deg = with_model_error(corr.sigma_deg, c, e, true);
                 }
             }
+            // One field for the group: the casts' own evidence is pooled
+            // into the field (below), not combined cast by cast.
+            let field_pooled = chosen == Model::Field && one_field != Some(false);
+            if cfg.consistency
+                && !field_pooled
+                && let Some(own) = &casts[k].consistency
+            {
+                combine(&mut corr, own, cfg);
+            }
             out[k] = Some(corr);
+        }
+        if cfg.consistency
+            && chosen == Model::Field
+            && one_field != Some(false)
+            && let Some(f) = field_fits.iter().find(|f| f.group == g)
+        {
+            pool_field(casts, &members, f, cfg, &mut out);
         }
         let group = GroupCasts {
             members: &members,
@@ -741,7 +1048,7 @@ fn decide(
             let after = win.iter().map(|c| c.0).sum::<f64>() / n;
             let before = win.iter().map(|c| c.1).sum::<f64>() / n;
             let n_eff = results[k].effective_cells.max(1.0);
-            if before - after < after / n_eff.sqrt() {
+            if before - after < after / n_eff.sqrt() && !tells_from_zero(corr) {
                 corr.flags.push(Flag::NoContrast);
             }
         }
@@ -860,5 +1167,145 @@ mod tests {
         assert_eq!(chosen(0.0, 0.0001, 0.0001, false), Model::Sinusoid);
         // The best model is chosen when it is also the most parsimonious.
         assert_eq!(chosen(0.001, 0.001, 0.0, true), Model::Field);
+    }
+
+    /// A sinusoid correction of `(a, b)` with sigma `(sa, sb)`.
+    fn correction(a: f64, b: f64, sigma: Option<(f64, f64)>) -> Correction {
+        Correction {
+            id: "1".into(),
+            group: "g".into(),
+            model: Model::Sinusoid,
+            a_deg: a,
+            b_deg: b,
+            planar: None,
+            sigma_deg: sigma,
+            flags: Vec::new(),
+            why: Why::Supported,
+            model_fit: None,
+            own: None,
+        }
+    }
+
+    fn own(a: f64, b: f64, cov: [f64; 3]) -> ladcp_shear::ConsistencyFit {
+        ladcp_shear::ConsistencyFit {
+            planar: Planar::new(0.0, 0.0).unwrap(),
+            a_deg: a,
+            b_deg: b,
+            cov_deg2: cov,
+            up_rotation_deg: None,
+            chi2_per_dof: 1.0,
+            iterations: 1,
+            converged: true,
+        }
+    }
+
+    // Two independent estimates combine by their precisions, worked on
+    // paper: (10, 0) with sigma 2 and (12, 2) with sigma 1 give
+    // ((10 / 4 + 12) / 1.25, (0 / 4 + 2) / 1.25) = (11.6, 1.6) and sigma
+    // sqrt(1 / 1.25) = 0.894; their difference is chi-square (4 + 4) / 5 =
+    // 1.6, no disagreement. (30, 0) instead is 80: flagged, the sigma
+    // widened to half the distance (10) in A; B is 0.894 still.
+    #[test]
+    fn two_estimates_combine_by_their_precisions() {
+        let cfg = SearchConfig::default();
+        let mut c = correction(10.0, 0.0, Some((2.0, 2.0)));
+        combine(&mut c, &own(12.0, 2.0, [1.0, 0.0, 1.0]), &cfg);
+        assert!((c.a_deg - 11.6).abs() < 1e-12 && (c.b_deg - 1.6).abs() < 1e-12);
+        let (sa, sb) = c.sigma_deg.unwrap();
+        assert!((sa - 1.25f64.recip().sqrt()).abs() < 1e-12 && (sb - sa).abs() < 1e-12);
+        assert!(!c.flags.contains(&Flag::OwnEvidenceDisagrees));
+        assert_eq!(c.model_fit.unwrap().a_deg, 10.0);
+        // Flat at 0.894 > 0.7.
+        assert!(c.flags.contains(&Flag::FlatField));
+
+        let mut d = correction(10.0, 0.0, Some((2.0, 2.0)));
+        combine(&mut d, &own(30.0, 0.0, [1.0, 0.0, 1.0]), &cfg);
+        assert!(d.flags.contains(&Flag::OwnEvidenceDisagrees));
+        let (sa, sb) = d.sigma_deg.unwrap();
+        assert!((sa - 10.0).abs() < 1e-12 && (sb - 1.25f64.recip().sqrt()).abs() < 1e-12);
+
+        // Without a sigma the model gives way to the cast's own fit.
+        let mut e = correction(10.0, 0.0, None);
+        combine(&mut e, &own(12.0, 2.0, [0.25, 0.0, 0.36]), &cfg);
+        assert_eq!((e.a_deg, e.b_deg), (12.0, 2.0));
+        assert_eq!(e.sigma_deg, Some((0.5, 0.6)));
+        assert!(!e.flags.contains(&Flag::FlatField));
+    }
+
+    // The casts' own evidence pooled into one field: own first harmonics
+    // made exactly by a field of 6000 nT at 40 degrees at three casts of
+    // different horizontal intensity, each with a sigma of 0.5 degree,
+    // against a SADCP field of 9000 nT at 80 degrees known only to 3000 nT
+    // and 20 degrees. Their combination lies within a few percent of the
+    // own evidence's field (the SADCP's precision is a few percent of the
+    // own evidence's), and every cast's correction is that field's 2-D model
+    // at its own intensity. The two fields are 5850 nT apart against about
+    // 3100 nT of the SADCP's sigma: a chi-square near 3.6, no disagreement.
+    // With the SADCP's field known to 300 nT and 2 degrees they disagree
+    // (a chi-square in the hundreds): flagged, and the sigma widened beyond
+    // half the fields' distance as a cast sees it.
+    #[test]
+    fn own_evidence_pools_into_one_field() {
+        let cfg = SearchConfig::default();
+        let (u0, v0) = (
+            6000.0 * 40f64.to_radians().cos(),
+            6000.0 * 40f64.to_radians().sin(),
+        );
+        let hs = [20000.0, 25000.0, 30000.0];
+        let casts: Vec<CastProblem> = hs
+            .iter()
+            .enumerate()
+            .map(|(k, &h)| {
+                let ((a, b), _) = field_harmonic(u0, v0, h).unwrap();
+                let mut o = own(a, b, [0.25, 0.0, 0.25]);
+                o.a_deg = a;
+                CastProblem {
+                    id: k.to_string(),
+                    group: "g".into(),
+                    declination_deg: 0.0,
+                    flow_m_s: 0.3,
+                    heading_coverage: 1.0,
+                    horizontal_nt: Some(h),
+                    compared: None,
+                    consistency: Some(o),
+                }
+            })
+            .collect();
+        let field = FieldFit {
+            group: "g".into(),
+            strength_nt: 9000.0,
+            alpha_deg: 80.0,
+            n_casts: 3,
+            sigma: Some((3000.0, 20.0)),
+            within_cast_correlation: 0.0,
+            casts: Vec::new(),
+        };
+        let mut out: Vec<Option<Correction>> = (0..3)
+            .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
+            .collect();
+        pool_field(&casts, &[0, 1, 2], &field, &cfg, &mut out);
+        for (k, &h) in hs.iter().enumerate() {
+            let c = out[k].as_ref().unwrap();
+            let ((a, b), _) = field_harmonic(u0, v0, h).unwrap();
+            let p = c.planar.unwrap();
+            assert!((p.r() * h / 6000.0 - 1.0).abs() < 0.05, "{}", p.r() * h);
+            assert!((p.alpha_deg() - 40.0).abs() < 2.0, "{}", p.alpha_deg());
+            assert!((c.a_deg - a).abs() < 1.0 && (c.b_deg - b).abs() < 1.0);
+            assert_eq!(c.model_fit.unwrap().a_deg, 1.0);
+            assert!(!c.flags.contains(&Flag::OwnEvidenceDisagrees));
+        }
+        let tight = FieldFit {
+            sigma: Some((300.0, 2.0)),
+            ..field
+        };
+        let mut out: Vec<Option<Correction>> = (0..3)
+            .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
+            .collect();
+        pool_field(&casts, &[0, 1, 2], &tight, &cfg, &mut out);
+        for c in out.iter().flatten() {
+            assert!(c.flags.contains(&Flag::OwnEvidenceDisagrees));
+            // Half the distance is about 2900 nT: several degrees at r ~ 0.3.
+            assert!(c.sigma_deg.unwrap().0.max(c.sigma_deg.unwrap().1) > 2.0);
+        }
     }
 }

@@ -60,7 +60,9 @@ mod response;
 mod search;
 
 pub use cast::{CastProblemError, cast_problem};
-pub use fit::{Apply, Correction, CruiseFit, FitError, GroupFit, Model, UnknownName, Why, fit};
+pub use fit::{
+    Apply, Correction, CruiseFit, Evidence, FitError, GroupFit, Model, UnknownName, Why, fit,
+};
 pub use models::FieldFit;
 pub use search::{CastProblem, CastSearch, Flag, SearchConfig};
 

@@ -92,6 +92,10 @@ pub struct CastProblem {
     /// comparison (it is flagged, and gets a correction only from its
     /// neighbours or a cruise-wide model).
     pub compared: Option<(HarmonicResponse, Box<dyn Objective>)>,
+    /// The correction under which the cast's own pings agree best, without
+    /// the SADCP ([`ladcp_shear::fit_consistency`]); `None` where it was not
+    /// fitted or has no minimum.
+    pub consistency: Option<ladcp_shear::ConsistencyFit>,
 }
 
 /// Reused buffers of one worker thread: a search allocates nothing per candidate.
@@ -145,6 +149,9 @@ pub struct SearchConfig {
     pub max_curvature_ratio: f64,
     /// Truncation tolerance of the heading series (per coefficient sum).
     pub series_tol: f64,
+    /// Combine each cast's correction with the one under which its own
+    /// pings agree best (`docs/heading.md`, "The cast's own evidence").
+    pub consistency: bool,
 }
 
 impl Default for SearchConfig {
@@ -160,6 +167,7 @@ impl Default for SearchConfig {
             max_sigma_deg: 0.7,
             max_curvature_ratio: 25.0,
             series_tol: 1e-12,
+            consistency: true,
         }
     }
 }
@@ -189,8 +197,9 @@ pub enum Flag {
     /// The smoothed field is a valley: one direction is poorly constrained.
     ValleyField,
     /// The correction improves the smoothed criterion by less than its noise
-    /// (`f0 / sqrt(n_eff)`, the scale of `uncertainty`): the data do not
-    /// call for it.
+    /// (`f0 / sqrt(n_eff)`, the scale of `uncertainty`), and (where it was
+    /// combined with the cast's own evidence) its own sigma does not tell
+    /// it from zero either: the data do not call for it.
     NoContrast,
     /// The minimum lies on the edge of the grid.
     OnGridEdge,
@@ -198,6 +207,12 @@ pub enum Flag {
     /// leave-one-cast-out misfit is significantly above one field per
     /// running-mean window's ([`crate::fit()`]).
     InconsistentField,
+    /// The model's correction and the one the cast's own pings support
+    /// ([`CastProblem::consistency`]) differ by more than their sigmas
+    /// allow (chi-square of 2 degrees of freedom above 13.8, a 0.1 %
+    /// chance): one of them is wrong, and the sigma is widened to cover
+    /// both.
+    OwnEvidenceDisagrees,
 }
 
 /// An (A, B) error field over the grid, m/s; row = A index, column = B index.

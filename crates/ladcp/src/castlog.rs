@@ -28,13 +28,33 @@ pub(crate) fn cast_parameters(cruise: &Cruise, cast: &CastConfig) -> String {
 
 /// The heading decision of a cast in words (`heading: ...` in its log).
 pub(crate) fn decision_line(app: &Applied) -> String {
+    let sigma = |s: Option<(f64, f64)>| {
+        s.map_or(String::new(), |(a, b)| format!(" (1-sigma {a:.2}, {b:.2})"))
+    };
+    let evidence = match (&app.model_fit, &app.own) {
+        (Some(m), Some(o)) => format!(
+            "; from the SADCP A {:.2}, B {:.2}{}, from the cast's own pings A {:.2}, B {:.2}{}",
+            m.a_deg,
+            m.b_deg,
+            sigma(m.sigma_deg),
+            o.a_deg,
+            o.b_deg,
+            sigma(o.sigma_deg)
+        ),
+        (None, Some(o)) => format!(
+            "; the cast's own pings alone (not combined) A {:.2}, B {:.2}{}",
+            o.a_deg,
+            o.b_deg,
+            sigma(o.sigma_deg)
+        ),
+        _ => String::new(),
+    };
     format!(
-        "heading: {} correction A {:.2}, B {:.2} degrees{} {} ({})",
+        "heading: {} correction A {:.2}, B {:.2} degrees{} {} ({}){evidence}",
         app.model,
         app.a_deg,
         app.b_deg,
-        app.sigma_deg
-            .map_or(String::new(), |(a, b)| format!(" (1-sigma {a:.2}, {b:.2})")),
+        sigma(app.sigma_deg),
         if app.applied() {
             "applied"
         } else {

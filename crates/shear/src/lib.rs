@@ -79,6 +79,7 @@
 #![deny(missing_docs)]
 
 mod cast;
+mod consistency;
 mod edit;
 mod events;
 mod invert;
@@ -92,6 +93,7 @@ pub use cast::{
     Bin, BottomTrack, Cast, Deltas, Ensemble, HeadEnsemble, HeadSetup, Looking, ReferenceVelocity,
     ShipDisplacement, rotate,
 };
+pub use consistency::{ConsistencyConfig, ConsistencyError, ConsistencyFit, fit_consistency};
 pub use edit::{EditConfig, EditCounts, Mask, edit};
 pub use events::{CastWarning, LogEvent};
 pub use invert::{

@@ -282,3 +282,26 @@ fn elliptic_k_e(k: f64) -> (f64, f64) {
     let kk = PI / (2.0 * a);
     (kk, kk * (1.0 - c_sum))
 }
+
+// The 2-D model of a first harmonic is the model that harmonic came from:
+// for fields from weak to strong at any angle, the first harmonic of
+// `asin(r sin(H + alpha))` taken over a turn and inverted gives back r and
+// alpha (to 1e-9: the bisection's 60 halvings and the 720-point Fourier
+// sum, spectrally accurate for r < 0.9); an amplitude beyond 4 / pi
+// radians, which no 2-D model reaches, is an error.
+#[test]
+fn a_first_harmonic_gives_back_its_2d_model() {
+    for &(r, alpha) in &[(0.05, 10.0), (0.3, 135.0), (0.6, 250.0), (0.85, 330.0)] {
+        let p = Planar::new(r, alpha).unwrap();
+        let s = first_harmonic(|h| p.correction_deg(h), 720).sinusoid;
+        let q = Planar::from_first_harmonic(&s).unwrap();
+        assert!((q.r() - r).abs() < 1e-9, "{r} {}", q.r());
+        let da = (q.alpha_deg() - alpha + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(da.abs() < 1e-9, "{alpha} {}", q.alpha_deg());
+    }
+    let too_big = Sinusoid {
+        a_deg: 60.0,
+        b_deg: 45.0,
+    };
+    assert!(Planar::from_first_harmonic(&too_big).is_err());
+}

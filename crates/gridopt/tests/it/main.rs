@@ -146,6 +146,7 @@ fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
         heading_coverage: heading_coverage(&t.headings),
         horizontal_nt: None,
         compared: Some((resp, Box::new(Sadcp { u, v }))),
+        consistency: None,
     }
 }
 

@@ -98,6 +98,7 @@ fn fast_evaluation_equals_naive_reprocess_on_a_real_cast() {
         Some(&sadcp),
         &CompareOptions::default(),
         ladcp_gridopt::parts::DEFAULT_MAX_HARMONIC,
+        None,
     )
     .unwrap();
     let mut scratch = Scratch::default();

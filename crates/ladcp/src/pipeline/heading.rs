@@ -192,6 +192,7 @@ fn fit_once(
     // is the costly part). A cast whose comparison cannot be set up takes part
     // without one (flagged), and the reason replaces its windows.
     let max_harmonic = h.model.model().max_harmonic();
+    let consistency = ladcp_shear::ConsistencyConfig::default();
     let built: Vec<(usize, CastProblem, Option<NoComparison>)> = outcomes
         .par_iter()
         .enumerate()
@@ -209,6 +210,7 @@ fn fit_once(
                     w,
                     &copts,
                     max_harmonic,
+                    h.search.consistency.then_some(&consistency),
                 )
             };
             Some(match make(windows_per_cast[k].as_ref().ok()) {

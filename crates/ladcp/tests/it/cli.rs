@@ -799,8 +799,10 @@ fn lad_and_odv_exports_read_back() {
             assert!((d[0] - at("depth_m")).abs() <= 0.05 + 1e-9);
             assert!((d[1] - at("u_m_s")).abs() <= 5e-5 + 1e-9);
             assert!((d[2] - at("v_m_s")).abs() <= 5e-5 + 1e-9);
+            // The error is recomputed here from profiles.csv's errors,
+            // themselves rounded to 1e-6 m/s: up to 5e-7 more.
             let err = (0.5 * (at("u_err_m_s").powi(2) + at("v_err_m_s").powi(2))).sqrt();
-            assert!((d[3] - err).abs() <= 5e-5 + 1e-9);
+            assert!((d[3] - err).abs() <= 5e-5 + 5e-7 + 1e-9);
             assert_eq!(d[4], f64::from(*n));
         }
         // The ODV rows of this station are the same levels.

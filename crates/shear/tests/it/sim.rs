@@ -227,3 +227,91 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     let f = process_cast(&inputs, &first).expect("processes");
     assert_eq!(f.up_down_offset_deg, None);
 }
+
+/// The first harmonic `(A, B)` of cast `id` in a simulated cruise's truth.
+fn true_first_harmonic(files: &BTreeMap<String, Vec<u8>>, id: &str) -> (f64, f64) {
+    let truth: toml::Table =
+        toml::from_str(&String::from_utf8_lossy(&files["truth/truth.toml"])).expect("truth");
+    let t = truth["cast"]
+        .as_array()
+        .expect("casts")
+        .iter()
+        .find(|c| c["id"].as_str() == Some(id))
+        .expect("truth of cast");
+    let f = |k: &str| t[k].as_float().expect(k);
+    (f("a_deg"), f("b_deg"))
+}
+
+// The correction a cast supports by itself (`fit_consistency`: the pings
+// agree best), from the UNCORRECTED processing, without the shipboard ADCP,
+// against the simulator's truth, on north-atlantic casts (exact 2-D compass
+// errors). Cast 018: spinning, r = 0.85, first harmonic of 44 degrees;
+// and the first vane cast, one heading held. Noise-free, the spinning cast's
+// minimum is the truth to 0.5 degree (the search's own resolution: a third
+// of its 3-degree design, and the 2-D model at r = 0.85 against a first
+// harmonic). With noise, the error is within 3 sigma per component (a
+// 0.3 % chance each, were the sigma right). The vane's sigma is large:
+// holding one heading, the cast cannot tell a heading-dependent error, and
+// says so.
+#[test]
+fn a_cast_supports_its_own_heading_correction() {
+    use ladcp_shear::{ConsistencyConfig, fit_consistency};
+    let full = ladcp_sim::Cruise::build(
+        ladcp_sim::Scenario::NorthAtlantic,
+        ladcp_sim::Scenario::DEFAULT_SEED,
+    )
+    .expect("cruise");
+    let vane = full
+        .casts
+        .iter()
+        .position(|c| c.motion.heading.kind == "vane")
+        .expect("a vane cast");
+    for (k, noise) in [(17, false), (17, true), (vane, true)] {
+        let mut cruise = full.clone();
+        cruise.noise = noise;
+        cruise.casts = vec![full.casts[k].clone()];
+        let id = cruise.casts[0].id.clone();
+        let files = files_of(&cruise);
+        let pd0 = |name: String| ladcp_rdi::decode(&files[&name]).ensembles;
+        let down = pd0(format!("raw/{id}_dn.000"));
+        let up = pd0(format!("raw/{id}_up.000"));
+        let ctd_name = files
+            .keys()
+            .find(|n| n.starts_with(&format!("ctd/{id}")))
+            .expect("ctd file")
+            .clone();
+        let ctd = read_ctd(&files[&ctd_name], &ctd_name).expect("ctd");
+        let nav = read_nav(&files["nav/nav.csv"], "nav.csv").expect("nav");
+        let inputs = CastInputs {
+            down: &down,
+            up: Some(&up),
+            ctd: Some(&ctd),
+            nav: Some(&nav),
+            correction: &NoCorrection,
+            reference: &[],
+        };
+        let cfg = Config::default();
+        let r = process_cast(&inputs, &cfg).expect("processes");
+        let f =
+            fit_consistency(&r, &cfg.inversion, &ConsistencyConfig::default()).expect("a minimum");
+        let (a0, b0) = true_first_harmonic(&files, &id);
+        let (sa, sb) = f.sigma_deg();
+        let (ea, eb) = (f.a_deg - a0, f.b_deg - b0);
+        eprintln!(
+            "cast {id} (noise {noise}): ({:.2}, {:.2}) against ({a0:.2}, {b0:.2}), sigma ({sa:.2}, {sb:.2}), uplooker {:?}, {} steps",
+            f.a_deg, f.b_deg, f.up_rotation_deg, f.iterations
+        );
+        assert!(f.converged);
+        match (k, noise) {
+            (17, false) => assert!(ea.hypot(eb) < 0.5, "({ea}, {eb})"),
+            (17, true) => {
+                assert!(ea.abs() < 3.0 * sa && eb.abs() < 3.0 * sb, "({ea}, {eb})");
+                assert!(sa < 2.0 && sb < 2.0, "({sa}, {sb})");
+            }
+            _ => {
+                assert!(ea.abs() < 3.0 * sa && eb.abs() < 3.0 * sb, "({ea}, {eb})");
+                assert!(sa.max(sb) > 2.0, "vane ({sa}, {sb})");
+            }
+        }
+    }
+}
