@@ -284,10 +284,10 @@ pub fn process_streaming(
 /// uplooker on the downlooker's compass), is read and processed from its
 /// files ([`process_streaming`]'s way).
 ///
-/// Memory: once a cast's corrected result holds its assembled cast, the
-/// first pass's copy is emptied (no ensembles, no references: its
-/// profiles, summary and log stay), so that the run holds one assembled
-/// cast per cast, not two.
+/// Memory: once a cast's corrected result is made, the first pass's
+/// assembled cast is emptied (no ensembles, no references: its profiles,
+/// summary and log stay) and the corrected result keeps of its cast only
+/// what the products need ([`keep_for_products`]: no bins).
 pub fn reprocess_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -305,9 +305,10 @@ pub fn reprocess_all(
             let corr = correction(k);
             let again = o.result.as_mut().ok().and_then(|r| {
                 let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
-                    Ok(again) => {
+                    Ok(mut again) => {
                         r.cast.ensembles = Vec::new();
                         r.cast.reference = Vec::new();
+                        keep_for_products(&mut again);
                         Ok(again)
                     }
                     Err(ReprocessError::Aligned) => return None,
@@ -323,10 +324,34 @@ pub fn reprocess_all(
                     defects: o.defects.clone(),
                     sources: o.sources.clone(),
                 },
-                None => from_files(cruise, cast, inputs, corr.as_ref(), &[], &progress),
+                None => {
+                    let mut o = from_files(cruise, cast, inputs, corr.as_ref(), &[], &progress);
+                    if let Ok(r) = &mut o.result {
+                        keep_for_products(r);
+                    }
+                    o
+                }
             }
         })
         .collect()
+}
+
+/// A corrected result reduced to what the products take of its cast once
+/// its profiles are made: each ensemble's time and package depth and the
+/// downlooker's heading, pitch and roll (the track and attitude of the
+/// figures and the NetCDF), the ship's displacement. The bins, the bottom
+/// track, the uplooker's ensembles and the references go (about nine
+/// tenths of an assembled cast), so that the products hold per cast its
+/// results, not its pings; the cast can no longer be processed again.
+fn keep_for_products(r: &mut CastResult) {
+    r.cast.reference = Vec::new();
+    for e in &mut r.cast.ensembles {
+        e.up = None;
+        if let Some(h) = &mut e.down {
+            h.bins = Vec::new();
+            h.bottom_track = None;
+        }
+    }
 }
 
 /// [`process_streaming`] with reference velocities `reference(k)` for cast
@@ -483,4 +508,61 @@ pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     // which re-inverts without each reference ([`reprocess_all`]).
     first.shear.skip_barotropic_references = for_fit;
     first
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::convert::cast_product;
+
+    /// The corrected pass keeps no bin of any cast, and the products it
+    /// makes (track, attitude, the rest of the cast's product) are those of
+    /// the full corrected result, made here by `reprocess_cast` directly.
+    #[test]
+    fn corrected_results_keep_no_bins_and_the_same_products() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/example/cruise.toml");
+        let cruise = Cruise::load(&path).unwrap();
+        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
+        let first = first_pass(&cruise, true);
+        let mut before = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
+        let full: Vec<CastResult> = before
+            .iter()
+            .zip(&cruise.casts)
+            .map(|(o, c)| {
+                let r = o.result.as_ref().unwrap();
+                reprocess_cast(r, &NoCorrection, &shear_config(&cruise, c)).unwrap()
+            })
+            .collect();
+        let after = reprocess_all(
+            &cruise,
+            &inputs,
+            &mut before,
+            none,
+            "correct",
+            Verbosity::Quiet,
+        );
+        assert_eq!(after.len(), cruise.casts.len());
+        for (o, f) in after.iter().zip(&full) {
+            let kept = o.result.as_ref().unwrap();
+            let bins = |r: &CastResult| -> usize {
+                r.cast
+                    .ensembles
+                    .iter()
+                    .flat_map(|e| [&e.down, &e.up])
+                    .flatten()
+                    .map(|h| h.bins.len())
+                    .sum()
+            };
+            assert_eq!(bins(kept), 0, "cast {}", o.config.id);
+            assert!(bins(f) > 1000, "cast {}", o.config.id);
+            let p = |r| cast_product(&cruise, r, None, &o.sources, &[]);
+            let (pk, pf) = (p(kept), p(f));
+            assert!(pf.track.time.len() > 100 && pf.attitude.time.len() > 100);
+            // Debug prints every double exactly (and NaN as NaN, which `==`
+            // would not equal).
+            assert_eq!(format!("{pk:?}"), format!("{pf:?}"), "cast {}", o.config.id);
+        }
+    }
 }
