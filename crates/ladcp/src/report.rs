@@ -43,7 +43,7 @@ pub fn escape(text: &str) -> String {
 }
 
 /// Standard base64 (RFC 4648, with padding).
-fn base64(bytes: &[u8]) -> String {
+pub(crate) fn base64(bytes: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
@@ -68,18 +68,24 @@ fn base64(bytes: &[u8]) -> String {
 /// ASCII letters, digits, `-`, `_` and `.` replaced by `_`, made unique by
 /// a `-<n>` suffix where two ids would collide, never starting with `.`.
 pub fn cast_page_stems(cruise: &CruiseProduct) -> Vec<String> {
-    let mut stems: Vec<String> = Vec::with_capacity(cruise.casts.len());
-    for (i, c) in cruise.casts.iter().enumerate() {
-        let mut s: String =
-            c.id.chars()
-                .map(|ch| {
-                    if ch.is_ascii_alphanumeric() || "-_.".contains(ch) {
-                        ch
-                    } else {
-                        '_'
-                    }
-                })
-                .collect();
+    let ids: Vec<&str> = cruise.casts.iter().map(|c| c.id.as_str()).collect();
+    page_stems(&ids)
+}
+
+/// [`cast_page_stems`] of the casts `ids`, in their order.
+pub fn page_stems(ids: &[&str]) -> Vec<String> {
+    let mut stems: Vec<String> = Vec::with_capacity(ids.len());
+    for (i, id) in ids.iter().enumerate() {
+        let mut s: String = id
+            .chars()
+            .map(|ch| {
+                if ch.is_ascii_alphanumeric() || "-_.".contains(ch) {
+                    ch
+                } else {
+                    '_'
+                }
+            })
+            .collect();
         if s.is_empty() || s.starts_with('.') {
             s.insert_str(0, "cast_");
         }

@@ -4,3 +4,4 @@ pub mod config;
 pub mod magnetic;
 pub mod pd0;
 pub mod process;
+pub(crate) mod report_reuse;

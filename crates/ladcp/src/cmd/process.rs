@@ -492,10 +492,45 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     })
 }
 
-/// `ladcp report`: process and fit as `heading` does (when the cruise has
-/// SADCP) and write the HTML report.
+/// `ladcp report`: the HTML report. In a folder where `ladcp heading`
+/// left current products, their pages and figures
+/// ([`report_reuse`](super::report_reuse): no cast read or processed);
+/// else process and fit as `heading` does (when the cruise has SADCP), and
+/// say why.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
+    let earlier = super::report_reuse::Earlier::read(&args.out);
     let (cruise, dir) = load(args, false)?;
+    let embed = matches!(
+        report_figures(&cruise, args, "figures"),
+        report::Figures::Embedded
+    );
+    let say = |line: String| {
+        if verbosity != Verbosity::Quiet {
+            progress_println(&line, verbosity);
+        }
+    };
+    match super::report_reuse::reuse(&cruise, &Layout::new(dir.path()), &earlier, embed) {
+        Ok(r) => {
+            say(format!(
+                "report: reused the products of the earlier heading run ({} casts, inputs' sha256 and configuration as recorded in their NetCDF files): no cast read or processed",
+                r.casts
+            ));
+            dir.finish(&format!(
+                "command = \"report\"\nversion = \"{}\"\ncasts = {n}\nprocessed = 0\nreused = {n}\nfailed = 0\n",
+                env!("CARGO_PKG_VERSION"),
+                n = r.casts
+            ))?;
+            return Ok(Outcome {
+                code: exit::OK,
+                lines: vec![format!(
+                    "report: {} pages in {} (the heading run's products, reused)",
+                    r.pages.len(),
+                    args.out.display()
+                )],
+            });
+        }
+        Err(why) => say(format!("report: processing every cast: {why}")),
+    }
     let mut run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {

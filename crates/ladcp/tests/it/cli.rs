@@ -1037,3 +1037,126 @@ fn a_real_cast_netcdf_says_which_compass_the_uplooker_used() {
     assert!(attr("up_down_compass_offset_deg").abs() < 10.0);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A copy of the example cruise (its inputs only) in a folder of its own.
+fn example_copy(name: &str) -> PathBuf {
+    let dst = temp(name);
+    let src = Path::new(ROOT).join("fixtures/example");
+    for sub in ["raw", "ctd", "nav", "sadcp"] {
+        std::fs::create_dir_all(dst.join(sub)).unwrap();
+        for e in std::fs::read_dir(src.join(sub)).unwrap() {
+            let p = e.unwrap().path();
+            std::fs::copy(&p, dst.join(sub).join(p.file_name().unwrap())).unwrap();
+        }
+    }
+    std::fs::copy(src.join("cruise.toml"), dst.join("cruise.toml")).unwrap();
+    dst.join("cruise.toml")
+}
+
+/// Every file under `dir` (relative path, bytes), sorted.
+fn files_under(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The report's pages (index and cast pages) under `dir`.
+fn report_pages(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut pages = vec![(
+        PathBuf::from("index.html"),
+        std::fs::read(dir.join("index.html")).unwrap(),
+    )];
+    pages.extend(
+        files_under(&dir.join("casts"))
+            .into_iter()
+            .map(|(p, b)| (Path::new("casts").join(p), b)),
+    );
+    pages
+}
+
+#[test]
+fn report_after_heading_reuses_its_products_until_an_input_changes() {
+    let cruise = example_copy("reuse-cruise");
+    let cruise = cruise.to_str().unwrap();
+    // What a first report makes: processed from the files.
+    let fresh = temp("reuse-fresh");
+    let o = run(&["report", cruise, "--out", fresh.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let fresh_embedded = temp("reuse-fresh-embedded");
+    let o = run(&[
+        "report",
+        cruise,
+        "--out",
+        fresh_embedded.to_str().unwrap(),
+        "--self-contained",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let out = temp("reuse");
+    let o = run(&["heading", cruise, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let products = files_under(&out.join("nc"));
+    let report_run = |extra: &[&str]| {
+        let mut args = vec!["report", cruise, "--out", out.to_str().unwrap(), "--force"];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    // Every cast's progress line (`[k/n] cast ...`) says it was read and
+    // processed; a reusing report says none.
+    let processed = |log: &str| log.lines().filter(|l| l.contains("] cast ")).count();
+
+    let log = report_run(&[]);
+    assert!(
+        log.contains("reused the products of the earlier heading run (12 casts"),
+        "{log}"
+    );
+    assert_eq!(processed(&log), 0, "{log}");
+    // The same pages as the first report's, byte for byte, and the
+    // products left as they were.
+    assert_eq!(report_pages(&out), report_pages(&fresh));
+    assert_eq!(files_under(&out.join("nc")), products);
+    assert!(
+        std::fs::read_to_string(out.join("COMPLETE"))
+            .unwrap()
+            .contains("reused = 12")
+    );
+
+    // Self-contained: the figures' files embedded, as a first report renders them.
+    let log = report_run(&["--self-contained"]);
+    assert_eq!(processed(&log), 0, "{log}");
+    assert_eq!(report_pages(&out), report_pages(&fresh_embedded));
+
+    // One changed input (a junk byte after the last ensemble of cast 003's
+    // PD0 file): every cast is processed again, and the log says why.
+    let pd0 = Path::new(cruise).parent().unwrap().join("raw/003_dn.000");
+    let mut bytes = std::fs::read(&pd0).unwrap();
+    bytes.push(0);
+    std::fs::write(&pd0, bytes).unwrap();
+    let log = report_run(&[]);
+    assert!(
+        log.contains("report: processing every cast: cast 003: input down:")
+            && log.contains("003_dn.000"),
+        "{log}"
+    );
+    assert_eq!(
+        processed(&log),
+        24,
+        "first pass and corrected pass of 12 casts: {log}"
+    );
+}
