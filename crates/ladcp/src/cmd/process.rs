@@ -158,6 +158,22 @@ fn write_products(
     product: &CruiseProduct,
     verbosity: Verbosity,
 ) -> Result<()> {
+    // The exports and NetCDF files on one thread, the figures on the others.
+    let (files, figures) = rayon::join(
+        || write_files(out, cruise, product),
+        || {
+            if cruise.output.figures {
+                write_figures(out, cruise, product, verbosity)
+            } else {
+                Ok(())
+            }
+        },
+    );
+    files.and(figures)
+}
+
+/// The products of [`write_products`] other than the figures.
+fn write_files(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
     let copy = out.root().join("cruise.toml");
     let text = std::fs::read(&cruise.file)
         .with_context(|| format!("reading {}", cruise.file.display()))?;
@@ -182,9 +198,6 @@ fn write_products(
         if !product.casts.is_empty() {
             netcdf::write_cruise(&out.netcdf(&cruise.name)?, product)?;
         }
-    }
-    if cruise.output.figures {
-        write_figures(out, cruise, product, verbosity)?;
     }
     Ok(())
 }
@@ -446,13 +459,20 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let fin = run.constrained(&after, Some(&fit), verbosity, &mut stages);
     let shown = fin.as_deref().unwrap_or(&after);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, shown, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
+    // The heading table and the error fields' NetCDF first: its buffer
+    // (every cast's fields) is gone before the figures' pixels come.
     let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((shown, &fit, &cmp)));
-    stages.done("tables", Some("products"));
-    write_products(&out, &run.cruise, &product, verbosity)?;
-    stages.done("netcdf and figures", Some("report"));
+    stages.done("heading tables", Some("products"));
+    // The cast tables (CSV, logs: one thread) are written while the
+    // figures render on the others.
+    let (tables, products) = rayon::join(
+        || write_cast_tables(&out, &run.cruise, shown, Some(&fit)),
+        || write_products(&out, &run.cruise, &product, verbosity),
+    );
+    tables.and(products)?;
+    stages.done("cast tables, netcdf and figures", Some("report"));
     report::write_report(
         &out.report(),
         &product,
