@@ -705,28 +705,34 @@ struct CellRows<'a> {
 /// unknowns eliminated (Sherman-Morrison for the barotropic row), plus the
 /// cell-side rows.
 fn reduced_matrix(m: usize, rows: &Rows, pkg: &PackageBlock, extra: &CellRows) -> Mat<f64> {
-    let mut s = Mat::<f64>::zeros(m, m);
     let mut a_dg = vec![0.0; m]; // Axp D^-1 g
     let mut cells: Vec<(usize, f64)> = Vec::new();
+    // The bins' part is symmetric bit for bit (`w1 * w2 / d` is `w2 * w1
+    // / d`, added in the same ensemble order to both elements): summed in
+    // the upper triangle only (`upper[lo * m + hi]`), then mirrored.
+    let mut upper = vec![0.0; m * m];
     for a in 0..rows.used.len() {
         cells.clear();
         for r in &rows.rows[rows.row_start[a]..rows.row_start[a + 1]] {
-            s[(r.cell, r.cell)] += r.w2;
+            upper[r.cell * m + r.cell] += r.w2;
             match cells.iter_mut().find(|(c, _)| *c == r.cell) {
                 Some((_, w)) => *w -= r.w2,
                 None => cells.push((r.cell, -r.w2)),
             }
         }
-        for &(c1, w1) in &cells {
+        let d = pkg.d[a];
+        for (i, &(c1, w1)) in cells.iter().enumerate() {
             a_dg[c1] += w1 * pkg.dinv_g[a];
-            for &(c2, w2) in &cells {
-                s[(c1, c2)] -= w1 * w2 / pkg.d[a];
+            for &(c2, w2) in &cells[i..] {
+                upper[c1.min(c2) * m + c1.max(c2)] -= w1 * w2 / d;
             }
         }
     }
+    let mut s = Mat::<f64>::zeros(m, m);
     for k1 in 0..m {
         for k2 in 0..m {
-            s[(k1, k2)] += pkg.sm_c * a_dg[k1] * a_dg[k2];
+            let bins = upper[k1.min(k2) * m + k1.max(k2)];
+            s[(k1, k2)] = bins + pkg.sm_c * a_dg[k1] * a_dg[k2];
         }
     }
     for &(k, coef) in extra.smooth {
