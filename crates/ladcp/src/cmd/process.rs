@@ -454,7 +454,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let mut stages = Stages::new(verbosity);
     let mut run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process", Some("fit"));
-    let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
+    let (mut fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
     let fin = run.constrained(&after, Some(&fit), verbosity, &mut stages);
     let shown = fin.as_deref().unwrap_or(&after);
@@ -464,6 +464,11 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     // (every cast's fields) is gone before the figures' pixels come.
     let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((shown, &fit, &cmp)));
+    // Every cast's error fields are in `fields/` and the product now: the
+    // fit's copies go before the figures' pixels come.
+    for s in &mut fit.search {
+        (s.raw, s.smoothed) = (None, None);
+    }
     stages.done("heading tables", Some("products"));
     // The cast tables (CSV, logs: one thread) are written while the
     // figures render on the others.
