@@ -519,7 +519,7 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
 
 /// `ladcp report`: the HTML report. In a folder where `ladcp heading`
 /// left current products, their pages and figures
-/// ([`report_reuse`](super::report_reuse): no cast read or processed);
+/// (`cmd/report_reuse.rs`: no cast read or processed);
 /// else process and fit as `heading` does (when the cruise has SADCP), and
 /// say why.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {

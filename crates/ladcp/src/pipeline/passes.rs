@@ -287,7 +287,7 @@ pub fn process_streaming(
 /// Memory: once a cast's corrected result is made, the first pass's
 /// assembled cast is emptied (no ensembles, no references: its profiles,
 /// summary and log stay) and the corrected result keeps of its cast only
-/// what the products need ([`keep_for_products`]: no bins).
+/// what the products need (`keep_for_products`: no bins).
 pub fn reprocess_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
