@@ -30,7 +30,8 @@ use crate::convert::cruise_product;
 use crate::netcdf;
 use crate::pipeline::{
     CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    first_pass, fit_headings, group_of, process_streaming, read_inputs, reprocess_all,
+    first_pass, fit_headings, group_of, process_for_products, process_streaming, read_inputs,
+    reprocess_all,
 };
 use crate::products::CastProduct;
 
@@ -177,7 +178,13 @@ pub struct CastData {
 pub fn process(cruise: &Cruise) -> Result<Processed, ApiError> {
     let required = cruise.sadcp_constraint_sigma_m_s.is_some();
     let inputs = read_inputs(cruise, required).map_err(ApiError::Input)?;
-    let before = uncorrected(&first_pass(cruise, false), &inputs);
+    let before = process_for_products(
+        &first_pass(cruise, false),
+        &inputs,
+        |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
+        "process",
+        Verbosity::Quiet,
+    );
     let fin = constrained_pass(
         cruise,
         &inputs,

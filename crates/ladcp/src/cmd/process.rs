@@ -11,9 +11,9 @@ use crate::convert::cruise_product;
 use crate::layout::Layout;
 use crate::pipeline::{
     CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    create_dir, first_pass, fit_headings, process_streaming, progress_done, progress_println,
-    progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables, write_heading,
-    write_inputs_log,
+    create_dir, first_pass, fit_headings, process_for_products, process_streaming, progress_done,
+    progress_println, progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables,
+    write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -329,13 +329,15 @@ impl Run {
                 inputs.defects.len()
             );
         }
-        let before = process_streaming(
-            &first_pass(&cruise, for_fit),
-            &inputs,
-            |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>,
-            "process",
-            verbosity,
-        );
+        let first = first_pass(&cruise, for_fit);
+        let none =
+            |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>;
+        // Without a fit, the results serve the products alone.
+        let before = if for_fit {
+            process_streaming(&first, &inputs, none, "process", verbosity)
+        } else {
+            process_for_products(&first, &inputs, none, "process", verbosity)
+        };
         if verbosity != Verbosity::Quiet {
             for line in defect_lines(&before) {
                 eprintln!("{line}");

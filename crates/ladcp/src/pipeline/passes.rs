@@ -135,7 +135,10 @@ impl Progress {
     }
 }
 
-/// One cast's outcome from its files (or why they could not be read).
+/// One cast's outcome from its files (or why they could not be read); with
+/// `for_products`, its result keeps of its cast only what the products
+/// take ([`keep_for_products`]).
+#[allow(clippy::too_many_arguments)]
 fn outcome(
     cruise: &Cruise,
     cast: &CastConfig,
@@ -143,6 +146,7 @@ fn outcome(
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
     reference: &[ReferenceVelocity],
+    for_products: bool,
     progress: &Progress,
 ) -> CastOutcome {
     let (result, defects, sources) = match files {
@@ -150,8 +154,11 @@ fn outcome(
             let mut sources = f.sources.clone();
             let result = process_one(cruise, cast, f, inputs, correction, reference)
                 .map_err(CastFailure::from)
-                .and_then(|r| {
+                .and_then(|mut r| {
                     check_coverage(cruise, cast, f, inputs, &r, &mut sources.warnings)?;
+                    if for_products {
+                        keep_for_products(&mut r);
+                    }
                     Ok(r)
                 });
             (result, f.defects.clone(), sources)
@@ -257,6 +264,7 @@ pub fn process_all(
             inputs,
             corr.as_ref(),
             &[],
+            false,
             progress,
         )
     })
@@ -272,7 +280,37 @@ pub fn process_streaming(
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    streaming_with(cruise, inputs, correction, |_| Vec::new(), what, verbosity)
+    streaming_with(
+        cruise,
+        inputs,
+        correction,
+        |_| Vec::new(),
+        false,
+        what,
+        verbosity,
+    )
+}
+
+/// As [`process_streaming`], for the products alone (no heading fit
+/// follows): each result keeps of its cast only what the products take
+/// (`keep_for_products`: no bins), so that memory holds per cast its
+/// results, not its pings. Its results cannot be fitted or processed again.
+pub fn process_for_products(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    streaming_with(
+        cruise,
+        inputs,
+        correction,
+        |_| Vec::new(),
+        true,
+        what,
+        verbosity,
+    )
 }
 
 /// The corrected pass: every cast of `first` (the uncorrected pass of
@@ -324,19 +362,13 @@ pub fn reprocess_all(
                     defects: o.defects.clone(),
                     sources: o.sources.clone(),
                 },
-                None => {
-                    let mut o = from_files(cruise, cast, inputs, corr.as_ref(), &[], &progress);
-                    if let Ok(r) = &mut o.result {
-                        keep_for_products(r);
-                    }
-                    o
-                }
+                None => from_files(cruise, cast, inputs, corr.as_ref(), &[], true, &progress),
             }
         })
         .collect()
 }
 
-/// A corrected result reduced to what the products take of its cast once
+/// A result reduced to what the products take of its cast once
 /// its profiles are made: each ensemble's time and package depth and the
 /// downlooker's heading, pitch and roll (the track and attitude of the
 /// figures and the NetCDF), the ship's displacement. The bins, the bottom
@@ -355,12 +387,14 @@ fn keep_for_products(r: &mut CastResult) {
 }
 
 /// [`process_streaming`] with reference velocities `reference(k)` for cast
-/// `k` (the SADCP-constrained pass; none elsewhere).
+/// `k` (the SADCP-constrained pass; none elsewhere), its results for the
+/// products alone when `for_products`.
 fn streaming_with(
     cruise: &Cruise,
     inputs: &CruiseInputs,
     correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
     reference: impl Fn(usize) -> Vec<ReferenceVelocity> + Sync,
+    for_products: bool,
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
@@ -371,6 +405,7 @@ fn streaming_with(
             inputs,
             correction(k).as_ref(),
             &reference(k),
+            for_products,
             progress,
         )
     })
@@ -383,6 +418,7 @@ fn from_files(
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
     reference: &[ReferenceVelocity],
+    for_products: bool,
     progress: &Progress,
 ) -> CastOutcome {
     let files = read_cast(cast).map_err(ReadError::from);
@@ -393,6 +429,7 @@ fn from_files(
         inputs,
         correction,
         reference,
+        for_products,
         progress,
     )
 }
@@ -466,6 +503,7 @@ pub fn constrained_pass(
         inputs,
         correction,
         reference,
+        true,
         "constrain",
         verbosity,
     ))
@@ -515,11 +553,12 @@ mod tests {
     use super::*;
     use crate::convert::cast_product;
 
-    /// The corrected pass keeps no bin of any cast, and the products it
-    /// makes (track, attitude, the rest of the cast's product) are those of
-    /// the full corrected result, made here by `reprocess_cast` directly.
+    /// The corrected pass (and any pass for the products alone) keeps no bin of
+    /// any cast, and the products it makes (track, attitude, the rest of
+    /// the cast's product) are those of the full corrected result, made
+    /// here by `reprocess_cast` directly.
     #[test]
-    fn corrected_results_keep_no_bins_and_the_same_products() {
+    fn results_for_products_keep_no_bins_and_the_same_products() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../fixtures/example/cruise.toml");
         let cruise = Cruise::load(&path).unwrap();
@@ -527,6 +566,26 @@ mod tests {
         let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
         let first = first_pass(&cruise, true);
         let mut before = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
+        let plain = process_for_products(&cruise, &inputs, none, "process", Verbosity::Quiet);
+        let bins = |r: &CastResult| -> usize {
+            r.cast
+                .ensembles
+                .iter()
+                .flat_map(|e| [&e.down, &e.up])
+                .flatten()
+                .map(|h| h.bins.len())
+                .sum()
+        };
+        // A pass that a fit may follow keeps its bins (the fit and the
+        // corrected pass need them); a pass for the products alone does not.
+        for (b, p) in before.iter().zip(&plain) {
+            assert!(
+                bins(b.result.as_ref().unwrap()) > 1000,
+                "cast {}",
+                b.config.id
+            );
+            assert_eq!(bins(p.result.as_ref().unwrap()), 0, "cast {}", p.config.id);
+        }
         let full: Vec<CastResult> = before
             .iter()
             .zip(&cruise.casts)
@@ -546,15 +605,6 @@ mod tests {
         assert_eq!(after.len(), cruise.casts.len());
         for (o, f) in after.iter().zip(&full) {
             let kept = o.result.as_ref().unwrap();
-            let bins = |r: &CastResult| -> usize {
-                r.cast
-                    .ensembles
-                    .iter()
-                    .flat_map(|e| [&e.down, &e.up])
-                    .flatten()
-                    .map(|h| h.bins.len())
-                    .sum()
-            };
             assert_eq!(bins(kept), 0, "cast {}", o.config.id);
             assert!(bins(f) > 1000, "cast {}", o.config.id);
             let p = |r| cast_product(&cruise, r, None, &o.sources, &[]);

@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use ladcp::config::Cruise;
-use ladcp::pipeline::{CastOutcome, Verbosity, process_streaming, read_cruise_inputs};
+use ladcp::pipeline::{
+    CastOutcome, Verbosity, process_for_products, process_streaming, read_cruise_inputs,
+};
 use ladcp_compass::{HeadingCorrection, NoCorrection};
 
 use crate::reliability::{EXAMPLE, child_figures, example_copy, records, scratch, vm_hwm_kb};
@@ -423,9 +425,10 @@ fn partial_failure_and_defects_are_said_on_standard_error() {
 /// The driver's memory does not grow with the number of casts beyond
 /// their results: 400 casts of one file against 40, each run alone in a
 /// child process. Measured for this 195-ensemble cast: the results weigh
-/// about 200 kB a cast (most of it the assembled cast, kept for the heading
-/// response); reading every cast's files before processing, as the driver
-/// did (`LADCP_CASTS_PRELOAD=1`), costs about 540 kB a cast. The bound,
+/// about 70 kB a cast (a pass for the products keeps no bins of its cast;
+/// 200 kB when it kept them for a heading fit); reading every cast's files
+/// before processing, as the driver did (`LADCP_CASTS_PRELOAD=1`), costs
+/// about 410 kB a cast. The bound,
 /// 320 kB per extra cast, passes the first with room for allocator slack
 /// and fails the second.
 #[test]
@@ -454,7 +457,8 @@ fn driver_memory_does_not_grow_with_the_number_of_casts() {
             let files = ladcp::pipeline::read_all(&cruise);
             ladcp::pipeline::process_all(&cruise, &inputs, &files, none, "p", Verbosity::Quiet)
         } else {
-            process_streaming(&cruise, &inputs, none, "process", Verbosity::Quiet)
+            // As `ladcp process`: for the products alone.
+            process_for_products(&cruise, &inputs, none, "process", Verbosity::Quiet)
         };
         let ok = out.iter().filter(|o| o.result.is_ok()).count();
         println!("MANYCASTS {} {ok}", vm_hwm_kb());
