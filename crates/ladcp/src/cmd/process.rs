@@ -11,9 +11,9 @@ use crate::convert::cruise_product;
 use crate::layout::Layout;
 use crate::pipeline::{
     CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    create_dir, first_pass, fit_headings, process_streaming, progress_done, progress_println,
-    progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables, write_heading,
-    write_inputs_log,
+    create_dir, first_pass, fit_headings, process_for_products, process_streaming, progress_done,
+    progress_println, progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables,
+    write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -158,6 +158,22 @@ fn write_products(
     product: &CruiseProduct,
     verbosity: Verbosity,
 ) -> Result<()> {
+    // The exports and NetCDF files on one thread, the figures on the others.
+    let (files, figures) = rayon::join(
+        || write_files(out, cruise, product),
+        || {
+            if cruise.output.figures {
+                write_figures(out, cruise, product, verbosity)
+            } else {
+                Ok(())
+            }
+        },
+    );
+    files.and(figures)
+}
+
+/// The products of [`write_products`] other than the figures.
+fn write_files(out: &Layout, cruise: &Cruise, product: &CruiseProduct) -> Result<()> {
     let copy = out.root().join("cruise.toml");
     let text = std::fs::read(&cruise.file)
         .with_context(|| format!("reading {}", cruise.file.display()))?;
@@ -182,9 +198,6 @@ fn write_products(
         if !product.casts.is_empty() {
             netcdf::write_cruise(&out.netcdf(&cruise.name)?, product)?;
         }
-    }
-    if cruise.output.figures {
-        write_figures(out, cruise, product, verbosity)?;
     }
     Ok(())
 }
@@ -316,13 +329,15 @@ impl Run {
                 inputs.defects.len()
             );
         }
-        let before = process_streaming(
-            &first_pass(&cruise, for_fit),
-            &inputs,
-            |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>,
-            "process",
-            verbosity,
-        );
+        let first = first_pass(&cruise, for_fit);
+        let none =
+            |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>;
+        // Without a fit, the results serve the products alone.
+        let before = if for_fit {
+            process_streaming(&first, &inputs, none, "process", verbosity)
+        } else {
+            process_for_products(&first, &inputs, none, "process", verbosity)
+        };
         if verbosity != Verbosity::Quiet {
             for line in defect_lines(&before) {
                 eprintln!("{line}");
@@ -441,18 +456,30 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let mut stages = Stages::new(verbosity);
     let mut run = Run::start(cruise, verbosity, Fit::Required)?;
     stages.done("read and process", Some("fit"));
-    let (fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
+    let (mut fit, mut after) = run.fit_and_correct(verbosity, &mut stages)?;
     run.sadcp_warnings(&fit, &mut after, verbosity);
     let fin = run.constrained(&after, Some(&fit), verbosity, &mut stages);
     let shown = fin.as_deref().unwrap_or(&after);
     write_inputs_log(&out, &run.cruise, &run.inputs)?;
-    write_cast_tables(&out, &run.cruise, shown, Some(&fit))?;
     let cmp = comparisons(&run.cruise, &run.before, &after, &fit);
+    // The heading table and the error fields' NetCDF first: its buffer
+    // (every cast's fields) is gone before the figures' pixels come.
     let table = write_heading(&out, &run.cruise, &run.before, &fit, &cmp)?;
     let product = cruise_product(&run.cruise, &run.before, Some((shown, &fit, &cmp)));
-    stages.done("tables", Some("products"));
-    write_products(&out, &run.cruise, &product, verbosity)?;
-    stages.done("netcdf and figures", Some("report"));
+    // Every cast's error fields are in `fields/` and the product now: the
+    // fit's copies go before the figures' pixels come.
+    for s in &mut fit.search {
+        (s.raw, s.smoothed) = (None, None);
+    }
+    stages.done("heading tables", Some("products"));
+    // The cast tables (CSV, logs: one thread) are written while the
+    // figures render on the others.
+    let (tables, products) = rayon::join(
+        || write_cast_tables(&out, &run.cruise, shown, Some(&fit)),
+        || write_products(&out, &run.cruise, &product, verbosity),
+    );
+    tables.and(products)?;
+    stages.done("cast tables, netcdf and figures", Some("report"));
     report::write_report(
         &out.report(),
         &product,
@@ -492,10 +519,45 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     })
 }
 
-/// `ladcp report`: process and fit as `heading` does (when the cruise has
-/// SADCP) and write the HTML report.
+/// `ladcp report`: the HTML report. In a folder where `ladcp heading`
+/// left current products, their pages and figures
+/// (`cmd/report_reuse.rs`: no cast read or processed);
+/// else process and fit as `heading` does (when the cruise has SADCP), and
+/// say why.
 pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
+    let earlier = super::report_reuse::Earlier::read(&args.out);
     let (cruise, dir) = load(args, false)?;
+    let embed = matches!(
+        report_figures(&cruise, args, "figures"),
+        report::Figures::Embedded
+    );
+    let say = |line: String| {
+        if verbosity != Verbosity::Quiet {
+            progress_println(&line, verbosity);
+        }
+    };
+    match super::report_reuse::reuse(&cruise, &Layout::new(dir.path()), &earlier, embed) {
+        Ok(r) => {
+            say(format!(
+                "report: reused the products of the earlier heading run ({} casts, inputs' sha256 and configuration as recorded in their NetCDF files): no cast read or processed",
+                r.casts
+            ));
+            dir.finish(&format!(
+                "command = \"report\"\nversion = \"{}\"\ncasts = {n}\nprocessed = 0\nreused = {n}\nfailed = 0\n",
+                env!("CARGO_PKG_VERSION"),
+                n = r.casts
+            ))?;
+            return Ok(Outcome {
+                code: exit::OK,
+                lines: vec![format!(
+                    "report: {} pages in {} (the heading run's products, reused)",
+                    r.pages.len(),
+                    args.out.display()
+                )],
+            });
+        }
+        Err(why) => say(format!("report: processing every cast: {why}")),
+    }
     let mut run = Run::start(cruise, verbosity, Fit::IfSadcp)?;
     let mut stages = Stages::new(verbosity);
     let product = if run.inputs.sadcp.is_some() {

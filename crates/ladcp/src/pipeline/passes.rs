@@ -135,7 +135,10 @@ impl Progress {
     }
 }
 
-/// One cast's outcome from its files (or why they could not be read).
+/// One cast's outcome from its files (or why they could not be read); with
+/// `for_products`, its result keeps of its cast only what the products
+/// take ([`keep_for_products`]).
+#[allow(clippy::too_many_arguments)]
 fn outcome(
     cruise: &Cruise,
     cast: &CastConfig,
@@ -143,6 +146,7 @@ fn outcome(
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
     reference: &[ReferenceVelocity],
+    for_products: bool,
     progress: &Progress,
 ) -> CastOutcome {
     let (result, defects, sources) = match files {
@@ -150,8 +154,11 @@ fn outcome(
             let mut sources = f.sources.clone();
             let result = process_one(cruise, cast, f, inputs, correction, reference)
                 .map_err(CastFailure::from)
-                .and_then(|r| {
+                .and_then(|mut r| {
                     check_coverage(cruise, cast, f, inputs, &r, &mut sources.warnings)?;
+                    if for_products {
+                        keep_for_products(&mut r);
+                    }
                     Ok(r)
                 });
             (result, f.defects.clone(), sources)
@@ -257,6 +264,7 @@ pub fn process_all(
             inputs,
             corr.as_ref(),
             &[],
+            false,
             progress,
         )
     })
@@ -272,7 +280,37 @@ pub fn process_streaming(
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    streaming_with(cruise, inputs, correction, |_| Vec::new(), what, verbosity)
+    streaming_with(
+        cruise,
+        inputs,
+        correction,
+        |_| Vec::new(),
+        false,
+        what,
+        verbosity,
+    )
+}
+
+/// As [`process_streaming`], for the products alone (no heading fit
+/// follows): each result keeps of its cast only what the products take
+/// (`keep_for_products`: no bins), so that memory holds per cast its
+/// results, not its pings. Its results cannot be fitted or processed again.
+pub fn process_for_products(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    what: &str,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    streaming_with(
+        cruise,
+        inputs,
+        correction,
+        |_| Vec::new(),
+        true,
+        what,
+        verbosity,
+    )
 }
 
 /// The corrected pass: every cast of `first` (the uncorrected pass of
@@ -284,10 +322,10 @@ pub fn process_streaming(
 /// uplooker on the downlooker's compass), is read and processed from its
 /// files ([`process_streaming`]'s way).
 ///
-/// Memory: once a cast's corrected result holds its assembled cast, the
-/// first pass's copy is emptied (no ensembles, no references: its
-/// profiles, summary and log stay), so that the run holds one assembled
-/// cast per cast, not two.
+/// Memory: once a cast's corrected result is made, the first pass's
+/// assembled cast is emptied (no ensembles, no references: its profiles,
+/// summary and log stay) and the corrected result keeps of its cast only
+/// what the products need (`keep_for_products`: no bins).
 pub fn reprocess_all(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -305,9 +343,10 @@ pub fn reprocess_all(
             let corr = correction(k);
             let again = o.result.as_mut().ok().and_then(|r| {
                 let result = match reprocess_cast(r, corr.as_ref(), &shear_config(cruise, cast)) {
-                    Ok(again) => {
+                    Ok(mut again) => {
                         r.cast.ensembles = Vec::new();
                         r.cast.reference = Vec::new();
+                        keep_for_products(&mut again);
                         Ok(again)
                     }
                     Err(ReprocessError::Aligned) => return None,
@@ -323,19 +362,39 @@ pub fn reprocess_all(
                     defects: o.defects.clone(),
                     sources: o.sources.clone(),
                 },
-                None => from_files(cruise, cast, inputs, corr.as_ref(), &[], &progress),
+                None => from_files(cruise, cast, inputs, corr.as_ref(), &[], true, &progress),
             }
         })
         .collect()
 }
 
+/// A result reduced to what the products take of its cast once
+/// its profiles are made: each ensemble's time and package depth and the
+/// downlooker's heading, pitch and roll (the track and attitude of the
+/// figures and the NetCDF), the ship's displacement. The bins, the bottom
+/// track, the uplooker's ensembles and the references go (about nine
+/// tenths of an assembled cast), so that the products hold per cast its
+/// results, not its pings; the cast can no longer be processed again.
+fn keep_for_products(r: &mut CastResult) {
+    r.cast.reference = Vec::new();
+    for e in &mut r.cast.ensembles {
+        e.up = None;
+        if let Some(h) = &mut e.down {
+            h.bins = Vec::new();
+            h.bottom_track = None;
+        }
+    }
+}
+
 /// [`process_streaming`] with reference velocities `reference(k)` for cast
-/// `k` (the SADCP-constrained pass; none elsewhere).
+/// `k` (the SADCP-constrained pass; none elsewhere), its results for the
+/// products alone when `for_products`.
 fn streaming_with(
     cruise: &Cruise,
     inputs: &CruiseInputs,
     correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
     reference: impl Fn(usize) -> Vec<ReferenceVelocity> + Sync,
+    for_products: bool,
     what: &str,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
@@ -346,6 +405,7 @@ fn streaming_with(
             inputs,
             correction(k).as_ref(),
             &reference(k),
+            for_products,
             progress,
         )
     })
@@ -358,6 +418,7 @@ fn from_files(
     inputs: &CruiseInputs,
     correction: &dyn HeadingCorrection,
     reference: &[ReferenceVelocity],
+    for_products: bool,
     progress: &Progress,
 ) -> CastOutcome {
     let files = read_cast(cast).map_err(ReadError::from);
@@ -368,6 +429,7 @@ fn from_files(
         inputs,
         correction,
         reference,
+        for_products,
         progress,
     )
 }
@@ -441,6 +503,7 @@ pub fn constrained_pass(
         inputs,
         correction,
         reference,
+        true,
         "constrain",
         verbosity,
     ))
@@ -483,4 +546,73 @@ pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
     // which re-inverts without each reference ([`reprocess_all`]).
     first.shear.skip_barotropic_references = for_fit;
     first
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::convert::cast_product;
+
+    /// The corrected pass (and any pass for the products alone) keeps no bin of
+    /// any cast, and the products it makes (track, attitude, the rest of
+    /// the cast's product) are those of the full corrected result, made
+    /// here by `reprocess_cast` directly.
+    #[test]
+    fn results_for_products_keep_no_bins_and_the_same_products() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/example/cruise.toml");
+        let cruise = Cruise::load(&path).unwrap();
+        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
+        let first = first_pass(&cruise, true);
+        let mut before = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
+        let plain = process_for_products(&cruise, &inputs, none, "process", Verbosity::Quiet);
+        let bins = |r: &CastResult| -> usize {
+            r.cast
+                .ensembles
+                .iter()
+                .flat_map(|e| [&e.down, &e.up])
+                .flatten()
+                .map(|h| h.bins.len())
+                .sum()
+        };
+        // A pass that a fit may follow keeps its bins (the fit and the
+        // corrected pass need them); a pass for the products alone does not.
+        for (b, p) in before.iter().zip(&plain) {
+            assert!(
+                bins(b.result.as_ref().unwrap()) > 1000,
+                "cast {}",
+                b.config.id
+            );
+            assert_eq!(bins(p.result.as_ref().unwrap()), 0, "cast {}", p.config.id);
+        }
+        let full: Vec<CastResult> = before
+            .iter()
+            .zip(&cruise.casts)
+            .map(|(o, c)| {
+                let r = o.result.as_ref().unwrap();
+                reprocess_cast(r, &NoCorrection, &shear_config(&cruise, c)).unwrap()
+            })
+            .collect();
+        let after = reprocess_all(
+            &cruise,
+            &inputs,
+            &mut before,
+            none,
+            "correct",
+            Verbosity::Quiet,
+        );
+        assert_eq!(after.len(), cruise.casts.len());
+        for (o, f) in after.iter().zip(&full) {
+            let kept = o.result.as_ref().unwrap();
+            assert_eq!(bins(kept), 0, "cast {}", o.config.id);
+            assert!(bins(f) > 1000, "cast {}", o.config.id);
+            let p = |r| cast_product(&cruise, r, None, &o.sources, &[]);
+            let (pk, pf) = (p(kept), p(f));
+            assert!(pf.track.time.len() > 100 && pf.attitude.time.len() > 100);
+            // Debug prints every double exactly (and NaN as NaN, which `==`
+            // would not equal).
+            assert_eq!(format!("{pk:?}"), format!("{pf:?}"), "cast {}", o.config.id);
+        }
+    }
 }
