@@ -565,42 +565,10 @@ fn convert_head(
             }
             h.bins.push(bin);
         }
-        if let Some(bt) = &e.bottom_track {
-            let ranges = bt.range_m();
-            let vels = bt.velocity_m_s();
-            let good: Vec<f64> = ranges
-                .iter()
-                .flatten()
-                .copied()
-                .filter(|r| *r > 0.0)
-                .collect();
-            let range = if good.len() >= 3 {
-                good.iter().sum::<f64>() / good.len() as f64
-            } else {
-                f64::NAN
-            };
-            let uvw = match coord {
-                CoordinateSystem::Beam if nb == 4 => geom
-                    .beam_to_instrument_3(vels)
-                    .map(|iv| rot.instrument_to_earth(iv.xyz)),
-                CoordinateSystem::Earth => match vels {
-                    [Some(u), Some(v), Some(w), _] => {
-                        let (u, v) = rotate(u, v, cos_b, sin_b);
-                        Some([u, v, w])
-                    }
-                    _ => None,
-                },
-                _ => None,
-            };
-            if let (Some([u, v, w]), true) = (uvw, range.is_finite()) {
-                h.bottom_track = Some(BottomTrack {
-                    u_m_s: u,
-                    v_m_s: v,
-                    w_m_s: w,
-                    range_m: range,
-                });
-            }
-        }
+        h.bottom_track = e
+            .bottom_track
+            .as_ref()
+            .and_then(|bt| bottom_track(bt, coord, nb, &geom, &rot, (cos_b, sin_b)));
         if setup.is_none() {
             setup = Some(HeadSetup {
                 beam_angle_deg: geom.beam_angle_deg,
@@ -622,6 +590,51 @@ fn convert_head(
         heads,
         setup,
         heading_bias_deg,
+    })
+}
+
+/// A ping's bottom track in earth coordinates with the measured attitude
+/// (`rot`), an earth-coordinate file's turned back by the instrument's
+/// heading bias (`(cos, sin)` of minus the bias), and its mean vertical
+/// range over the beams that detected the bottom (at least three).
+fn bottom_track(
+    bt: &ladcp_rdi::BottomTrack,
+    coord: CoordinateSystem,
+    nb: usize,
+    geom: &BeamGeometry,
+    rot: &Rotation,
+    (cos_b, sin_b): (f64, f64),
+) -> Option<BottomTrack> {
+    let ranges = bt.range_m();
+    let vels = bt.velocity_m_s();
+    let good: Vec<f64> = ranges
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|r| *r > 0.0)
+        .collect();
+    if good.len() < 3 {
+        return None;
+    }
+    let range = good.iter().sum::<f64>() / good.len() as f64;
+    let [u, v, w] = match coord {
+        CoordinateSystem::Beam if nb == 4 => geom
+            .beam_to_instrument_3(vels)
+            .map(|iv| rot.instrument_to_earth(iv.xyz))?,
+        CoordinateSystem::Earth => match vels {
+            [Some(u), Some(v), Some(w), _] => {
+                let (u, v) = rotate(u, v, cos_b, sin_b);
+                [u, v, w]
+            }
+            _ => return None,
+        },
+        _ => return None,
+    };
+    range.is_finite().then_some(BottomTrack {
+        u_m_s: u,
+        v_m_s: v,
+        w_m_s: w,
+        range_m: range,
     })
 }
 

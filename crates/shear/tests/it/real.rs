@@ -815,4 +815,3 @@ fn an_instruments_heading_bias_is_removed_once() {
     let d = max_diff(earth.final_profile(), earth_kept.final_profile());
     assert!(d > 0.05, "earth coordinates, bias kept: {d} m/s");
 }
-
