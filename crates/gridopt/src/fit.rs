@@ -397,6 +397,30 @@ fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &Searc
     }
 }
 
+/// What [`pool_field`] made of a group.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Pooling {
+    /// The casts carry the combined field.
+    Pooled,
+    /// The casts' own evidence does not fit one field.
+    Inconsistent {
+        /// Its chi-square about the best field.
+        chi2: f64,
+        /// Its degrees of freedom.
+        dof: usize,
+    },
+    /// Nothing to pool (no own evidence, no sigma, no curvature).
+    NotPossible,
+}
+
+/// The 99.9 % point of the chi-square distribution of `k` degrees of
+/// freedom (Wilson-Hilferty: within 1 % for `k >= 2`).
+fn chi2_quantile_999(k: usize) -> f64 {
+    let k = k as f64;
+    let c = 2.0 / (9.0 * k);
+    k * (1.0 - c + 3.090_232 * c.sqrt()).powi(3)
+}
+
 /// The first harmonic `(A, B)` of the 2-D model a field `(u, v)` nT
 /// (strength times the cosine and sine of its angle) makes at a cast of
 /// horizontal intensity `h_nt`, and that model; `None` where `r >= 0.999`.
@@ -437,15 +461,21 @@ fn inv2(m: [f64; 3]) -> Option<[f64; 3]> {
 /// beyond their covariances (chi-square above [`DISAGREE_CHI2`]), every
 /// cast of the group is flagged `OwnEvidenceDisagrees` and the combined
 /// covariance widened by a quarter of the difference's outer product (half
-/// the distance, as [`combine`]).
+/// the distance, as [`combine`]). The casts' own evidence must fit one
+/// field: its chi-square about the field is above the 99.9 % point of its
+/// degrees of freedom, the pooling is not made (`Pooling::Inconsistent`);
+/// below it and above one per degree of freedom (the reduced chi-square, or
+/// Birge ratio), the field's covariance from them is scaled up by it.
 fn pool_field(
     casts: &[CastProblem],
     members: &[usize],
     field: &FieldFit,
     cfg: &SearchConfig,
     out: &mut [Option<Correction>],
-) {
-    let Some((ss, sa)) = field.sigma else { return };
+) -> Pooling {
+    let Some((ss, sa)) = field.sigma else {
+        return Pooling::NotPossible;
+    };
     let a0 = field.alpha_deg.to_radians();
     let (us, vs) = (field.strength_nt * a0.cos(), field.strength_nt * a0.sin());
     // The SADCP field's covariance in (u, v): strength along, angle across.
@@ -466,7 +496,7 @@ fn pool_field(
         })
         .collect();
     if own.is_empty() {
-        return;
+        return Pooling::NotPossible;
     }
     // Gauss-Newton on sum_c d_c^T W_c d_c, d_c = model_c(u, v) - own_c.
     let (mut u, mut v) = (us, vs);
@@ -477,7 +507,7 @@ fn pool_field(
             let (Some(((ma, mb), _)), Some(j)) =
                 (field_harmonic(u, v, hn), field_jacobian(u, v, hn))
             else {
-                return;
+                return Pooling::NotPossible;
             };
             let (da, db) = (ma - oa, mb - ob);
             // W d and W J.
@@ -498,7 +528,9 @@ fn pool_field(
             g[0] += j[0][0] * wd[0] + j[1][0] * wd[1];
             g[1] += j[0][1] * wd[0] + j[1][1] * wd[1];
         }
-        let Some(hi) = inv2(h) else { return };
+        let Some(hi) = inv2(h) else {
+            return Pooling::NotPossible;
+        };
         let (du, dv) = (
             -(hi[0] * g[0] + hi[1] * g[1]),
             -(hi[1] * g[0] + hi[2] * g[1]),
@@ -510,14 +542,38 @@ fn pool_field(
             break;
         }
     }
-    let Some(cov_o) = normal.and_then(inv2) else {
-        return;
+    let Some(mut cov_o) = normal.and_then(inv2) else {
+        return Pooling::NotPossible;
     };
+    // The casts' scatter about their field against their sigmas: the
+    // goodness of fit of one field to the casts' own evidence.
+    let chi2: f64 = own
+        .iter()
+        .filter_map(|&(hn, (oa, ob), w)| {
+            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
+            let (da, db) = (ma - oa, mb - ob);
+            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
+        })
+        .sum();
+    let dof = (2 * own.len()).saturating_sub(2);
+    if dof > 0 {
+        if chi2 > chi2_quantile_999(dof) {
+            return Pooling::Inconsistent { chi2, dof };
+        }
+        // Above 1 the sigmas are too small as a whole (the reduced
+        // chi-square, or Birge ratio): the covariance is scaled up by it.
+        let birge = chi2 / dof as f64;
+        if birge > 1.0 {
+            cov_o = cov_o.map(|c| c * birge);
+        }
+    }
     let (Some(ps), Some(po)) = (inv2(cov_s), inv2(cov_o)) else {
-        return;
+        return Pooling::NotPossible;
     };
     let p = [ps[0] + po[0], ps[1] + po[1], ps[2] + po[2]];
-    let Some(mut cov) = inv2(p) else { return };
+    let Some(mut cov) = inv2(p) else {
+        return Pooling::NotPossible;
+    };
     let r = [
         ps[0] * us + ps[1] * vs + po[0] * u + po[1] * v,
         ps[1] * us + ps[2] * vs + po[1] * u + po[2] * v,
@@ -571,6 +627,7 @@ fn pool_field(
             corr.flags.push(Flag::FlatField);
         }
     }
+    Pooling::Pooled
 }
 
 /// Whether a correction combined with the cast's own evidence is told from
@@ -835,23 +892,36 @@ pub fn fit(
                     corr.sigma_deg = with_model_error(corr.sigma_deg, c, e, true);
                 }
             }
-            // One field for the group: the casts' own evidence is pooled
-            // into the field (below), not combined cast by cast.
-            let field_pooled = chosen == Model::Field && one_field != Some(false);
-            if cfg.consistency
-                && !field_pooled
-                && let Some(own) = &casts[k].consistency
-            {
-                combine(&mut corr, own, cfg);
-            }
             out[k] = Some(corr);
         }
-        if cfg.consistency
-            && chosen == Model::Field
-            && one_field != Some(false)
-            && let Some(f) = field_fits.iter().find(|f| f.group == g)
-        {
-            pool_field(casts, &members, f, cfg, &mut out);
+        if cfg.consistency {
+            // One field for the group: the casts' own evidence is pooled
+            // into the field; otherwise combined cast by cast.
+            let pooling = match field_fits.iter().find(|f| f.group == g) {
+                Some(f) if chosen == Model::Field && one_field != Some(false) => {
+                    pool_field(casts, &members, f, cfg, &mut out)
+                }
+                _ => Pooling::NotPossible,
+            };
+            if let Pooling::Inconsistent { chi2, dof } = pooling {
+                notes.push(format!(
+                    "group {g}: the casts' own evidence is inconsistent with one field (chi-square {chi2:.1} over {dof} degrees of freedom); combined cast by cast"
+                ));
+                if model == Model::Field {
+                    for &k in &members {
+                        if let Some(c) = out[k].as_mut() {
+                            c.flags.push(Flag::InconsistentField);
+                        }
+                    }
+                }
+            }
+            if pooling != Pooling::Pooled {
+                for &k in &members {
+                    if let (Some(corr), Some(own)) = (out[k].as_mut(), &casts[k].consistency) {
+                        combine(corr, own, cfg);
+                    }
+                }
+            }
         }
         let group = GroupCasts {
             members: &members,
@@ -1296,7 +1366,7 @@ mod tests {
         }
         let tight = FieldFit {
             sigma: Some((300.0, 2.0)),
-            ..field
+            ..field.clone()
         };
         let mut out: Vec<Option<Correction>> = (0..3)
             .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
@@ -1307,5 +1377,22 @@ mod tests {
             // Half the distance is about 2900 nT: several degrees at r ~ 0.3.
             assert!(c.sigma_deg.unwrap().0.max(c.sigma_deg.unwrap().1) > 2.0);
         }
+        // Casts whose own evidence comes from two fields (the third cast's
+        // from 3000 nT at 200 degrees, 0.5 degree sigmas): no one field
+        // fits them, and nothing is pooled.
+        let mut two = casts;
+        let ((a, b), _) = field_harmonic(
+            3000.0 * 200f64.to_radians().cos(),
+            3000.0 * 200f64.to_radians().sin(),
+            hs[2],
+        )
+        .unwrap();
+        two[2].consistency = Some(own(a, b, [0.25, 0.0, 0.25]));
+        let mut out: Vec<Option<Correction>> = (0..3)
+            .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
+            .collect();
+        let p = pool_field(&two, &[0, 1, 2], &field, &cfg, &mut out);
+        assert!(matches!(p, Pooling::Inconsistent { dof: 4, .. }), "{p:?}");
+        assert_eq!(out[0].as_ref().unwrap().a_deg, 1.0);
     }
 }
