@@ -1210,35 +1210,16 @@ fn rms(ss: f64, n: usize) -> Option<f64> {
     (n > 0).then(|| (ss / (2 * n) as f64).sqrt())
 }
 
-/// The chi-square per degree of freedom of the inversion for a fixed
-/// editing outcome and heading changes, and every bin's residual (u, v),
-/// m/s, in the order of `sys.rows`: [`solve`] without the profiles.
-pub(crate) fn misfit(
-    cast: &Cast,
-    sys: &System,
-    deltas: &Deltas,
-) -> Result<(f64, Vec<(f64, f64)>), InversionError> {
-    let data = Data::new(cast, sys, deltas);
-    let disp = cast
-        .ship_displacement
-        .map_or((0.0, 0.0), |s| (s.east_m, s.north_m));
-    let cu = solve_component(sys, &data.u, &data.bt_u, disp.0, |r| r.2);
-    let cv = solve_component(sys, &data.v, &data.bt_v, disp.1, |r| r.3);
-    if cu.x.iter().chain(&cv.x).any(|x| !x.is_finite()) {
-        return Err(InversionError::NotFinite { what: "solution" });
-    }
-    let res = residuals(sys, &data, &cu, &cv, disp);
-    let (chi2_per_dof, _) = res.chi2_scale(sys);
-    Ok((chi2_per_dof, res.bins))
+/// The two components solved for a fixed editing outcome and heading
+/// changes, with their data and residuals.
+struct Solved {
+    data: Data,
+    cu: Component,
+    cv: Component,
+    res: Residuals,
 }
 
-/// The inversion for a fixed editing outcome and heading changes; also
-/// returns every bin's residual (u, v), for the outlier passes.
-pub(crate) fn solve(
-    cast: &Cast,
-    sys: &System,
-    deltas: &Deltas,
-) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
+fn solve_both(cast: &Cast, sys: &System, deltas: &Deltas) -> Result<Solved, InversionError> {
     let data = Data::new(cast, sys, deltas);
     let disp = cast
         .ship_displacement
@@ -1256,6 +1237,30 @@ pub(crate) fn solve(
         return Err(InversionError::NotFinite { what: "solution" });
     }
     let res = residuals(sys, &data, &cu, &cv, disp);
+    Ok(Solved { data, cu, cv, res })
+}
+
+/// The chi-square per degree of freedom of the inversion for a fixed
+/// editing outcome and heading changes, and every bin's residual (u, v),
+/// m/s, in the order of `sys.rows`: [`solve`] without the profiles.
+pub(crate) fn misfit(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+) -> Result<(f64, Vec<(f64, f64)>), InversionError> {
+    let res = solve_both(cast, sys, deltas)?.res;
+    let (chi2_per_dof, _) = res.chi2_scale(sys);
+    Ok((chi2_per_dof, res.bins))
+}
+
+/// The inversion for a fixed editing outcome and heading changes; also
+/// returns every bin's residual (u, v), for the outlier passes.
+pub(crate) fn solve(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
+    let Solved { data, cu, cv, res } = solve_both(cast, sys, deltas)?;
     let (chi2_per_dof, scale) = res.chi2_scale(sys);
     let p = profiles(sys, &data, &cu, &cv, scale);
     let n_bt = res.n_bt;
