@@ -294,7 +294,13 @@ fn heading_to_py<'py>(py: Python<'py>, rows: &[api::HeadingRow]) -> PyResult<Bou
         applied,
         why,
         fitted_a_deg,
-        fitted_b_deg
+        fitted_b_deg,
+        model_a_deg,
+        model_b_deg,
+        own_a_deg,
+        own_b_deg,
+        own_sigma_a_deg,
+        own_sigma_b_deg
     );
     Ok(d)
 }

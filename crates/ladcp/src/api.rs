@@ -312,6 +312,19 @@ pub struct HeadingRow {
     pub fitted_a_deg: f64,
     /// Fitted B, degrees.
     pub fitted_b_deg: f64,
+    /// The model's A against the SADCP before the cast's own evidence was
+    /// combined with it, degrees (the fitted A where nothing was).
+    pub model_a_deg: f64,
+    /// The model's B likewise, degrees.
+    pub model_b_deg: f64,
+    /// A under which the cast's own pings agree best, degrees (`NaN` if not fitted).
+    pub own_a_deg: f64,
+    /// B likewise, degrees (`NaN` if not fitted).
+    pub own_b_deg: f64,
+    /// One-sigma uncertainty of `own_a_deg` (`NaN` if none).
+    pub own_sigma_a_deg: f64,
+    /// One-sigma uncertainty of `own_b_deg` (`NaN` if none).
+    pub own_sigma_b_deg: f64,
 }
 
 /// `heading.csv`'s rows, computed as [`crate::pipeline::write_heading`] does.
@@ -327,6 +340,14 @@ fn heading_rows(before: &[CastOutcome], fit: &HeadingFit, cmp: &Comparisons) -> 
         let s = Sinusoid { a_deg: a, b_deg: b };
         let (mb, ma) = cmp.casts[k];
         let (sa, sb) = app.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
+        let (ma_deg, mb_deg) = app
+            .model_fit
+            .map_or((app.a_deg, app.b_deg), |m| (m.a_deg, m.b_deg));
+        let own = app.own.map_or((f64::NAN, f64::NAN), |e| (e.a_deg, e.b_deg));
+        let own_sigma = app
+            .own
+            .and_then(|e| e.sigma_deg)
+            .unwrap_or((f64::NAN, f64::NAN));
         rows.push(HeadingRow {
             cast: o.config.id.clone(),
             a_deg: a,
@@ -350,6 +371,12 @@ fn heading_rows(before: &[CastOutcome], fit: &HeadingFit, cmp: &Comparisons) -> 
             why: app.why.to_string(),
             fitted_a_deg: app.a_deg,
             fitted_b_deg: app.b_deg,
+            model_a_deg: ma_deg,
+            model_b_deg: mb_deg,
+            own_a_deg: own.0,
+            own_b_deg: own.1,
+            own_sigma_a_deg: own_sigma.0,
+            own_sigma_b_deg: own_sigma.1,
         });
     }
     rows
