@@ -397,6 +397,56 @@ fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &Searc
     }
 }
 
+/// A group, as [`apply_own_evidence`] needs it.
+struct OwnContext<'a> {
+    g: &'a str,
+    model: Model,
+    members: &'a [usize],
+    cfg: &'a SearchConfig,
+}
+
+/// The casts' own evidence brought into group `ctx.g`'s corrections: pooled
+/// into `field` where one is given ([`pool_field`]), else combined cast by
+/// cast ([`combine`]). Own evidence inconsistent with one field is said in
+/// `notes`, and flags the field model asked for by name `InconsistentField`.
+fn apply_own_evidence(
+    casts: &[CastProblem],
+    ctx: &OwnContext<'_>,
+    field: Option<&FieldFit>,
+    out: &mut [Option<Correction>],
+    notes: &mut Vec<String>,
+) {
+    let OwnContext {
+        g,
+        model,
+        members,
+        cfg,
+    } = *ctx;
+    let pooling = match field {
+        Some(f) => pool_field(casts, members, f, cfg, out),
+        None => Pooling::NotPossible,
+    };
+    if let Pooling::Inconsistent { chi2, dof } = pooling {
+        notes.push(format!(
+            "group {g}: the casts' own evidence is inconsistent with one field (chi-square {chi2:.1} over {dof} degrees of freedom); combined cast by cast"
+        ));
+        if model == Model::Field {
+            for &k in members {
+                if let Some(c) = out[k].as_mut() {
+                    c.flags.push(Flag::InconsistentField);
+                }
+            }
+        }
+    }
+    if pooling != Pooling::Pooled {
+        for &k in members {
+            if let (Some(corr), Some(own)) = (out[k].as_mut(), &casts[k].consistency) {
+                combine(corr, own, cfg);
+            }
+        }
+    }
+}
+
 /// What [`pool_field`] made of a group.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Pooling {
@@ -451,6 +501,55 @@ fn inv2(m: [f64; 3]) -> Option<[f64; 3]> {
     (m[0] > 0.0 && det > 0.0).then(|| [m[2] / det, -m[1] / det, m[0] / det])
 }
 
+/// The field `(u, v)` nT that best explains the casts' own first harmonics
+/// `own` (horizontal intensity, `(A, B)`, inverse covariance): Gauss-Newton
+/// on `sum_c d_c^T W_c d_c`, `d_c` the field's first harmonic at cast `c`
+/// minus its own, from `start`; with the normal matrix at the solution.
+fn field_of_own(
+    own: &[(f64, (f64, f64), [f64; 3])],
+    start: (f64, f64),
+) -> Option<((f64, f64), [f64; 3])> {
+    let (mut u, mut v) = start;
+    let mut normal = None;
+    for _ in 0..20 {
+        let (mut h, mut g) = ([0.0; 3], [0.0; 2]);
+        for &(hn, (oa, ob), w) in own {
+            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
+            let j = field_jacobian(u, v, hn)?;
+            let (da, db) = (ma - oa, mb - ob);
+            // W d and W J.
+            let wd = [w[0] * da + w[1] * db, w[1] * da + w[2] * db];
+            let wj = [
+                [
+                    w[0] * j[0][0] + w[1] * j[1][0],
+                    w[0] * j[0][1] + w[1] * j[1][1],
+                ],
+                [
+                    w[1] * j[0][0] + w[2] * j[1][0],
+                    w[1] * j[0][1] + w[2] * j[1][1],
+                ],
+            ];
+            h[0] += j[0][0] * wj[0][0] + j[1][0] * wj[1][0];
+            h[1] += j[0][0] * wj[0][1] + j[1][0] * wj[1][1];
+            h[2] += j[0][1] * wj[0][1] + j[1][1] * wj[1][1];
+            g[0] += j[0][0] * wd[0] + j[1][0] * wd[1];
+            g[1] += j[0][1] * wd[0] + j[1][1] * wd[1];
+        }
+        let hi = inv2(h)?;
+        let (du, dv) = (
+            -(hi[0] * g[0] + hi[1] * g[1]),
+            -(hi[1] * g[0] + hi[2] * g[1]),
+        );
+        u += du;
+        v += dv;
+        normal = Some(h);
+        if du.hypot(dv) < 1e-6 * u.hypot(v).max(1.0) {
+            break;
+        }
+    }
+    Some(((u, v), normal?))
+}
+
 /// The field model's group `field` with its casts' own evidence pooled in:
 /// the field that best explains the casts' own first harmonics (weighted by
 /// their covariances; Gauss-Newton from the SADCP's field) is combined with
@@ -498,51 +597,10 @@ fn pool_field(
     if own.is_empty() {
         return Pooling::NotPossible;
     }
-    // Gauss-Newton on sum_c d_c^T W_c d_c, d_c = model_c(u, v) - own_c.
-    let (mut u, mut v) = (us, vs);
-    let mut normal = None;
-    for _ in 0..20 {
-        let (mut h, mut g) = ([0.0; 3], [0.0; 2]);
-        for &(hn, (oa, ob), w) in &own {
-            let (Some(((ma, mb), _)), Some(j)) =
-                (field_harmonic(u, v, hn), field_jacobian(u, v, hn))
-            else {
-                return Pooling::NotPossible;
-            };
-            let (da, db) = (ma - oa, mb - ob);
-            // W d and W J.
-            let wd = [w[0] * da + w[1] * db, w[1] * da + w[2] * db];
-            let wj = [
-                [
-                    w[0] * j[0][0] + w[1] * j[1][0],
-                    w[0] * j[0][1] + w[1] * j[1][1],
-                ],
-                [
-                    w[1] * j[0][0] + w[2] * j[1][0],
-                    w[1] * j[0][1] + w[2] * j[1][1],
-                ],
-            ];
-            h[0] += j[0][0] * wj[0][0] + j[1][0] * wj[1][0];
-            h[1] += j[0][0] * wj[0][1] + j[1][0] * wj[1][1];
-            h[2] += j[0][1] * wj[0][1] + j[1][1] * wj[1][1];
-            g[0] += j[0][0] * wd[0] + j[1][0] * wd[1];
-            g[1] += j[0][1] * wd[0] + j[1][1] * wd[1];
-        }
-        let Some(hi) = inv2(h) else {
-            return Pooling::NotPossible;
-        };
-        let (du, dv) = (
-            -(hi[0] * g[0] + hi[1] * g[1]),
-            -(hi[1] * g[0] + hi[2] * g[1]),
-        );
-        u += du;
-        v += dv;
-        normal = Some(h);
-        if du.hypot(dv) < 1e-6 * u.hypot(v).max(1.0) {
-            break;
-        }
-    }
-    let Some(mut cov_o) = normal.and_then(inv2) else {
+    let Some(((u, v), normal)) = field_of_own(&own, (us, vs)) else {
+        return Pooling::NotPossible;
+    };
+    let Some(mut cov_o) = inv2(normal) else {
         return Pooling::NotPossible;
     };
     // The casts' scatter about their field against their sigmas: the
@@ -895,33 +953,15 @@ pub fn fit(
             out[k] = Some(corr);
         }
         if cfg.consistency {
-            // One field for the group: the casts' own evidence is pooled
-            // into the field; otherwise combined cast by cast.
-            let pooling = match field_fits.iter().find(|f| f.group == g) {
-                Some(f) if chosen == Model::Field && one_field != Some(false) => {
-                    pool_field(casts, &members, f, cfg, &mut out)
-                }
-                _ => Pooling::NotPossible,
+            let field = field_fits.iter().find(|f| f.group == g);
+            let pooled = chosen == Model::Field && one_field != Some(false);
+            let ctx = OwnContext {
+                g,
+                model,
+                members: &members,
+                cfg,
             };
-            if let Pooling::Inconsistent { chi2, dof } = pooling {
-                notes.push(format!(
-                    "group {g}: the casts' own evidence is inconsistent with one field (chi-square {chi2:.1} over {dof} degrees of freedom); combined cast by cast"
-                ));
-                if model == Model::Field {
-                    for &k in &members {
-                        if let Some(c) = out[k].as_mut() {
-                            c.flags.push(Flag::InconsistentField);
-                        }
-                    }
-                }
-            }
-            if pooling != Pooling::Pooled {
-                for &k in &members {
-                    if let (Some(corr), Some(own)) = (out[k].as_mut(), &casts[k].consistency) {
-                        combine(corr, own, cfg);
-                    }
-                }
-            }
+            apply_own_evidence(casts, &ctx, field.filter(|_| pooled), &mut out, &mut notes);
         }
         let group = GroupCasts {
             members: &members,
