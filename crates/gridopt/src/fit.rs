@@ -200,6 +200,16 @@ pub struct Evidence {
 }
 
 impl Correction {
+    /// The model's own fit against the SADCP: `model_fit` where the cast's
+    /// own evidence was combined in, else the correction itself.
+    pub fn model_evidence(&self) -> Evidence {
+        self.model_fit.unwrap_or(Evidence {
+            a_deg: self.a_deg,
+            b_deg: self.b_deg,
+            sigma_deg: self.sigma_deg,
+        })
+    }
+
     /// Whether the correction is applied.
     pub fn applied(&self) -> bool {
         self.why.applied()
@@ -391,6 +401,11 @@ fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &Searc
     corr.b_deg = b;
     corr.sigma_deg = Some(sigma);
     corr.model_fit = Some(model);
+    rejudge_flat(corr, cfg);
+}
+
+/// `FlatField` judged again on a correction's (new) sigma.
+fn rejudge_flat(corr: &mut Correction, cfg: &SearchConfig) {
     corr.flags.retain(|f| *f != Flag::FlatField);
     if flat(corr.sigma_deg, cfg) {
         corr.flags.push(Flag::FlatField);
@@ -680,10 +695,7 @@ fn pool_field(
         if disagree {
             corr.flags.push(Flag::OwnEvidenceDisagrees);
         }
-        corr.flags.retain(|f| *f != Flag::FlatField);
-        if flat(corr.sigma_deg, cfg) {
-            corr.flags.push(Flag::FlatField);
-        }
+        rejudge_flat(corr, cfg);
     }
     Pooling::Pooled
 }

@@ -340,9 +340,8 @@ fn heading_rows(before: &[CastOutcome], fit: &HeadingFit, cmp: &Comparisons) -> 
         let s = Sinusoid { a_deg: a, b_deg: b };
         let (mb, ma) = cmp.casts[k];
         let (sa, sb) = app.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
-        let (ma_deg, mb_deg) = app
-            .model_fit
-            .map_or((app.a_deg, app.b_deg), |m| (m.a_deg, m.b_deg));
+        let model = app.model_evidence();
+        let (ma_deg, mb_deg) = (model.a_deg, model.b_deg);
         let own = app.own.map_or((f64::NAN, f64::NAN), |e| (e.a_deg, e.b_deg));
         let own_sigma = app
             .own

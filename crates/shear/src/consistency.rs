@@ -185,7 +185,8 @@ pub fn fit_consistency(
         2.0 * inv[0][1] / scale,
         2.0 * inv[1][1] / scale,
     ];
-    let blocks = block_sandwich(&eval, center, h, n, &sys, cfg.block_ensembles)?;
+    let (chi2_per_dof, r0) = eval(center)?;
+    let blocks = block_sandwich(&eval, &r0, center, h, n, &sys, cfg.block_ensembles)?;
     // The larger of the two per parameter, with the sandwich's correlation
     // where it has one.
     let cxy = match blocks {
@@ -228,13 +229,14 @@ pub fn fit_consistency(
         b_deg,
         cov_deg2,
         up_rotation_deg: has_up.then_some(center[2]),
-        chi2_per_dof: chi2(center)?,
+        chi2_per_dof,
         iterations,
         converged,
     })
 }
 
-/// The sandwich covariance (xx, xy, yy) of the minimum at `c`, with the
+/// The sandwich covariance (xx, xy, yy) of the minimum at `c` (whose bin
+/// residuals are `r0`), with the
 /// bin rows' scores summed over blocks of `block` consecutive used
 /// ensembles: `H^-1 V H^-1`, `H = sum_j w_j D_j^T D_j` (Gauss-Newton, `D_j`
 /// the derivative of row `j`'s residual by central differences of
@@ -243,6 +245,7 @@ pub fn fit_consistency(
 /// errors shared by nearby pings widen it. `None` for fewer than 5 blocks.
 fn block_sandwich(
     eval: &impl Fn([f64; 3]) -> Result<(f64, Vec<(f64, f64)>), ConsistencyError>,
+    r0: &[(f64, f64)],
     c: [f64; 3],
     h: [f64; 3],
     n: usize,
@@ -253,7 +256,6 @@ fn block_sandwich(
     if n_blocks < 5 {
         return Ok(None);
     }
-    let (_, r0) = eval(c)?;
     let mut d: Vec<Vec<(f64, f64)>> = Vec::with_capacity(n);
     for k in 0..n {
         let (mut p, mut m) = (c, c);

@@ -190,11 +190,7 @@ pub fn write_heading(
         let flags: Vec<String> = app.flags.iter().map(provenance::flag_name).collect();
         // The model's fit against the SADCP, before the cast's own evidence
         // was combined with it (the fitted values where nothing was).
-        let model = app.model_fit.unwrap_or(ladcp_gridopt::Evidence {
-            a_deg: app.a_deg,
-            b_deg: app.b_deg,
-            sigma_deg: app.sigma_deg,
-        });
+        let model = app.model_evidence();
         let (sa, sb) = app
             .sigma_deg
             .map_or((None, None), |(a, b)| (Some(a), Some(b)));

@@ -56,6 +56,30 @@ fn rms_vs_truth(p: &Profile, t: &Truth) -> f64 {
     (ss / (2 * n) as f64).sqrt()
 }
 
+/// One simulated cast's decoded inputs.
+struct CastFiles {
+    down: Vec<ladcp_rdi::Ensemble>,
+    up: Vec<ladcp_rdi::Ensemble>,
+    ctd: ladcp_io::ctd::CtdSeries,
+    nav: ladcp_io::nav::NavSeries,
+}
+
+/// Cast `id`'s heads, CTD (`.cnv` or CSV) and the cruise's navigation, from
+/// a simulated cruise's files.
+fn cast_files(files: &BTreeMap<String, Vec<u8>>, id: &str) -> CastFiles {
+    let pd0 = |name: String| ladcp_rdi::decode(&files[&name]).ensembles;
+    let ctd_name = files
+        .keys()
+        .find(|n| n.starts_with(&format!("ctd/{id}")))
+        .expect("ctd file");
+    CastFiles {
+        down: pd0(format!("raw/{id}_dn.000")),
+        up: pd0(format!("raw/{id}_up.000")),
+        ctd: read_ctd(&files[ctd_name], ctd_name).expect("ctd"),
+        nav: read_nav(&files["nav/nav.csv"], "nav.csv").expect("nav"),
+    }
+}
+
 /// Every file of a simulated cruise, by its path, in memory.
 fn files_of(cruise: &ladcp_sim::Cruise) -> BTreeMap<String, Vec<u8>> {
     let mut files = BTreeMap::new();
@@ -174,15 +198,7 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     assert!((spec.clock_offset_up_s - spec.clock_offset_s).abs() > 1.0);
     let files = files_of(&cruise);
     let sim = cruise.simulate_cast(0).expect("simulate");
-    let down = ladcp_rdi::decode(&files["raw/018_dn.000"]).ensembles;
-    let up = ladcp_rdi::decode(&files["raw/018_up.000"]).ensembles;
-    let ctd_name = files
-        .keys()
-        .find(|n| n.starts_with("ctd/018"))
-        .expect("ctd file")
-        .clone();
-    let ctd = read_ctd(&files[&ctd_name], &ctd_name).expect("ctd");
-    let nav = read_nav(&files["nav/nav.csv"], "nav.csv").expect("nav");
+    let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
     let truth = truth_profile(&files["truth/profiles/018.csv"]);
     let inputs = CastInputs {
         down: &down,
@@ -272,16 +288,7 @@ fn a_cast_supports_its_own_heading_correction() {
         cruise.casts = vec![full.casts[k].clone()];
         let id = cruise.casts[0].id.clone();
         let files = files_of(&cruise);
-        let pd0 = |name: String| ladcp_rdi::decode(&files[&name]).ensembles;
-        let down = pd0(format!("raw/{id}_dn.000"));
-        let up = pd0(format!("raw/{id}_up.000"));
-        let ctd_name = files
-            .keys()
-            .find(|n| n.starts_with(&format!("ctd/{id}")))
-            .expect("ctd file")
-            .clone();
-        let ctd = read_ctd(&files[&ctd_name], &ctd_name).expect("ctd");
-        let nav = read_nav(&files["nav/nav.csv"], "nav.csv").expect("nav");
+        let CastFiles { down, up, ctd, nav } = cast_files(&files, &id);
         let inputs = CastInputs {
             down: &down,
             up: Some(&up),
