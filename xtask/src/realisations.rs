@@ -17,13 +17,13 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use ladcp::pipeline::{
-    HeadingFit, Verbosity, comparisons, corrections, fit_headings, process_all,
+    Applied, HeadingFit, Verbosity, comparisons, corrections, fit_headings, process_all,
     process_uncorrected, read_all, read_cruise_inputs,
 };
 
 use crate::validate::{
-    BAR_AB_DEG, MODELS, Run, ab_error, generate, name, process_perfect, read_truth, rms_vs_truth,
-    truth_by_cast, write_section,
+    BAR_AB_DEG, MODELS, Run, TruthRow, ab_error, generate, name, process_perfect, read_truth,
+    rms_vs_truth, truth_by_cast, write_section,
 };
 
 /// Per model and group, over the realisations.
@@ -81,6 +81,7 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
          | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     let mut tally: BTreeMap<(usize, String), Tally> = BTreeMap::new();
+    let mut per_cast = String::from(CAST_HEADER);
     for noise_seed in 1..=n {
         let dir = root
             .join("target/validate")
@@ -133,6 +134,7 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
                         chosen.push(a.model.name());
                     }
                     let (e, over_sigma) = ab_error(a, &t.row);
+                    cast_row(&mut per_cast, noise_seed, name(model), a, &t.row);
                     entry.fitted += 1;
                     entry.applied += usize::from(a.applied());
                     if t.row.a_deg.hypot(t.row.b_deg) >= 10.0 {
@@ -196,25 +198,65 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
          share their group's error, so its values come in blocks of one group.\n\n\
          {summary}\n{rows}\n"
     );
-    let command = format!(
-        "cargo xtask validate --scenario {scenario}{} --realisations {n}{}",
-        if default_seed {
-            String::new()
-        } else {
-            format!(" --seed {seed}")
-        },
-        run.set_args()
-    );
-    let section = format!("{label}-realisations");
     print!("{body}");
+    let section = format!("{label}-realisations");
     let doc = if to_doc {
         doc.to_path_buf()
     } else {
         root.join("target/validate").join(format!("{section}.md"))
     };
-    write_section(&doc, &section, &command, &body)?;
+    write_section(&doc, &section, &command(run, n), &body)?;
     eprintln!("wrote the {section} section of {}", doc.display());
+    let csv = root
+        .join("target/validate")
+        .join(format!("{section}-casts.csv"));
+    std::fs::write(&csv, per_cast).with_context(|| format!("writing {}", csv.display()))?;
+    eprintln!("wrote each fitted cast's estimates to {}", csv.display());
     Ok(())
+}
+
+/// The command that makes a realisations run.
+fn command(run: &Run, n: u64) -> String {
+    format!(
+        "cargo xtask validate --scenario {}{} --realisations {n}{}",
+        run.scenario,
+        if run.seed == ladcp_sim::Scenario::DEFAULT_SEED {
+            String::new()
+        } else {
+            format!(" --seed {}", run.seed)
+        },
+        run.set_args()
+    )
+}
+
+/// The columns of the per-cast CSV of a realisations run: the truth, the
+/// applied correction and its sigma, the model's fit before the cast's own
+/// evidence, and the cast's own evidence (empty where there is none).
+const CAST_HEADER: &str = "noise_seed,model,group,cast,true_a_deg,true_b_deg,a_deg,b_deg,sigma_a_deg,sigma_b_deg,model_a_deg,model_b_deg,model_sigma_a_deg,model_sigma_b_deg,own_a_deg,own_b_deg,own_sigma_a_deg,own_sigma_b_deg,flags\n";
+
+/// One fitted cast's row of the per-cast CSV ([`CAST_HEADER`]).
+fn cast_row(out: &mut String, noise_seed: u64, model: &str, a: &Applied, t: &TruthRow) {
+    let num = |x: Option<f64>| x.map_or(String::new(), |x| format!("{x:.4}"));
+    let pair = |s: Option<(f64, f64)>| format!("{},{}", num(s.map(|s| s.0)), num(s.map(|s| s.1)));
+    let model_fit = a.model_fit.map(|e| (e.a_deg, e.b_deg));
+    let own = a.own.map(|e| (e.a_deg, e.b_deg));
+    let flags: Vec<String> = a.flags.iter().map(|f| format!("{f:?}")).collect();
+    let _ = writeln!(
+        out,
+        "{noise_seed},{model},{},{},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{}",
+        a.group,
+        a.id,
+        t.a_deg,
+        t.b_deg,
+        a.a_deg,
+        a.b_deg,
+        pair(a.sigma_deg),
+        pair(model_fit),
+        pair(a.model_fit.and_then(|e| e.sigma_deg)),
+        pair(own),
+        pair(a.own.and_then(|e| e.sigma_deg)),
+        flags.join(";"),
+    );
 }
 
 /// The field model's fit of group `g` in one line (empty without one).
