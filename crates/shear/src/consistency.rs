@@ -46,8 +46,26 @@ pub struct ConsistencyConfig {
     pub up_step_deg: f64,
     /// Largest move of `(A, B)` per Newton step, degrees. Default 15.
     pub max_move_deg: f64,
-    /// Newton steps at most. Default 6.
+    /// Newton steps at most on the wide design. Default 6.
     pub max_iterations: usize,
+    /// Half-width of the design in `A` and `B` once the wide design has
+    /// converged, degrees. Default 1. A quadratic through a design of
+    /// half-width `h` puts the minimum off by about `h^2 f''' / (6 f'')`;
+    /// where the chi-square is far from quadratic (the exact model at large
+    /// `r`) the 3-degree design left noise-free casts 0.1-0.2 degree off,
+    /// several of their sigmas. The narrow design is refined for at most
+    /// three more steps, and the wide one's minimum is kept where the narrow
+    /// one finds no curvature.
+    pub refine_step_deg: f64,
+    /// Cells of the fit's ocean per cell of the inversion's (`dz_m`, or the
+    /// downlooker's cell size). Default 2. The inversion's ocean is constant
+    /// within a cell, so a bin off the cell's centre carries the shear
+    /// across that offset as misfit, which the correction then partly
+    /// explains: on noise-free simulated casts with 16-m cells, half-cells
+    /// cut the misfit at the true correction by three and the correction's
+    /// bias with it. The profiles are not affected: this is the fit's own
+    /// system.
+    pub cells_per_cell: usize,
     /// Consecutive ensembles per block of the sandwich covariance. Default
     /// 100 (about two minutes of pings): the bins of nearby pings see the
     /// same water and package motion, so their errors are not independent.
@@ -61,6 +79,8 @@ impl Default for ConsistencyConfig {
             up_step_deg: 1.0,
             max_move_deg: 15.0,
             max_iterations: 6,
+            refine_step_deg: 1.0,
+            cells_per_cell: 2,
             block_ensembles: 100,
         }
     }
@@ -121,7 +141,13 @@ pub fn fit_consistency(
     inv_cfg: &InversionConfig,
     cfg: &ConsistencyConfig,
 ) -> Result<ConsistencyFit, ConsistencyError> {
-    let sys = System::new(&r.cast, &r.profiles.mask, inv_cfg)?;
+    let fine = InversionConfig {
+        dz_m: Some(
+            inv_cfg.dz_m.unwrap_or(r.cast.down_setup.cell_m) / cfg.cells_per_cell.max(1) as f64,
+        ),
+        ..inv_cfg.clone()
+    };
+    let sys = System::new(&r.cast, &r.profiles.mask, &fine)?;
     let has_up = r.cast.up_setup.is_some() && r.cast.ensembles.iter().any(|e| e.up.is_some());
     let n = if has_up { 3 } else { 2 };
     // The inversion under parameters `p`: its chi-square per degree of
@@ -141,38 +167,42 @@ pub fn fit_consistency(
         Ok(misfit(&r.cast, &sys, &deltas)?)
     };
     let chi2 = |p: [f64; 3]| eval(p).map(|e| e.0);
-    let h = [
+    let wide = [
         cfg.step_deg.to_radians(),
         cfg.step_deg.to_radians(),
         cfg.up_step_deg,
     ];
+    let narrow = [
+        cfg.refine_step_deg.to_radians(),
+        cfg.refine_step_deg.to_radians(),
+        cfg.up_step_deg * cfg.refine_step_deg / cfg.step_deg,
+    ];
     let dof = degrees_of_freedom(&sys, r);
-    let mut center = [0.0f64; 3];
-    let mut iterations = 0;
-    let mut converged;
-    let (mut c0, mut hess, mut grad);
-    loop {
-        iterations += 1;
-        let q = quadratic(&chi2, center, h, n)?;
-        (c0, grad, hess) = q;
-        let Some(step) = newton_step(&grad, &hess, n) else {
-            return Err(ConsistencyError::NoCurvature);
-        };
-        let mv = step[0].hypot(step[1]).to_degrees();
-        let f = (cfg.max_move_deg / mv).min(1.0);
-        converged = step.iter().zip(&h).take(n).all(|(s, h)| s.abs() < h / 3.0);
-        for k in 0..n {
-            center[k] += f * step[k];
-        }
-        let rr = center[0].hypot(center[1]);
-        if rr > MAX_R {
-            center[0] *= MAX_R / rr;
-            center[1] *= MAX_R / rr;
-        }
-        if converged || iterations >= cfg.max_iterations {
-            break;
-        }
-    }
+    let start = newton(
+        &chi2,
+        [0.0; 3],
+        wide,
+        n,
+        cfg.max_iterations,
+        cfg.max_move_deg,
+    )?
+    .ok_or(ConsistencyError::NoCurvature)?;
+    // The narrow design from the wide one's minimum; the wide one's where
+    // the narrow one sees no curvature.
+    let refined = if start.converged && narrow[0] < wide[0] {
+        newton(&chi2, start.center, narrow, n, 3, cfg.max_move_deg)?
+    } else {
+        None
+    };
+    let h = if refined.is_some() { narrow } else { wide };
+    let iterations = start.iterations + refined.map_or(0, |m| m.iterations);
+    let Minimum {
+        center,
+        c0,
+        hess,
+        converged,
+        ..
+    } = refined.unwrap_or(start);
     // At the last design (centred one step before `center`): the
     // chi-square scaled to one per degree of freedom there.
     let scale = dof / c0.max(f64::MIN_POSITIVE);
@@ -233,6 +263,60 @@ pub fn fit_consistency(
         iterations,
         converged,
     })
+}
+
+/// Where [`newton`] stopped: the minimum, and the last design's chi-square
+/// at its centre and Hessian.
+#[derive(Clone, Copy)]
+struct Minimum {
+    center: [f64; 3],
+    c0: f64,
+    hess: [[f64; 3]; 3],
+    iterations: usize,
+    converged: bool,
+}
+
+/// Newton's method on quadratics through central composite designs of
+/// half-widths `h` from `center`: at most `max_iterations` steps, each of
+/// at most `max_move_deg` in `(A, B)`, until a step is below a third of the
+/// design in every parameter. `None` where a design is not positive
+/// definite (no curvature, or a saddle).
+fn newton(
+    chi2: &impl Fn([f64; 3]) -> Result<f64, ConsistencyError>,
+    mut center: [f64; 3],
+    h: [f64; 3],
+    n: usize,
+    max_iterations: usize,
+    max_move_deg: f64,
+) -> Result<Option<Minimum>, ConsistencyError> {
+    let mut iterations = 0;
+    loop {
+        iterations += 1;
+        let (c0, grad, hess) = quadratic(chi2, center, h, n)?;
+        let Some(step) = newton_step(&grad, &hess, n) else {
+            return Ok(None);
+        };
+        let mv = step[0].hypot(step[1]).to_degrees();
+        let f = (max_move_deg / mv).min(1.0);
+        let converged = step.iter().zip(&h).take(n).all(|(s, h)| s.abs() < h / 3.0);
+        for k in 0..n {
+            center[k] += f * step[k];
+        }
+        let rr = center[0].hypot(center[1]);
+        if rr > MAX_R {
+            center[0] *= MAX_R / rr;
+            center[1] *= MAX_R / rr;
+        }
+        if converged || iterations >= max_iterations {
+            return Ok(Some(Minimum {
+                center,
+                c0,
+                hess,
+                iterations,
+                converged,
+            }));
+        }
+    }
 }
 
 /// The sandwich covariance (xx, xy, yy) of the minimum at `c` (whose bin

@@ -322,3 +322,56 @@ fn a_cast_supports_its_own_heading_correction() {
         }
     }
 }
+
+// No bias in the cast's own correction where the compass error is large:
+// north-atlantic's (seed 13, not the fixtures') spinning casts 016-022 of
+// its second group (r = 0.8-0.85, first harmonics of 36-44 degrees in A),
+// noise-free, each fitted on its own. Their mean error is the fit's bias,
+// as no noise averages it. With the 3-degree design alone and the
+// inversion's 16-m cells it was -0.16 degree in A (each cast -0.1 to -0.2,
+// two to four of their noise-free sigmas: the quadratic's third-order
+// error and the ocean's shear across a cell); with the narrow design and
+// half-cells it is -0.06. The bar, 0.1 degree in each component, is a
+// tenth of the sigma these casts report with noise.
+#[test]
+fn a_cast_own_correction_is_unbiased_at_large_r() {
+    use ladcp_shear::{ConsistencyConfig, fit_consistency};
+    let full = ladcp_sim::Cruise::build(ladcp_sim::Scenario::NorthAtlantic, 13).expect("cruise");
+    let spins: Vec<usize> = (15..22)
+        .filter(|&k| full.casts[k].motion.heading.kind == "spin")
+        .collect();
+    assert!(spins.len() >= 4, "{spins:?}");
+    let (mut ea, mut eb) = (Vec::new(), Vec::new());
+    for k in spins {
+        let mut cruise = full.clone();
+        cruise.noise = false;
+        cruise.casts = vec![full.casts[k].clone()];
+        let id = cruise.casts[0].id.clone();
+        let files = files_of(&cruise);
+        let CastFiles { down, up, ctd, nav } = cast_files(&files, &id);
+        let inputs = CastInputs {
+            down: &down,
+            up: Some(&up),
+            ctd: Some(&ctd),
+            nav: Some(&nav),
+            correction: &NoCorrection,
+            reference: &[],
+        };
+        let cfg = Config::default();
+        let r = process_cast(&inputs, &cfg).expect("processes");
+        let f =
+            fit_consistency(&r, &cfg.inversion, &ConsistencyConfig::default()).expect("a minimum");
+        let (a0, b0) = true_first_harmonic(&files, &id);
+        eprintln!(
+            "cast {id}: ({:+.3}, {:+.3}) off ({a0:.2}, {b0:.2})",
+            f.a_deg - a0,
+            f.b_deg - b0
+        );
+        ea.push(f.a_deg - a0);
+        eb.push(f.b_deg - b0);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (ma, mb) = (mean(&ea), mean(&eb));
+    eprintln!("mean error ({ma:+.3}, {mb:+.3}) degrees");
+    assert!(ma.abs() < 0.1 && mb.abs() < 0.1, "({ma}, {mb})");
+}
