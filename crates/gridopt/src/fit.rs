@@ -338,9 +338,13 @@ const DISAGREE_CHI2: f64 = 13.8;
 /// precision-weighted mean of the two first harmonics (they are independent:
 /// the model's from the SADCP comparisons, the cast's own from its pings'
 /// agreement), with the covariance of that mean. A model without a sigma
-/// gives way to the cast's own fit. Where they disagree beyond their
-/// sigmas (`OwnEvidenceDisagrees`), the sigma is widened per component to
-/// half their distance, so that it covers both. The 2-D models stay 2-D
+/// gives way to the cast's own fit. Where they are further apart than
+/// their covariances allow (the chi-square of their difference above its 2
+/// degrees of freedom), the combined covariance is scaled by that
+/// chi-square over 2 (the Particle Data Group's scale factor for
+/// inconsistent measurements). Where they disagree beyond
+/// [`DISAGREE_CHI2`] (`OwnEvidenceDisagrees`), the sigma is also widened
+/// per component to half their distance, so that it covers both. The 2-D models stay 2-D
 /// (the model of the combined first harmonic); `FlatField` is judged again
 /// on the combined sigma.
 fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &SearchConfig) {
@@ -372,7 +376,12 @@ fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &Searc
             let (sa2, sb2, sab) = (sa * sa + ia, sb * sb + ic, ib);
             let det_s = sa2 * sb2 - sab * sab;
             let d2 = (sb2 * da * da - 2.0 * sab * da * db + sa2 * db * db) / det_s;
-            let mut sigma = (ca.sqrt(), cc.sqrt());
+            // Two estimates further apart than their covariances allow
+            // (chi-square above its 2 degrees of freedom): the combined
+            // covariance scaled by chi-square / 2, the Particle Data
+            // Group's scale factor for inconsistent measurements.
+            let scale = (0.5 * d2).max(1.0).sqrt();
+            let mut sigma = (scale * ca.sqrt(), scale * cc.sqrt());
             if d2 > DISAGREE_CHI2 {
                 corr.flags.push(Flag::OwnEvidenceDisagrees);
                 sigma = (sigma.0.max(0.5 * da.abs()), sigma.1.max(0.5 * db.abs()));
@@ -571,8 +580,9 @@ fn field_of_own(
 /// the SADCP's field by their precisions, and every cast's correction is
 /// the combined field's 2-D model at its own horizontal intensity. So a
 /// cast whose own evidence is weak (a vane) takes the field its spinning
-/// neighbours fix, as it takes the SADCP's. Where the two fields disagree
-/// beyond their covariances (chi-square above [`DISAGREE_CHI2`]), every
+/// neighbours fix, as it takes the SADCP's. Two fields further apart than
+/// their covariances allow have the combined covariance scaled as in
+/// [`combine`]; where they disagree beyond [`DISAGREE_CHI2`], every
 /// cast of the group is flagged `OwnEvidenceDisagrees` and the combined
 /// covariance widened by a quarter of the difference's outer product (half
 /// the distance, as [`combine`]). The casts' own evidence must fit one
@@ -654,12 +664,20 @@ fn pool_field(
     let (uc, vc) = (cov[0] * r[0] + cov[1] * r[1], cov[1] * r[0] + cov[2] * r[1]);
     // The two fields against the sum of their covariances.
     let (du, dv) = (us - u, vs - v);
-    let disagree = inv2([
+    let d2 = inv2([
         cov_s[0] + cov_o[0],
         cov_s[1] + cov_o[1],
         cov_s[2] + cov_o[2],
     ])
-    .is_some_and(|q| q[0] * du * du + 2.0 * q[1] * du * dv + q[2] * dv * dv > DISAGREE_CHI2);
+    .map_or(0.0, |q| {
+        q[0] * du * du + 2.0 * q[1] * du * dv + q[2] * dv * dv
+    });
+    // Further apart than their covariances allow: the scale factor of
+    // [`combine`].
+    if d2 > 2.0 {
+        cov = cov.map(|c| c * 0.5 * d2);
+    }
+    let disagree = d2 > DISAGREE_CHI2;
     if disagree {
         cov = [
             cov[0] + 0.25 * du * du,
@@ -1325,8 +1343,10 @@ mod tests {
     // paper: (10, 0) with sigma 2 and (12, 2) with sigma 1 give
     // ((10 / 4 + 12) / 1.25, (0 / 4 + 2) / 1.25) = (11.6, 1.6) and sigma
     // sqrt(1 / 1.25) = 0.894; their difference is chi-square (4 + 4) / 5 =
-    // 1.6, no disagreement. (30, 0) instead is 80: flagged, the sigma
-    // widened to half the distance (10) in A; B is 0.894 still.
+    // 1.6, below its 2 degrees of freedom: no scaling. (14, 2) is (16 + 4)
+    // / 5 = 4 apart: the sigma scaled by sqrt(4 / 2), to sqrt(1.6), not
+    // flagged. (30, 0) is 80: the sigma scaled by sqrt(40), to sqrt(32) =
+    // 5.66, then flagged and widened to half the distance (10) in A.
     #[test]
     fn two_estimates_combine_by_their_precisions() {
         let cfg = SearchConfig::default();
@@ -1340,11 +1360,17 @@ mod tests {
         // Flat at 0.894 > 0.7.
         assert!(c.flags.contains(&Flag::FlatField));
 
+        let mut m = correction(10.0, 0.0, Some((2.0, 2.0)));
+        combine(&mut m, &own(14.0, 2.0, [1.0, 0.0, 1.0]), &cfg);
+        assert!(!m.flags.contains(&Flag::OwnEvidenceDisagrees));
+        let (sa, sb) = m.sigma_deg.unwrap();
+        assert!((sa - 1.6f64.sqrt()).abs() < 1e-12 && (sb - sa).abs() < 1e-12);
+
         let mut d = correction(10.0, 0.0, Some((2.0, 2.0)));
         combine(&mut d, &own(30.0, 0.0, [1.0, 0.0, 1.0]), &cfg);
         assert!(d.flags.contains(&Flag::OwnEvidenceDisagrees));
         let (sa, sb) = d.sigma_deg.unwrap();
-        assert!((sa - 10.0).abs() < 1e-12 && (sb - 1.25f64.recip().sqrt()).abs() < 1e-12);
+        assert!((sa - 10.0).abs() < 1e-12 && (sb - 32f64.sqrt()).abs() < 1e-12);
 
         // Without a sigma the model gives way to the cast's own fit.
         let mut e = correction(10.0, 0.0, None);
