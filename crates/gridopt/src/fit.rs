@@ -463,12 +463,89 @@ fn apply_own_evidence(
         }
     }
     if pooling != Pooling::Pooled {
-        for &k in members {
-            if let (Some(corr), Some(own)) = (out[k].as_mut(), &casts[k].consistency) {
-                combine(corr, own, cfg);
+        for (pos, &k) in members.iter().enumerate() {
+            let Some(own) = &casts[k].consistency else {
+                continue;
+            };
+            let pooled = window_own(casts, members, pos, cfg.window);
+            if let Some(corr) = out[k].as_mut() {
+                combine(corr, pooled.as_ref().unwrap_or(own), cfg);
             }
         }
     }
+}
+
+/// The own evidence of the casts in the running-mean window of the cast at
+/// `pos` of `members` (`window` casts of the group centred on it, as the
+/// SADCP's error fields are averaged), pooled into one field and taken at
+/// the cast's own horizontal intensity: the cast-by-cast models' own
+/// evidence, each window as one field, as their SADCP fits are. The
+/// window's evidence must fit one field (chi-square about it below the
+/// 99.9 % point of its degrees of freedom) and its covariance is scaled by
+/// the reduced chi-square where that is above 1, as for the group's field
+/// ([`pool_field`]). `None` (the cast's own evidence alone) where fewer
+/// than two casts of the window have own evidence, the earth's field is
+/// not known, or they do not fit one field (a battery swap within the
+/// window).
+fn window_own(
+    casts: &[CastProblem],
+    members: &[usize],
+    pos: usize,
+    window: usize,
+) -> Option<ladcp_shear::ConsistencyFit> {
+    let k = members[pos];
+    let this = casts[k].consistency.as_ref()?;
+    let h = casts[k].horizontal_nt?;
+    let half = window / 2;
+    let lo = pos.saturating_sub(half);
+    let hi = (pos + half + 1).min(members.len());
+    let own: Vec<(f64, (f64, f64), [f64; 3])> = members[lo..hi]
+        .iter()
+        .filter_map(|&j| {
+            let f = casts[j].consistency.as_ref()?;
+            Some((
+                casts[j].horizontal_nt?,
+                (f.a_deg, f.b_deg),
+                inv2(f.cov_deg2)?,
+            ))
+        })
+        .collect();
+    if own.len() < 2 {
+        return None;
+    }
+    let a0 = this.planar.alpha_deg().to_radians();
+    let s0 = this.planar.r() * h;
+    let ((u, v), normal) = field_of_own(&own, (s0 * a0.cos(), s0 * a0.sin()))?;
+    let mut cov = inv2(normal)?;
+    let chi2: f64 = own
+        .iter()
+        .filter_map(|&(hn, (oa, ob), w)| {
+            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
+            let (da, db) = (ma - oa, mb - ob);
+            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
+        })
+        .sum();
+    let dof = 2 * own.len() - 2;
+    if chi2 > chi2_quantile_999(dof) {
+        return None;
+    }
+    let birge = chi2 / dof as f64;
+    if birge > 1.0 {
+        cov = cov.map(|c| c * birge);
+    }
+    let ((a, b), planar) = field_harmonic(u, v, h)?;
+    let j = field_jacobian(u, v, h)?;
+    // J cov J^T.
+    let q = |r: [f64; 2], s: [f64; 2]| {
+        r[0] * s[0] * cov[0] + (r[0] * s[1] + r[1] * s[0]) * cov[1] + r[1] * s[1] * cov[2]
+    };
+    Some(ladcp_shear::ConsistencyFit {
+        planar,
+        a_deg: a,
+        b_deg: b,
+        cov_deg2: [q(j[0], j[0]), q(j[0], j[1]), q(j[1], j[1])],
+        ..this.clone()
+    })
 }
 
 /// What [`pool_field`] made of a group.
@@ -1392,6 +1469,67 @@ mod tests {
     // With the SADCP's field known to 300 nT and 2 degrees they disagree
     // (a chi-square in the hundreds): flagged, and the sigma widened beyond
     // half the fields' distance as a cast sees it.
+    // A window's own evidence as one field: four casts whose own first
+    // harmonics a field of 6000 nT at 40 degrees makes exactly (sigma 0.5
+    // degree each, no correlation) give, for the second cast (window 5:
+    // all four), that field's harmonic at its own intensity to Gauss-
+    // Newton's tolerance, with a variance near a quarter of one cast's (the
+    // casts' intensities differ, so not exactly). With the fourth cast's
+    // evidence from another field (a battery swap), no one field fits the
+    // window: None, and the cast keeps its own. A window of one: None.
+    #[test]
+    fn a_window_own_evidence_is_one_field() {
+        let (u0, v0) = (
+            6000.0 * 40f64.to_radians().cos(),
+            6000.0 * 40f64.to_radians().sin(),
+        );
+        let hs = [20000.0, 22000.0, 24000.0, 26000.0];
+        let mut casts: Vec<CastProblem> = hs
+            .iter()
+            .enumerate()
+            .map(|(k, &h)| {
+                let ((a, b), p) = field_harmonic(u0, v0, h).unwrap();
+                let mut o = own(a, b, [0.25, 0.0, 0.25]);
+                o.planar = p;
+                CastProblem {
+                    id: k.to_string(),
+                    group: "g".into(),
+                    declination_deg: 0.0,
+                    flow_m_s: 0.3,
+                    heading_coverage: 1.0,
+                    horizontal_nt: Some(h),
+                    compared: None,
+                    consistency: Some(o),
+                }
+            })
+            .collect();
+        let members = [0, 1, 2, 3];
+        let w = window_own(&casts, &members, 1, 5).expect("one field");
+        let ((a, b), _) = field_harmonic(u0, v0, hs[1]).unwrap();
+        assert!((w.a_deg - a).abs() < 1e-6 && (w.b_deg - b).abs() < 1e-6);
+        assert!(
+            w.cov_deg2[0] > 0.25 / 6.0 && w.cov_deg2[0] < 0.25 / 3.0,
+            "{:?}",
+            w.cov_deg2
+        );
+        assert!(
+            w.cov_deg2[2] > 0.25 / 6.0 && w.cov_deg2[2] < 0.25 / 3.0,
+            "{:?}",
+            w.cov_deg2
+        );
+        assert!(window_own(&casts, &members, 1, 1).is_none());
+        let ((a, b), p) = field_harmonic(
+            3000.0 * 200f64.to_radians().cos(),
+            3000.0 * 200f64.to_radians().sin(),
+            hs[3],
+        )
+        .unwrap();
+        let mut o = own(a, b, [0.25, 0.0, 0.25]);
+        o.planar = p;
+        casts[3].consistency = Some(o);
+        assert!(window_own(&casts, &members, 1, 5).is_none());
+    }
+
     #[test]
     fn own_evidence_pools_into_one_field() {
         let cfg = SearchConfig::default();
