@@ -76,6 +76,21 @@ fn ab1705_004_profiles_only(bencher: divan::Bencher) {
 
 #[divan::bench(sample_count = 20)]
 fn ab1705_004_heading_response(bencher: divan::Bencher) {
+    let r = processed();
+    let cfg = Config::default();
+    bencher.bench(|| {
+        ladcp_shear::heading_response(
+            &r.cast,
+            &r.profiles.mask,
+            &cfg.inversion,
+            &ladcp_shear::ResponseSpec::default(),
+        )
+        .expect("response")
+    });
+}
+
+/// AB1705_004 processed (uncorrected), as a heading fit's first pass.
+fn processed() -> ladcp_shear::CastResult {
     let b = bytes();
     let down = ladcp_rdi::decode(&b.down).ensembles;
     let up = ladcp_rdi::decode(&b.up).ensembles;
@@ -88,15 +103,23 @@ fn ab1705_004_heading_response(bencher: divan::Bencher) {
         correction: &NoCorrection,
         reference: &[],
     };
-    let r = process_cast(&inputs, &Config::default()).expect("processes");
+    process_cast(&inputs, &Config::default()).expect("processes")
+}
+
+/// The cast's own heading correction (`fit_consistency`) with the default
+/// design (`design = "default"`), and with session 9's (`"wide-only"`: the
+/// 3-degree design alone, the inversion's own cells) as the reference.
+#[divan::bench(sample_count = 10, args = ["default", "wide-only"])]
+fn ab1705_004_consistency_fit(bencher: divan::Bencher, design: &str) {
+    let r = processed();
     let cfg = Config::default();
-    bencher.bench(|| {
-        ladcp_shear::heading_response(
-            &r.cast,
-            &r.profiles.mask,
-            &cfg.inversion,
-            &ladcp_shear::ResponseSpec::default(),
-        )
-        .expect("response")
-    });
+    let c = match design {
+        "default" => ladcp_shear::ConsistencyConfig::default(),
+        _ => ladcp_shear::ConsistencyConfig {
+            refine_step_deg: 3.0,
+            cells_per_cell: 1,
+            ..Default::default()
+        },
+    };
+    bencher.bench(|| ladcp_shear::fit_consistency(&r, &cfg.inversion, &c).expect("a minimum"));
 }

@@ -22,8 +22,10 @@
 //! heading error (`docs/heading.md`, "Two heads, one compass").
 //!
 //! The fit is Newton's method on a quadratic through a central composite
-//! design of one inversion each (the editing mask and the reduced system
-//! are fixed; only the bins' rotation changes). The covariance is the
+//! design of one inversion each, wide until it converges and then narrow
+//! (the editing mask and the system are fixed; only the bins' rotation
+//! changes). The system is the inversion's on cells of half its size
+//! ([`ConsistencyConfig::cells_per_cell`]). The covariance is the
 //! larger, per parameter, of the curvature estimate (twice the inverse
 //! Hessian of the chi-square scaled to one per degree of freedom at the
 //! minimum: the bins' own scatter sets the noise, rows independent) and a
