@@ -29,9 +29,9 @@ use crate::config::{ConfigError, Cruise};
 use crate::convert::cruise_product;
 use crate::netcdf;
 use crate::pipeline::{
-    CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    first_pass, fit_headings, group_of, process_for_products, process_streaming, read_inputs,
-    reprocess_all,
+    CastOutcome, Comparisons, HeadingFit, Verbosity, comparisons, constrained_pass, corrected_pass,
+    corrections, first_again, first_pass, first_pass_for_fit, fit_parts, group_of,
+    process_for_products, read_inputs,
 };
 use crate::products::CastProduct;
 
@@ -211,15 +211,20 @@ pub fn heading(cruise: &Cruise) -> Result<Processed, ApiError> {
         .into());
     }
     let inputs = read_inputs(cruise, true).map_err(ApiError::Input)?;
-    let mut before = uncorrected(&first_pass(cruise, true), &inputs);
-    let fit = fit_headings(cruise, &inputs, &before).map_err(ApiError::Input)?;
-    // As `ladcp heading`: from the first pass's assembled casts.
-    let after = reprocess_all(
+    // As `ladcp heading`: each cast's part of the fit made in its first
+    // pass, which keeps no pings; the corrected pass from the files.
+    let (mut before, mut parts) =
+        first_pass_for_fit(cruise, &inputs, Verbosity::Quiet).map_err(ApiError::Input)?;
+    let fit = fit_parts(cruise, &inputs, &mut parts, |k| {
+        first_again(cruise, &inputs, k)
+    })
+    .map_err(ApiError::Input)?;
+    drop(parts);
+    let after = corrected_pass(
         cruise,
         &inputs,
         &mut before,
         corrections(&fit),
-        "correct",
         Verbosity::Quiet,
     );
     let cmp = comparisons(cruise, &before, &after, &fit);
@@ -229,16 +234,6 @@ pub fn heading(cruise: &Cruise) -> Result<Processed, ApiError> {
     let shown = fin.as_deref().unwrap_or(&after);
     let product = cruise_product(cruise, &before, Some((shown, &fit, &cmp)));
     processed(shown, &product.casts, heading_rows(&before, &fit, &cmp))
-}
-
-fn uncorrected(cruise: &Cruise, inputs: &crate::pipeline::CruiseInputs) -> Vec<CastOutcome> {
-    process_streaming(
-        cruise,
-        inputs,
-        |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>,
-        "process",
-        Verbosity::Quiet,
-    )
 }
 
 fn processed(

@@ -10,10 +10,10 @@ use crate::config::{Cruise, HeadingModel};
 use crate::convert::cruise_product;
 use crate::layout::Layout;
 use crate::pipeline::{
-    CastOutcome, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass, corrections,
-    create_dir, first_pass, fit_headings, process_for_products, process_streaming, progress_done,
-    progress_println, progress_stage, progress_step, read_inputs, reprocess_all, write_cast_tables,
-    write_heading, write_inputs_log,
+    CastOutcome, CastPart, CruiseInputs, HeadingFit, Verbosity, comparisons, constrained_pass,
+    corrected_pass, corrections, create_dir, first_again, first_pass, first_pass_for_fit,
+    fit_parts, process_for_products, progress_done, progress_println, progress_stage,
+    progress_step, read_inputs, write_cast_tables, write_heading, write_inputs_log,
 };
 use crate::products::CruiseProduct;
 use crate::{exit, exports, netcdf, plot, report};
@@ -310,6 +310,9 @@ struct Run {
     cruise: Cruise,
     inputs: CruiseInputs,
     before: Vec<CastOutcome>,
+    /// Each cast's part of the heading fit, made in the first pass (empty
+    /// without a fit).
+    parts: Vec<CastPart>,
 }
 
 impl Run {
@@ -329,14 +332,16 @@ impl Run {
                 inputs.defects.len()
             );
         }
-        let first = first_pass(&cruise, for_fit);
         let none =
             |_| Box::new(ladcp_compass::NoCorrection) as Box<dyn ladcp_compass::HeadingCorrection>;
-        // Without a fit, the results serve the products alone.
-        let before = if for_fit {
-            process_streaming(&first, &inputs, none, "process", verbosity)
+        // The results serve the products alone; for a fit, each cast's
+        // part of it is made first.
+        let (before, parts) = if for_fit {
+            first_pass_for_fit(&cruise, &inputs, verbosity)?
         } else {
-            process_for_products(&first, &inputs, none, "process", verbosity)
+            let first = first_pass(&cruise, false);
+            let before = process_for_products(&first, &inputs, none, "process", verbosity);
+            (before, Vec::new())
         };
         if verbosity != Verbosity::Quiet {
             for line in defect_lines(&before) {
@@ -347,6 +352,7 @@ impl Run {
             cruise,
             inputs,
             before,
+            parts,
         })
     }
 
@@ -394,22 +400,26 @@ impl Run {
         Some(fin)
     }
 
-    /// Fit the heading correction and reprocess every cast with it (the
-    /// first pass's assembled casts move to the corrected results:
-    /// [`reprocess_all`]).
+    /// Fit the heading correction on the first pass's parts and process
+    /// every cast again with it from its files (the first pass kept no
+    /// pings: [`first_pass_for_fit`], [`corrected_pass`]).
     fn fit_and_correct(
         &mut self,
         verbosity: Verbosity,
         stages: &mut Stages,
     ) -> Result<(HeadingFit, Vec<CastOutcome>)> {
-        let fit = fit_headings(&self.cruise, &self.inputs, &self.before).context("heading fit")?;
+        let (cruise, inputs) = (&self.cruise, &self.inputs);
+        let fit = fit_parts(cruise, inputs, &mut self.parts, |k| {
+            first_again(cruise, inputs, k)
+        })
+        .context("heading fit")?;
+        self.parts = Vec::new();
         stages.done("fit", Some("correct casts"));
-        let after = reprocess_all(
-            &self.cruise,
-            &self.inputs,
+        let after = corrected_pass(
+            cruise,
+            inputs,
             &mut self.before,
             corrections(&fit),
-            "correct",
             verbosity,
         );
         stages.done("corrected pass", Some("tables"));

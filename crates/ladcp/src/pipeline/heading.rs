@@ -87,7 +87,8 @@ pub type Applied = Correction;
 pub const MIN_SADCP_CELLS: usize = 6;
 
 /// Fit the heading correction on processed casts (the uncorrected first
-/// pass, [`first_pass`](super::first_pass)).
+/// pass, [`first_pass`](super::first_pass)), every cast's result held in
+/// full: [`cast_part`] of each, then [`fit_parts`].
 ///
 /// Where a cast's heads are mounted apart, its uplooker carries the up/down
 /// offset estimated before the correction was known, and the fit follows
@@ -100,23 +101,188 @@ pub fn fit_headings(
     inputs: &CruiseInputs,
     outcomes: &[CastOutcome],
 ) -> Result<HeadingFit> {
-    let none = vec![None; outcomes.len()];
-    let first = fit_once(cruise, inputs, outcomes, &none)?;
-    let more: Vec<Option<f64>> = {
-        let correction = corrections(&first);
-        outcomes
+    sadcp_of(inputs)?;
+    let mut parts = outcomes
+        .par_iter()
+        .map(|o| cast_part(cruise, inputs, o))
+        .collect::<Result<Vec<_>>>()?;
+    fit_parts(cruise, inputs, &mut parts, |k| {
+        outcomes[k]
+            .result
+            .as_ref()
+            .ok()
+            .map(std::borrow::Cow::Borrowed)
+    })
+}
+
+/// What the heading fit takes of one processed cast (of the first pass):
+/// its SADCP windows (or why there are none), its problem, and whether its
+/// heads are mounted apart (the second fit needs its result again). Made
+/// as soon as the cast's first pass is done, so that its pings need not be
+/// held through the fit.
+pub struct CastPart {
+    config: crate::config::CastConfig,
+    windows: Result<CastSadcp, NoComparison>,
+    problem: Option<CastProblem>,
+    heads_apart: bool,
+}
+
+/// The SADCP windows of a processed cast, or why it has none.
+fn cast_windows(
+    cruise: &Cruise,
+    sadcp: &ladcp_sadcp::SadcpData,
+    r: &CastResult,
+) -> Result<CastSadcp, NoComparison> {
+    let h = &cruise.heading;
+    let wopts = WindowOptions {
+        window_minutes: h.window_minutes,
+        max_distance_km: h.max_distance_km,
+    };
+    let s = &r.summary;
+    let w = select_cast(
+        sadcp,
+        s.start_time,
+        s.end_time,
+        s.lat_deg,
+        s.lon_deg,
+        &wopts,
+    )?;
+    let top = h.min_depth_m.unwrap_or(f64::NEG_INFINITY);
+    let in_range = |cells: &[ladcp_sadcp::WindowCell]| {
+        cells
+            .iter()
+            .filter(|c| c.depth_m >= top && c.depth_m <= h.max_depth_m)
+            .count()
+    };
+    let good = in_range(&w.start.cells) + in_range(&w.end.cells);
+    if good > 0 && good < MIN_SADCP_CELLS {
+        Err(NoComparison::TooFewCells {
+            good,
+            max_depth_m: h.max_depth_m,
+            needed: MIN_SADCP_CELLS,
+        })
+    } else if w.start.cells.is_empty() && w.end.cells.is_empty() {
+        Err(NoComparison::NoGoodCell {
+            start_profiles: w.start.n_profiles,
+            end_profiles: w.end.n_profiles,
+        })
+    } else {
+        Ok(w)
+    }
+}
+
+/// The cruise's SADCP, which a heading fit needs.
+fn sadcp_of(inputs: &CruiseInputs) -> Result<&ladcp_sadcp::SadcpData> {
+    inputs
+        .sadcp
+        .as_ref()
+        .context("heading fitting needs shipboard ADCP: add a [sadcp] section to the cruise file")
+}
+
+/// One cast's part of the heading fit from its first-pass outcome `o`. The
+/// linear response is the costly part. A cast whose comparison cannot be
+/// set up takes part without one (flagged), and the reason replaces its
+/// windows; a cast not processed takes no part.
+pub fn cast_part(cruise: &Cruise, inputs: &CruiseInputs, o: &CastOutcome) -> Result<CastPart> {
+    let sadcp = sadcp_of(inputs)?;
+    Ok(match &o.result {
+        Ok(r) => part_of(cruise, sadcp, &o.config, r, None),
+        Err(_) => CastPart {
+            config: o.config.clone(),
+            windows: Err(NoComparison::NotProcessed),
+            problem: None,
+            heads_apart: false,
+        },
+    })
+}
+
+/// [`cast_part`] of a processed cast `r`, its uplooker turned by `turn`
+/// degrees more of up/down offset where given (the turned copy made and
+/// dropped with its problem).
+fn part_of(
+    cruise: &Cruise,
+    sadcp: &ladcp_sadcp::SadcpData,
+    config: &crate::config::CastConfig,
+    r: &CastResult,
+    turn: Option<f64>,
+) -> CastPart {
+    let h = &cruise.heading;
+    let copts = CompareOptions {
+        min_depth_m: h.min_depth_m,
+        max_depth_m: h.max_depth_m,
+    };
+    let mut windows = cast_windows(cruise, sadcp, r);
+    let consistency = ladcp_shear::ConsistencyConfig::default();
+    let turned = turn.map(|d| ladcp_shear::with_more_up_down_offset(r, d));
+    let turned = turned.as_ref().unwrap_or(r);
+    let group = config.group.as_deref().unwrap_or("default");
+    let make = |w| {
+        cast_problem(
+            &config.id,
+            group,
+            turned,
+            &cruise.shear.inversion,
+            w,
+            &copts,
+            h.model.model().max_harmonic(),
+            h.search.consistency.then_some(&consistency),
+        )
+    };
+    let problem = match make(windows.as_ref().ok()) {
+        Ok(p) => Some(p),
+        Err(e) => {
+            let p = make(None).ok();
+            if p.is_some() {
+                windows = Err(NoComparison::NotSetUp(std::sync::Arc::new(e)));
+            }
+            p
+        }
+    };
+    CastPart {
+        config: config.clone(),
+        windows,
+        problem,
+        heads_apart: heads_apart(r),
+    }
+}
+
+/// The heading fit on every cast's part (`parts`, one per cast of the
+/// cruise, in cruise order; [`cast_part`]). Where heads are mounted apart,
+/// the second fit of [`fit_headings`]: each such cast's first-pass result
+/// (`first(k)` for cast `k`: held, or made again from its files) gives its
+/// offset under the first fit's correction, and its part is made again
+/// with its uplooker turned by it; the other casts keep theirs.
+pub fn fit_parts<'a>(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    parts: &mut [CastPart],
+    first: impl Fn(usize) -> Option<std::borrow::Cow<'a, CastResult>> + Sync,
+) -> Result<HeadingFit> {
+    let sadcp = sadcp_of(inputs)?;
+    let fit = fit_once(cruise, parts)?;
+    let again: Vec<(usize, CastPart)> = {
+        let correction = corrections(&fit);
+        let apart: Vec<usize> = (0..parts.len()).filter(|&k| parts[k].heads_apart).collect();
+        apart
             .par_iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let r = o.result.as_ref().ok().filter(|r| heads_apart(r))?;
-                ladcp_shear::residual_up_down_offset(r, correction(k).as_ref(), &cruise.shear)
+            .filter_map(|&k| {
+                let r = first(k)?;
+                let d = ladcp_shear::residual_up_down_offset(
+                    &r,
+                    correction(k).as_ref(),
+                    &cruise.shear,
+                )?;
+                Some((k, part_of(cruise, sadcp, &parts[k].config, &r, Some(d))))
             })
             .collect()
     };
-    if more.iter().all(Option::is_none) {
-        return Ok(first);
+    if again.is_empty() {
+        return Ok(fit);
     }
-    fit_once(cruise, inputs, outcomes, &more)
+    for (k, part) in again {
+        parts[k] = part;
+    }
+    fit_once(cruise, parts)
 }
 
 /// Whether the uplooker of a processed cast went on the downlooker's
@@ -125,115 +291,21 @@ fn heads_apart(r: &CastResult) -> bool {
     r.up_down_offset_deg.is_some() && r.mounting().is_some_and(|m| m.1)
 }
 
-/// One fit of the heading correction on `outcomes`, the uplooker of cast
-/// `k` turned by `turn[k]` degrees more of up/down offset where given (each
-/// turned copy made and dropped with its cast's problem).
-fn fit_once(
-    cruise: &Cruise,
-    inputs: &CruiseInputs,
-    outcomes: &[CastOutcome],
-    turn: &[Option<f64>],
-) -> Result<HeadingFit> {
-    let sadcp = inputs.sadcp.as_ref().context(
-        "heading fitting needs shipboard ADCP: add a [sadcp] section to the cruise file",
-    )?;
+/// One fit of the heading correction on the casts' parts (their problems
+/// lent to the fit and given back).
+fn fit_once(cruise: &Cruise, parts: &mut [CastPart]) -> Result<HeadingFit> {
     let h = &cruise.heading;
-    let wopts = WindowOptions {
-        window_minutes: h.window_minutes,
-        max_distance_km: h.max_distance_km,
-    };
-    let copts = CompareOptions {
-        min_depth_m: h.min_depth_m,
-        max_depth_m: h.max_depth_m,
-    };
-    let windows_per_cast: Vec<Result<CastSadcp, NoComparison>> = outcomes
-        .iter()
-        .map(|o| match &o.result {
-            Ok(r) => {
-                let s = &r.summary;
-                select_cast(
-                    sadcp,
-                    s.start_time,
-                    s.end_time,
-                    s.lat_deg,
-                    s.lon_deg,
-                    &wopts,
-                )
-                .map_err(NoComparison::from)
-                .and_then(|w| {
-                    let top = h.min_depth_m.unwrap_or(f64::NEG_INFINITY);
-                    let in_range = |cells: &[ladcp_sadcp::WindowCell]| {
-                        cells
-                            .iter()
-                            .filter(|c| c.depth_m >= top && c.depth_m <= h.max_depth_m)
-                            .count()
-                    };
-                    let good = in_range(&w.start.cells) + in_range(&w.end.cells);
-                    if good > 0 && good < MIN_SADCP_CELLS {
-                        Err(NoComparison::TooFewCells {
-                            good,
-                            max_depth_m: h.max_depth_m,
-                            needed: MIN_SADCP_CELLS,
-                        })
-                    } else if w.start.cells.is_empty() && w.end.cells.is_empty() {
-                        Err(NoComparison::NoGoodCell {
-                            start_profiles: w.start.n_profiles,
-                            end_profiles: w.end.n_profiles,
-                        })
-                    } else {
-                        Ok(w)
-                    }
-                })
-            }
-            Err(_) => Err(NoComparison::NotProcessed),
-        })
-        .collect();
-    // One problem per processed cast, built in parallel (the linear response
-    // is the costly part). A cast whose comparison cannot be set up takes part
-    // without one (flagged), and the reason replaces its windows.
-    let max_harmonic = h.model.model().max_harmonic();
-    let consistency = ladcp_shear::ConsistencyConfig::default();
-    let built: Vec<(usize, CastProblem, Option<NoComparison>)> = outcomes
-        .par_iter()
+    let (cast_index, problems): (Vec<usize>, Vec<CastProblem>) = parts
+        .iter_mut()
         .enumerate()
-        .filter_map(|(k, o)| {
-            let r = o.result.as_ref().ok()?;
-            let turned = turn[k].map(|d| ladcp_shear::with_more_up_down_offset(r, d));
-            let r = turned.as_ref().unwrap_or(r);
-            let group = o.config.group.as_deref().unwrap_or("default");
-            let make = |w| {
-                cast_problem(
-                    &o.config.id,
-                    group,
-                    r,
-                    &cruise.shear.inversion,
-                    w,
-                    &copts,
-                    max_harmonic,
-                    h.search.consistency.then_some(&consistency),
-                )
-            };
-            Some(match make(windows_per_cast[k].as_ref().ok()) {
-                Ok(p) => (k, p, None),
-                Err(e) => {
-                    let p = make(None).ok()?;
-                    (k, p, Some(NoComparison::NotSetUp(std::sync::Arc::new(e))))
-                }
-            })
-        })
-        .collect();
-    let mut windows_per_cast = windows_per_cast;
-    let mut cast_index = Vec::with_capacity(built.len());
-    let mut problems: Vec<CastProblem> = Vec::with_capacity(built.len());
-    for (k, p, why) in built {
-        if let Some(why) = why {
-            windows_per_cast[k] = Err(why);
-        }
-        cast_index.push(k);
-        problems.push(p);
+        .filter_map(|(k, p)| Some((k, p.problem.take()?)))
+        .unzip();
+    let fit = ladcp_gridopt::fit(&problems, h.model.model(), h.apply, &h.search);
+    for (&k, p) in cast_index.iter().zip(problems) {
+        parts[k].problem = Some(p);
     }
-    let fit = ladcp_gridopt::fit(&problems, h.model.model(), h.apply, &h.search)?;
-    let mut applied: Vec<Option<Applied>> = vec![None; outcomes.len()];
+    let fit = fit?;
+    let mut applied: Vec<Option<Applied>> = vec![None; parts.len()];
     for (c, &k) in fit.casts.into_iter().zip(&cast_index) {
         applied[k] = c;
     }
@@ -241,7 +313,7 @@ fn fit_once(
         search: fit.search,
         cast_index,
         applied,
-        windows: windows_per_cast,
+        windows: parts.iter().map(|p| p.windows.clone()).collect(),
         model: h.model,
         field: fit.groups.iter().filter_map(|g| g.field.clone()).collect(),
         groups: fit.groups,

@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use crate::config::{CastConfig, Cruise};
 use crate::provenance::{self, Sources};
 
+use super::heading::{CastPart, cast_part};
 use super::read::{CastFiles, CruiseInputs, read_cast};
 use super::{CastFailure, CastOutcome, ReadError, Verbosity};
 
@@ -368,6 +369,76 @@ pub fn reprocess_all(
         .collect()
 }
 
+/// The first pass of a heading fit that the products follow: every cast
+/// of `cruise` read and processed without correction as its turn comes
+/// ([`process_streaming`]'s way, with the [`first_pass`] configuration),
+/// its part of the fit ([`cast_part`]: its SADCP windows and cast problem)
+/// made as soon as it is done, and its result then kept for the products
+/// alone (`keep_for_products`: no bins). So memory holds per cast its
+/// result and its cast problem, not its pings, whatever the cruise's
+/// length. The fit is [`fit_parts`] with [`first_again`] (heads mounted
+/// apart); the corrected pass reads the casts' files again
+/// ([`process_for_products`]).
+pub fn first_pass_for_fit(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    verbosity: Verbosity,
+) -> Result<(Vec<CastOutcome>, Vec<CastPart>)> {
+    let first = first_pass(cruise, true);
+    let progress = Progress::new("process", cruise.casts.len(), verbosity);
+    let both = first
+        .casts
+        .par_iter()
+        .map(|cast| {
+            let mut o = from_files(&first, cast, inputs, &NoCorrection, &[], false, &progress);
+            let part = cast_part(cruise, inputs, &o)?;
+            if let Ok(r) = &mut o.result {
+                keep_for_products(r);
+            }
+            Ok((o, part))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(both.into_iter().unzip())
+}
+
+/// Cast `k`'s result of [`first_pass_for_fit`] made again from its files,
+/// in full (`None` if it fails): what the second fit of a cast with its
+/// heads mounted apart takes ([`fit_parts`]).
+pub fn first_again<'a>(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    k: usize,
+) -> Option<std::borrow::Cow<'a, CastResult>> {
+    let cast = cruise.casts.get(k)?;
+    let files = read_cast(cast).ok()?;
+    let first = first_pass(cruise, true);
+    process_one(&first, cast, &files, inputs, &NoCorrection, &[])
+        .ok()
+        .map(std::borrow::Cow::Owned)
+}
+
+/// The corrected pass after a fit on [`first_pass_for_fit`]'s results
+/// (`first`, in cruise order): every cast read and processed again from
+/// its files with `correction(k)`, for the products alone
+/// ([`process_for_products`]: its result keeps no bins). The first pass's
+/// results then keep no ensembles where the corrected pass has a result
+/// (the products take the corrected one; where it failed, the first).
+pub fn corrected_pass(
+    cruise: &Cruise,
+    inputs: &CruiseInputs,
+    first: &mut [CastOutcome],
+    correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
+    verbosity: Verbosity,
+) -> Vec<CastOutcome> {
+    let after = process_for_products(cruise, inputs, correction, "correct", verbosity);
+    for (b, a) in first.iter_mut().zip(&after) {
+        if let (Ok(b), Ok(_)) = (&mut b.result, &a.result) {
+            b.cast.ensembles = Vec::new();
+        }
+    }
+    after
+}
+
 /// A result reduced to what the products take of its cast once
 /// its profiles are made: each ensemble's time and package depth and the
 /// downlooker's heading, pitch and roll (the track and attitude of the
@@ -552,6 +623,74 @@ pub fn first_pass(cruise: &Cruise, for_fit: bool) -> Cruise {
 mod tests {
     use super::*;
     use crate::convert::cast_product;
+
+    /// The bins an outcome's result holds.
+    fn bins_of(o: &CastOutcome) -> usize {
+        o.result.as_ref().map_or(0, |r| {
+            r.cast
+                .ensembles
+                .iter()
+                .flat_map(|e| [&e.down, &e.up])
+                .flatten()
+                .map(|h| h.bins.len())
+                .sum()
+        })
+    }
+
+    /// The first pass of a fit for the products keeps no bins; the fit on
+    /// its parts is the fit on the first pass's results held in full, and
+    /// its corrected pass (from the files) makes the products the held
+    /// results' corrected pass (`reprocess_all`) makes, with the same
+    /// sources.
+    #[test]
+    fn a_fit_on_the_parts_is_the_fit_on_the_held_results() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/example/cruise.toml");
+        let cruise = Cruise::load(&path).unwrap();
+        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
+        let (mut before, mut parts) =
+            first_pass_for_fit(&cruise, &inputs, Verbosity::Quiet).unwrap();
+        let first = first_pass(&cruise, true);
+        let mut held = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
+        for (b, h) in before.iter().zip(&held) {
+            assert_eq!(bins_of(b), 0, "cast {}", b.config.id);
+            assert!(bins_of(h) > 1000, "cast {}", h.config.id);
+        }
+        let fit = super::super::fit_parts(&cruise, &inputs, &mut parts, |k| {
+            first_again(&cruise, &inputs, k)
+        })
+        .unwrap();
+        let fit_held = super::super::fit_headings(&cruise, &inputs, &held).unwrap();
+        assert!(fit.applied.iter().flatten().count() > 1);
+        assert_eq!(
+            format!("{:?}", fit.applied),
+            format!("{:?}", fit_held.applied)
+        );
+        let after = corrected_pass(
+            &cruise,
+            &inputs,
+            &mut before,
+            super::super::corrections(&fit),
+            Verbosity::Quiet,
+        );
+        let after_held = reprocess_all(
+            &cruise,
+            &inputs,
+            &mut held,
+            super::super::corrections(&fit_held),
+            "correct",
+            Verbosity::Quiet,
+        );
+        for (a, h) in after.iter().zip(&after_held) {
+            assert_eq!(a.sources, h.sources, "cast {}", a.config.id);
+            let p = |o: &CastOutcome| {
+                let r = o.result.as_ref().unwrap();
+                format!("{:?}", cast_product(&cruise, r, None, &o.sources, &[]))
+            };
+            assert_eq!(p(a), p(h), "cast {}", a.config.id);
+        }
+    }
 
     /// The corrected pass (and any pass for the products alone) keeps no bin of
     /// any cast, and the products it makes (track, attitude, the rest of
