@@ -58,6 +58,7 @@ mod fit;
 mod models;
 mod response;
 mod search;
+mod simd;
 
 pub use cast::{CastProblemError, cast_problem};
 pub use fit::{

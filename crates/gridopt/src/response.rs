@@ -367,6 +367,20 @@ fn twiddles(m: usize) -> Option<&'static [(f64, f64)]> {
 /// In-place radix-2 decimation-in-time FFT, `X_n = sum_j x_j exp(-2 pi i n j / m)`,
 /// for `m` a power of two.
 fn fft_forward(x: &mut [(f64, f64)]) {
+    struct Fft<'a>(&'a mut [(f64, f64)]);
+    impl pulp::WithSimd for Fft<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) {
+            fft_forward_in(self.0)
+        }
+    }
+    crate::simd::vectorized(Fft(x))
+}
+
+/// [`fft_forward`]'s body (inlined into each instruction set's copy).
+#[inline(always)]
+fn fft_forward_in(x: &mut [(f64, f64)]) {
     let m = x.len();
     let mut j = 0;
     for i in 1..m {
@@ -568,6 +582,20 @@ impl HarmonicResponse {
     /// above [`Self::max_harmonic`] are ignored (build the series with at most
     /// that many). Does not allocate.
     pub fn evaluate(&self, series: &RotationSeries, out: &mut [f64]) {
+        struct Evaluate<'a>(&'a HarmonicResponse, &'a RotationSeries, &'a mut [f64]);
+        impl pulp::WithSimd for Evaluate<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _: S) {
+                self.0.evaluate_in(self.1, self.2)
+            }
+        }
+        crate::simd::vectorized(Evaluate(self, series, out))
+    }
+
+    /// [`Self::evaluate`]'s body (inlined into each instruction set's copy).
+    #[inline(always)]
+    fn evaluate_in(&self, series: &RotationSeries, out: &mut [f64]) {
         let m = self.n_out;
         out[..m].copy_from_slice(&self.base);
         for n in 0..series.len().min(self.n_max + 1) {
@@ -624,6 +652,26 @@ impl HarmonicResponse {
 /// The heading moments `[CP, SP, CQ, SQ]` of entries `p` (and `q`; `None`:
 /// `CQ`, `SQ` left empty), `(n_max + 1) x n_out` each.
 fn moments(
+    heading_deg: &[f64],
+    p: &[f64],
+    q: Option<&[f64]>,
+    n_out: usize,
+    n_max: usize,
+) -> [Vec<f64>; 4] {
+    struct Moments<'a>(&'a [f64], &'a [f64], Option<&'a [f64]>, usize, usize);
+    impl pulp::WithSimd for Moments<'_> {
+        type Output = [Vec<f64>; 4];
+        #[inline(always)]
+        fn with_simd<S: pulp::Simd>(self, _: S) -> [Vec<f64>; 4] {
+            moments_in(self.0, self.1, self.2, self.3, self.4)
+        }
+    }
+    crate::simd::vectorized(Moments(heading_deg, p, q, n_out, n_max))
+}
+
+/// [`moments`]' body (inlined into each instruction set's copy).
+#[inline(always)]
+fn moments_in(
     heading_deg: &[f64],
     p: &[f64],
     q: Option<&[f64]>,
@@ -688,6 +736,7 @@ const TILE: usize = 8;
 /// `b`): `cx += c X_i`, `sx += s X_i`, entry after entry. The rows are
 /// taken `TILE` cells at a time and held in registers through the block
 /// (the same additions in the same order as one entry at a time).
+#[inline(always)]
 fn accumulate(
     [cx, sx]: [&mut [f64]; 2],
     block: std::ops::Range<usize>,
