@@ -376,9 +376,9 @@ pub fn reprocess_all(
 /// made as soon as it is done, and its result then kept for the products
 /// alone (`keep_for_products`: no bins). So memory holds per cast its
 /// result and its cast problem, not its pings, whatever the cruise's
-/// length. The fit is [`fit_parts`] with [`first_again`] (heads mounted
-/// apart); the corrected pass reads the casts' files again
-/// ([`process_for_products`]).
+/// length. The fit is [`fit_parts`](super::fit_parts) with
+/// [`first_again`] (heads mounted apart); the corrected pass reads the
+/// casts' files again ([`corrected_pass`]).
 pub fn first_pass_for_fit(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -403,7 +403,7 @@ pub fn first_pass_for_fit(
 
 /// Cast `k`'s result of [`first_pass_for_fit`] made again from its files,
 /// in full (`None` if it fails): what the second fit of a cast with its
-/// heads mounted apart takes ([`fit_parts`]).
+/// heads mounted apart takes ([`fit_parts`](super::fit_parts)).
 pub fn first_again<'a>(
     cruise: &Cruise,
     inputs: &CruiseInputs,
