@@ -419,10 +419,11 @@ pub fn first_again<'a>(
 
 /// The corrected pass after a fit on [`first_pass_for_fit`]'s results
 /// (`first`, in cruise order): every cast read and processed again from
-/// its files with `correction(k)`, for the products alone
-/// ([`process_for_products`]: its result keeps no bins). The first pass's
-/// results then keep no ensembles where the corrected pass has a result
-/// (the products take the corrected one; where it failed, the first).
+/// its files with `correction(k)`, for the products alone (as
+/// [`process_for_products`]: its result keeps no bins). A first-pass
+/// result keeps no ensembles once its cast's corrected result is made
+/// (the products take the corrected one; where it failed, the first), so
+/// that the pass frees as it goes what it adds.
 pub fn corrected_pass(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -430,13 +431,20 @@ pub fn corrected_pass(
     correction: impl Fn(usize) -> Box<dyn HeadingCorrection> + Sync,
     verbosity: Verbosity,
 ) -> Vec<CastOutcome> {
-    let after = process_for_products(cruise, inputs, correction, "correct", verbosity);
-    for (b, a) in first.iter_mut().zip(&after) {
-        if let (Ok(b), Ok(_)) = (&mut b.result, &a.result) {
-            b.cast.ensembles = Vec::new();
-        }
-    }
-    after
+    let progress = Progress::new("correct", cruise.casts.len(), verbosity);
+    first
+        .par_iter_mut()
+        .zip(cruise.casts.par_iter())
+        .enumerate()
+        .map(|(k, (o, cast))| {
+            let corr = correction(k);
+            let again = from_files(cruise, cast, inputs, corr.as_ref(), &[], true, &progress);
+            if let (Ok(r), Ok(_)) = (&mut o.result, &again.result) {
+                r.cast.ensembles = Vec::new();
+            }
+            again
+        })
+        .collect()
 }
 
 /// A result reduced to what the products take of its cast once
