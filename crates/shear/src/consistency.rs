@@ -26,7 +26,7 @@
 //! (the editing mask and the system are fixed; only the bins' rotation
 //! changes). The system is the inversion's on cells of half its size
 //! ([`ConsistencyConfig::cells_per_cell`]). The covariance is the
-//! larger, per parameter, of the curvature estimate (twice the inverse
+//! larger, in every direction, of the curvature estimate (twice the inverse
 //! Hessian of the chi-square scaled to one per degree of freedom at the
 //! minimum: the bins' own scatter sets the noise, rows independent) and a
 //! sandwich whose scores are summed over blocks of consecutive pings (rows
@@ -219,14 +219,9 @@ pub fn fit_consistency(
     ];
     let (chi2_per_dof, r0) = eval(center)?;
     let blocks = block_sandwich(&eval, &r0, center, h, n, &sys, cfg.block_ensembles)?;
-    // The larger of the two per parameter, with the sandwich's correlation
-    // where it has one.
+    // The larger of the two in every direction.
     let cxy = match blocks {
-        Some(b) => {
-            let (vx, vy) = (b[0].max(curvature[0]), b[2].max(curvature[2]));
-            let c = b[1] / (b[0] * b[2]).sqrt();
-            [vx, c * (vx * vy).sqrt(), vy]
-        }
+        Some(b) => larger_in_every_direction(curvature, b).unwrap_or(curvature),
         None => curvature,
     };
     if !(cxy[0] > 0.0 && cxy[2] > 0.0) {
@@ -265,6 +260,48 @@ pub fn fit_consistency(
         iterations,
         converged,
     })
+}
+
+/// The smallest covariance (xx, xy, yy) at least as large as both `c1` and
+/// `c2` in every direction, in the eigenbasis of `c2` relative to `c1`:
+/// with `c1 = L L^T` and `L^-1 c2 L^-T = V diag(l) V^T`, it is `L V
+/// diag(max(l, 1)) V^T L^T`. (Taking the larger variance per parameter
+/// with one of the two correlations can be smaller than both along a
+/// diagonal: a vane's sandwich correlated 0.98 made a 5.8-degree sigma
+/// per parameter a 0.2-degree one along `A + B`.) `None` unless `c1` is
+/// positive definite.
+fn larger_in_every_direction(c1: [f64; 3], c2: [f64; 3]) -> Option<[f64; 3]> {
+    // Cholesky of c1: [[l11, 0], [l21, l22]].
+    let det = c1[0] * c1[2] - c1[1] * c1[1];
+    if c1[0].is_nan() || c1[0] <= 0.0 || det.is_nan() || det <= 0.0 {
+        return None;
+    }
+    let l11 = c1[0].sqrt();
+    let l21 = c1[1] / l11;
+    let l22 = (det / c1[0]).sqrt();
+    // M = L^-1 c2 L^-T, symmetric 2 x 2.
+    let (i11, i21, i22) = (1.0 / l11, -l21 / (l11 * l22), 1.0 / l22);
+    let m11 = i11 * i11 * c2[0];
+    let m12 = i11 * (i21 * c2[0] + i22 * c2[1]);
+    let m22 = i21 * i21 * c2[0] + 2.0 * i21 * i22 * c2[1] + i22 * i22 * c2[2];
+    // Its eigenvalues and the angle of its first eigenvector.
+    let (mean, half) = (
+        0.5 * (m11 + m22),
+        (0.25 * (m11 - m22).powi(2) + m12 * m12).sqrt(),
+    );
+    let (e1, e2) = ((mean + half).max(1.0), (mean - half).max(1.0));
+    let t = 0.5 * (2.0 * m12).atan2(m11 - m22);
+    let (c, s) = (t.cos(), t.sin());
+    // N = V diag(e) V^T, then L N L^T.
+    let n11 = e1 * c * c + e2 * s * s;
+    let n12 = (e1 - e2) * c * s;
+    let n22 = e1 * s * s + e2 * c * c;
+    let out = [
+        l11 * l11 * n11,
+        l11 * (l21 * n11 + l22 * n12),
+        l21 * l21 * n11 + 2.0 * l21 * l22 * n12 + l22 * l22 * n22,
+    ];
+    out.iter().all(|v| v.is_finite()).then_some(out)
 }
 
 /// Where [`newton`] stopped: the minimum, and the last design's chi-square
@@ -509,6 +546,50 @@ fn inverse(h: &[[f64; 3]; 3], n: usize) -> Option<[[f64; 3]; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The larger of two covariances in every direction, checked on paper
+    // and against its definition: of diag(9, 9) and a sandwich of sigma 2
+    // correlated 0.99 (variance 7.96 along (1, 1) / sqrt 2, 0.04 across),
+    // it is diag(9, 9) itself; the larger variance per parameter with the
+    // sandwich's correlation would have been 0.09 across. For three other
+    // pairs, u^T C u is at least both u^T c1 u and u^T c2 u in every
+    // direction u, and at most their sum.
+    #[test]
+    fn the_larger_covariance_is_larger_in_every_direction() {
+        let c2 = [4.0, 0.99 * 4.0, 4.0];
+        let c = larger_in_every_direction([9.0, 0.0, 9.0], c2).expect("positive definite");
+        assert!(
+            (c[0] - 9.0).abs() < 1e-9 && c[1].abs() < 1e-9 && (c[2] - 9.0).abs() < 1e-9,
+            "{c:?}"
+        );
+        let q = |m: [f64; 3], u: (f64, f64)| {
+            m[0] * u.0 * u.0 + 2.0 * m[1] * u.0 * u.1 + m[2] * u.1 * u.1
+        };
+        let pairs = [
+            ([1.0, 0.3, 2.0], [3.0, -1.0, 0.5]),
+            ([0.2, 0.0, 5.0], [4.0, 3.9, 4.0]),
+            ([2.0, 1.9, 2.0], [1.0, -0.5, 1.0]),
+        ];
+        for (c1, c2) in pairs {
+            let c = larger_in_every_direction(c1, c2).expect("positive definite");
+            for k in 0..360 {
+                let t = f64::from(k).to_radians();
+                let u = (t.cos(), t.sin());
+                let (a, b, m) = (q(c1, u), q(c2, u), q(c, u));
+                assert!(
+                    m >= a.max(b) * (1.0 - 1e-9),
+                    "{c1:?} {c2:?} at {k}: {m} < {a}, {b}"
+                );
+            }
+            // Not larger than the sum of the two.
+            let sum = [c1[0] + c2[0], c1[1] + c2[1], c1[2] + c2[2]];
+            for k in 0..360 {
+                let t = f64::from(k).to_radians();
+                let u = (t.cos(), t.sin());
+                assert!(q(c, u) <= q(sum, u) * (1.0 + 1e-9));
+            }
+        }
+    }
 
     // The exact quadratic is recovered by the design: f = 1 + g.p + p'Hp/2.
     #[test]
