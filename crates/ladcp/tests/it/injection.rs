@@ -215,9 +215,9 @@ fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
 /// harmonic moves by up to about `|e0| x |e|` in radians (3 degrees at 35),
 /// so this test also measures how the real error composes.
 #[test]
-#[ignore = "issue 16 item 7 in its plain form, NOT MET (2026-12-18, with the cast's own evidence: \
-            fitted - injected spreads 2.59 deg in A, 0.89 in B, 13.6 / 13.1 before; misfit 1.32 x untouched at \
-            35 degrees): the real error composes with the injected one, see above; run with --ignored"]
+#[ignore = "issue 16 item 7 in its plain form, NOT MET (2026-12-24: fitted - injected spreads 2.25 deg \
+            in A, 0.69 in B; 2.59 / 0.89 on 2026-12-18, 13.6 / 13.1 before the cast's own evidence; misfit 1.30 x \
+            untouched at 35 degrees): the real error composes with the injected one, see above; run with --ignored"]
 fn injected_compass_errors_come_back_on_a_real_cast() {
     check("plain", false, None);
 }
@@ -227,8 +227,8 @@ fn injected_compass_errors_come_back_on_a_real_cast() {
 /// own lack of invariance (and the untouched fit's error, composed to
 /// second order) can spread fitted - injected.
 /// Met since the fit combines the SADCP's evidence with the cast's own
-/// (2026-12-18: spreads 0.99 deg in A, 0.72 in B, 5.2 / 11.6 before;
-/// misfit 0.98-1.00 x untouched).
+/// (2026-12-24: spreads 0.89 deg in A, 0.62 in B; 0.99 / 0.72 on
+/// 2026-12-18, 5.2 / 11.6 before; misfit 0.99-1.00 x untouched).
 #[test]
 fn injected_sinusoids_on_top_of_the_cast_own_fit_come_back() {
     check("relative", true, None);
