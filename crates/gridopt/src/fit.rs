@@ -517,14 +517,7 @@ fn window_own(
     let s0 = this.planar.r() * h;
     let ((u, v), normal) = field_of_own(&own, (s0 * a0.cos(), s0 * a0.sin()))?;
     let mut cov = inv2(normal)?;
-    let chi2: f64 = own
-        .iter()
-        .filter_map(|&(hn, (oa, ob), w)| {
-            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
-            let (da, db) = (ma - oa, mb - ob);
-            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
-        })
-        .sum();
+    let chi2 = own_chi2(&own, (u, v));
     let dof = 2 * own.len() - 2;
     if chi2 > chi2_quantile_999(dof) {
         return None;
@@ -651,6 +644,18 @@ fn field_of_own(
     Some(((u, v), normal?))
 }
 
+/// The chi-square of the casts' own first harmonics `own` (horizontal
+/// intensity, `(A, B)`, inverse covariance) about the field `(u, v)` nT.
+fn own_chi2(own: &[(f64, (f64, f64), [f64; 3])], (u, v): (f64, f64)) -> f64 {
+    own.iter()
+        .filter_map(|&(hn, (oa, ob), w)| {
+            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
+            let (da, db) = (ma - oa, mb - ob);
+            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
+        })
+        .sum()
+}
+
 /// The field model's group `field` with its casts' own evidence pooled in:
 /// the field that best explains the casts' own first harmonics (weighted by
 /// their covariances; Gauss-Newton from the SADCP's field) is combined with
@@ -707,14 +712,7 @@ fn pool_field(
     };
     // The casts' scatter about their field against their sigmas: the
     // goodness of fit of one field to the casts' own evidence.
-    let chi2: f64 = own
-        .iter()
-        .filter_map(|&(hn, (oa, ob), w)| {
-            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
-            let (da, db) = (ma - oa, mb - ob);
-            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
-        })
-        .sum();
+    let chi2 = own_chi2(&own, (u, v));
     let dof = (2 * own.len()).saturating_sub(2);
     if dof > 0 {
         if chi2 > chi2_quantile_999(dof) {
@@ -1416,6 +1414,36 @@ mod tests {
         }
     }
 
+    /// The own evidence a field of `strength_nt` at `alpha_deg` makes
+    /// exactly at a cast of horizontal intensity `h_nt`, with sigmas of 0.5
+    /// degree.
+    fn own_of_field(strength_nt: f64, alpha_deg: f64, h_nt: f64) -> ladcp_shear::ConsistencyFit {
+        let a = alpha_deg.to_radians();
+        let ((ha, hb), p) =
+            field_harmonic(strength_nt * a.cos(), strength_nt * a.sin(), h_nt).unwrap();
+        let mut o = own(ha, hb, [0.25, 0.0, 0.25]);
+        o.planar = p;
+        o
+    }
+
+    /// Casts of one group at the intensities `hs`, their own evidence that
+    /// of a field of 6000 nT at 40 degrees ([`own_of_field`]).
+    fn field_casts(hs: &[f64]) -> Vec<CastProblem> {
+        hs.iter()
+            .enumerate()
+            .map(|(k, &h)| CastProblem {
+                id: k.to_string(),
+                group: "g".into(),
+                declination_deg: 0.0,
+                flow_m_s: 0.3,
+                heading_coverage: 1.0,
+                horizontal_nt: Some(h),
+                compared: None,
+                consistency: Some(own_of_field(6000.0, 40.0, h)),
+            })
+            .collect()
+    }
+
     // Two independent estimates combine by their precisions, worked on
     // paper: (10, 0) with sigma 2 and (12, 2) with sigma 1 give
     // ((10 / 4 + 12) / 1.25, (0 / 4 + 2) / 1.25) = (11.6, 1.6) and sigma
@@ -1484,25 +1512,7 @@ mod tests {
             6000.0 * 40f64.to_radians().sin(),
         );
         let hs = [20000.0, 22000.0, 24000.0, 26000.0];
-        let mut casts: Vec<CastProblem> = hs
-            .iter()
-            .enumerate()
-            .map(|(k, &h)| {
-                let ((a, b), p) = field_harmonic(u0, v0, h).unwrap();
-                let mut o = own(a, b, [0.25, 0.0, 0.25]);
-                o.planar = p;
-                CastProblem {
-                    id: k.to_string(),
-                    group: "g".into(),
-                    declination_deg: 0.0,
-                    flow_m_s: 0.3,
-                    heading_coverage: 1.0,
-                    horizontal_nt: Some(h),
-                    compared: None,
-                    consistency: Some(o),
-                }
-            })
-            .collect();
+        let mut casts = field_casts(&hs);
         let members = [0, 1, 2, 3];
         let w = window_own(&casts, &members, 1, 5).expect("one field");
         let ((a, b), _) = field_harmonic(u0, v0, hs[1]).unwrap();
@@ -1518,15 +1528,7 @@ mod tests {
             w.cov_deg2
         );
         assert!(window_own(&casts, &members, 1, 1).is_none());
-        let ((a, b), p) = field_harmonic(
-            3000.0 * 200f64.to_radians().cos(),
-            3000.0 * 200f64.to_radians().sin(),
-            hs[3],
-        )
-        .unwrap();
-        let mut o = own(a, b, [0.25, 0.0, 0.25]);
-        o.planar = p;
-        casts[3].consistency = Some(o);
+        casts[3].consistency = Some(own_of_field(3000.0, 200.0, hs[3]));
         assert!(window_own(&casts, &members, 1, 5).is_none());
     }
 
@@ -1538,25 +1540,7 @@ mod tests {
             6000.0 * 40f64.to_radians().sin(),
         );
         let hs = [20000.0, 25000.0, 30000.0];
-        let casts: Vec<CastProblem> = hs
-            .iter()
-            .enumerate()
-            .map(|(k, &h)| {
-                let ((a, b), _) = field_harmonic(u0, v0, h).unwrap();
-                let mut o = own(a, b, [0.25, 0.0, 0.25]);
-                o.a_deg = a;
-                CastProblem {
-                    id: k.to_string(),
-                    group: "g".into(),
-                    declination_deg: 0.0,
-                    flow_m_s: 0.3,
-                    heading_coverage: 1.0,
-                    horizontal_nt: Some(h),
-                    compared: None,
-                    consistency: Some(o),
-                }
-            })
-            .collect();
+        let casts = field_casts(&hs);
         let field = FieldFit {
             group: "g".into(),
             strength_nt: 9000.0,
@@ -1597,13 +1581,7 @@ mod tests {
         // from 3000 nT at 200 degrees, 0.5 degree sigmas): no one field
         // fits them, and nothing is pooled.
         let mut two = casts;
-        let ((a, b), _) = field_harmonic(
-            3000.0 * 200f64.to_radians().cos(),
-            3000.0 * 200f64.to_radians().sin(),
-            hs[2],
-        )
-        .unwrap();
-        two[2].consistency = Some(own(a, b, [0.25, 0.0, 0.25]));
+        two[2].consistency = Some(own_of_field(3000.0, 200.0, hs[2]));
         let mut out: Vec<Option<Correction>> = (0..3)
             .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
             .collect();

@@ -632,17 +632,29 @@ mod tests {
     use super::*;
     use crate::convert::cast_product;
 
+    /// The bundled example cruise and its inputs.
+    fn example() -> (Cruise, CruiseInputs) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/example/cruise.toml");
+        let cruise = Cruise::load(&path).unwrap();
+        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        (cruise, inputs)
+    }
+
+    /// The bins a result holds.
+    fn bins(r: &CastResult) -> usize {
+        r.cast
+            .ensembles
+            .iter()
+            .flat_map(|e| [&e.down, &e.up])
+            .flatten()
+            .map(|h| h.bins.len())
+            .sum()
+    }
+
     /// The bins an outcome's result holds.
     fn bins_of(o: &CastOutcome) -> usize {
-        o.result.as_ref().map_or(0, |r| {
-            r.cast
-                .ensembles
-                .iter()
-                .flat_map(|e| [&e.down, &e.up])
-                .flatten()
-                .map(|h| h.bins.len())
-                .sum()
-        })
+        o.result.as_ref().map_or(0, bins)
     }
 
     /// The first pass of a fit for the products keeps no bins; the fit on
@@ -652,10 +664,7 @@ mod tests {
     /// sources.
     #[test]
     fn a_fit_on_the_parts_is_the_fit_on_the_held_results() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../fixtures/example/cruise.toml");
-        let cruise = Cruise::load(&path).unwrap();
-        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        let (cruise, inputs) = example();
         let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
         let (mut before, mut parts) =
             first_pass_for_fit(&cruise, &inputs, Verbosity::Quiet).unwrap();
@@ -706,23 +715,11 @@ mod tests {
     /// here by `reprocess_cast` directly.
     #[test]
     fn results_for_products_keep_no_bins_and_the_same_products() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../fixtures/example/cruise.toml");
-        let cruise = Cruise::load(&path).unwrap();
-        let inputs = super::super::read_inputs(&cruise, true).unwrap();
+        let (cruise, inputs) = example();
         let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
         let first = first_pass(&cruise, true);
         let mut before = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
         let plain = process_for_products(&cruise, &inputs, none, "process", Verbosity::Quiet);
-        let bins = |r: &CastResult| -> usize {
-            r.cast
-                .ensembles
-                .iter()
-                .flat_map(|e| [&e.down, &e.up])
-                .flatten()
-                .map(|h| h.bins.len())
-                .sum()
-        };
         // A pass that a fit may follow keeps its bins (the fit and the
         // corrected pass need them); a pass for the products alone does not.
         for (b, p) in before.iter().zip(&plain) {

@@ -258,6 +258,37 @@ fn true_first_harmonic(files: &BTreeMap<String, Vec<u8>>, id: &str) -> (f64, f64
     (f("a_deg"), f("b_deg"))
 }
 
+/// Cast `k` of `full` simulated alone (with or without noise), processed
+/// without correction, and the correction its pings support by themselves
+/// (`fit_consistency`, defaults), with its id and the truth's first
+/// harmonic.
+fn own_fit_alone(
+    full: &ladcp_sim::Cruise,
+    k: usize,
+    noise: bool,
+) -> (String, ladcp_shear::ConsistencyFit, (f64, f64)) {
+    let mut cruise = full.clone();
+    cruise.noise = noise;
+    cruise.casts = vec![full.casts[k].clone()];
+    let id = cruise.casts[0].id.clone();
+    let files = files_of(&cruise);
+    let CastFiles { down, up, ctd, nav } = cast_files(&files, &id);
+    let inputs = CastInputs {
+        down: &down,
+        up: Some(&up),
+        ctd: Some(&ctd),
+        nav: Some(&nav),
+        correction: &NoCorrection,
+        reference: &[],
+    };
+    let cfg = Config::default();
+    let r = process_cast(&inputs, &cfg).expect("processes");
+    let f =
+        ladcp_shear::fit_consistency(&r, &cfg.inversion, &Default::default()).expect("a minimum");
+    let truth = true_first_harmonic(&files, &id);
+    (id, f, truth)
+}
+
 // The correction a cast supports by itself (`fit_consistency`: the pings
 // agree best), from the UNCORRECTED processing, without the shipboard ADCP,
 // against the simulator's truth, on north-atlantic casts (exact 2-D compass
@@ -271,7 +302,6 @@ fn true_first_harmonic(files: &BTreeMap<String, Vec<u8>>, id: &str) -> (f64, f64
 // says so.
 #[test]
 fn a_cast_supports_its_own_heading_correction() {
-    use ladcp_shear::{ConsistencyConfig, fit_consistency};
     let full = ladcp_sim::Cruise::build(
         ladcp_sim::Scenario::NorthAtlantic,
         ladcp_sim::Scenario::DEFAULT_SEED,
@@ -283,25 +313,7 @@ fn a_cast_supports_its_own_heading_correction() {
         .position(|c| c.motion.heading.kind == "vane")
         .expect("a vane cast");
     for (k, noise) in [(17, false), (17, true), (vane, true)] {
-        let mut cruise = full.clone();
-        cruise.noise = noise;
-        cruise.casts = vec![full.casts[k].clone()];
-        let id = cruise.casts[0].id.clone();
-        let files = files_of(&cruise);
-        let CastFiles { down, up, ctd, nav } = cast_files(&files, &id);
-        let inputs = CastInputs {
-            down: &down,
-            up: Some(&up),
-            ctd: Some(&ctd),
-            nav: Some(&nav),
-            correction: &NoCorrection,
-            reference: &[],
-        };
-        let cfg = Config::default();
-        let r = process_cast(&inputs, &cfg).expect("processes");
-        let f =
-            fit_consistency(&r, &cfg.inversion, &ConsistencyConfig::default()).expect("a minimum");
-        let (a0, b0) = true_first_harmonic(&files, &id);
+        let (id, f, (a0, b0)) = own_fit_alone(&full, k, noise);
         let (sa, sb) = f.sigma_deg();
         let (ea, eb) = (f.a_deg - a0, f.b_deg - b0);
         eprintln!(
@@ -335,7 +347,6 @@ fn a_cast_supports_its_own_heading_correction() {
 // tenth of the sigma these casts report with noise.
 #[test]
 fn a_cast_own_correction_is_unbiased_at_large_r() {
-    use ladcp_shear::{ConsistencyConfig, fit_consistency};
     let full = ladcp_sim::Cruise::build(ladcp_sim::Scenario::NorthAtlantic, 13).expect("cruise");
     let spins: Vec<usize> = (15..22)
         .filter(|&k| full.casts[k].motion.heading.kind == "spin")
@@ -343,25 +354,7 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
     assert!(spins.len() >= 4, "{spins:?}");
     let (mut ea, mut eb) = (Vec::new(), Vec::new());
     for k in spins {
-        let mut cruise = full.clone();
-        cruise.noise = false;
-        cruise.casts = vec![full.casts[k].clone()];
-        let id = cruise.casts[0].id.clone();
-        let files = files_of(&cruise);
-        let CastFiles { down, up, ctd, nav } = cast_files(&files, &id);
-        let inputs = CastInputs {
-            down: &down,
-            up: Some(&up),
-            ctd: Some(&ctd),
-            nav: Some(&nav),
-            correction: &NoCorrection,
-            reference: &[],
-        };
-        let cfg = Config::default();
-        let r = process_cast(&inputs, &cfg).expect("processes");
-        let f =
-            fit_consistency(&r, &cfg.inversion, &ConsistencyConfig::default()).expect("a minimum");
-        let (a0, b0) = true_first_harmonic(&files, &id);
+        let (id, f, (a0, b0)) = own_fit_alone(&full, k, false);
         eprintln!(
             "cast {id}: ({:+.3}, {:+.3}) off ({a0:.2}, {b0:.2})",
             f.a_deg - a0,
