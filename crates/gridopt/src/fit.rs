@@ -380,7 +380,7 @@ fn combine(corr: &mut Correction, own: &ladcp_shear::ConsistencyFit, cfg: &Searc
             // (chi-square above its 2 degrees of freedom): the combined
             // covariance scaled by chi-square / 2, the Particle Data
             // Group's scale factor for inconsistent measurements.
-            let scale = (0.5 * d2).max(1.0).sqrt();
+            let scale = scale_factor2(d2).sqrt();
             let mut sigma = (scale * ca.sqrt(), scale * cc.sqrt());
             if d2 > DISAGREE_CHI2 {
                 corr.flags.push(Flag::OwnEvidenceDisagrees);
@@ -483,7 +483,7 @@ fn apply_own_evidence(
 /// window's evidence must fit one field (chi-square about it below the
 /// 99.9 % point of its degrees of freedom) and its covariance is scaled by
 /// the reduced chi-square where that is above 1, as for the group's field
-/// ([`pool_field`]). `None` (the cast's own evidence alone) where fewer
+/// ([`own_field`]). `None` (the cast's own evidence alone) where fewer
 /// than two casts of the window have own evidence, the earth's field is
 /// not known, or they do not fit one field (a battery swap within the
 /// window).
@@ -499,44 +499,17 @@ fn window_own(
     let half = window / 2;
     let lo = pos.saturating_sub(half);
     let hi = (pos + half + 1).min(members.len());
-    let own: Vec<(f64, (f64, f64), [f64; 3])> = members[lo..hi]
-        .iter()
-        .filter_map(|&j| {
-            let f = casts[j].consistency.as_ref()?;
-            Some((
-                casts[j].horizontal_nt?,
-                (f.a_deg, f.b_deg),
-                inv2(f.cov_deg2)?,
-            ))
-        })
-        .collect();
-    if own.len() < 2 {
-        return None;
-    }
     let a0 = this.planar.alpha_deg().to_radians();
     let s0 = this.planar.r() * h;
-    let ((u, v), normal) = field_of_own(&own, (s0 * a0.cos(), s0 * a0.sin()))?;
-    let mut cov = inv2(normal)?;
-    let chi2 = own_chi2(&own, (u, v));
-    let dof = 2 * own.len() - 2;
-    if chi2 > chi2_quantile_999(dof) {
-        return None;
-    }
-    let birge = chi2 / dof as f64;
-    if birge > 1.0 {
-        cov = cov.map(|c| c * birge);
-    }
+    let ((u, v), cov) =
+        own_field(casts, &members[lo..hi], (s0 * a0.cos(), s0 * a0.sin()), 2).ok()?;
     let ((a, b), planar) = field_harmonic(u, v, h)?;
     let j = field_jacobian(u, v, h)?;
-    // J cov J^T.
-    let q = |r: [f64; 2], s: [f64; 2]| {
-        r[0] * s[0] * cov[0] + (r[0] * s[1] + r[1] * s[0]) * cov[1] + r[1] * s[1] * cov[2]
-    };
     Some(ladcp_shear::ConsistencyFit {
         planar,
         a_deg: a,
         b_deg: b,
-        cov_deg2: [q(j[0], j[0]), q(j[0], j[1]), q(j[1], j[1])],
+        cov_deg2: harmonic_cov(j, cov),
         ..this.clone()
     })
 }
@@ -644,6 +617,65 @@ fn field_of_own(
     Some(((u, v), normal?))
 }
 
+/// The squared scale factor of two estimates whose difference has
+/// chi-square `d2` (2 degrees of freedom): `d2 / 2` where that is above 1
+/// (the Particle Data Group's), else 1.
+fn scale_factor2(d2: f64) -> f64 {
+    (0.5 * d2).max(1.0)
+}
+
+/// The covariance `J cov J^T` (aa, ab, bb) of a first harmonic whose
+/// Jacobian in the field `(u, v)` is `j` ([`field_jacobian`]).
+fn harmonic_cov(j: [[f64; 2]; 2], cov: [f64; 3]) -> [f64; 3] {
+    let q = |r: [f64; 2], s: [f64; 2]| {
+        r[0] * s[0] * cov[0] + (r[0] * s[1] + r[1] * s[0]) * cov[1] + r[1] * s[1] * cov[2]
+    };
+    [q(j[0], j[0]), q(j[0], j[1]), q(j[1], j[1])]
+}
+
+/// The one field `(u, v)` nT that best explains the own evidence of casts
+/// `idx` (Gauss-Newton from `start`, [`field_of_own`]), with its
+/// covariance, scaled by the reduced chi-square (Birge ratio) where that is
+/// above 1: the sigmas are then too small as a whole. Their chi-square
+/// about it must be below the 99.9 % point of its degrees of freedom
+/// (`Pooling::Inconsistent`). `Pooling::NotPossible` where fewer than
+/// `min_casts` have own evidence and the earth's field, or the fit fails.
+fn own_field(
+    casts: &[CastProblem],
+    idx: &[usize],
+    start: (f64, f64),
+    min_casts: usize,
+) -> Result<((f64, f64), [f64; 3]), Pooling> {
+    // The casts' own evidence: (h, (A, B), inverse covariance).
+    let own: Vec<(f64, (f64, f64), [f64; 3])> = idx
+        .iter()
+        .filter_map(|&k| {
+            let f = casts[k].consistency.as_ref()?;
+            let h = casts[k].horizontal_nt?;
+            Some((h, (f.a_deg, f.b_deg), inv2(f.cov_deg2)?))
+        })
+        .collect();
+    if own.is_empty() || own.len() < min_casts {
+        return Err(Pooling::NotPossible);
+    }
+    let ((u, v), normal) = field_of_own(&own, start).ok_or(Pooling::NotPossible)?;
+    let mut cov = inv2(normal).ok_or(Pooling::NotPossible)?;
+    // The casts' scatter about their field against their sigmas: the
+    // goodness of fit of one field to the casts' own evidence.
+    let chi2 = own_chi2(&own, (u, v));
+    let dof = (2 * own.len()).saturating_sub(2);
+    if dof > 0 {
+        if chi2 > chi2_quantile_999(dof) {
+            return Err(Pooling::Inconsistent { chi2, dof });
+        }
+        let birge = chi2 / dof as f64;
+        if birge > 1.0 {
+            cov = cov.map(|c| c * birge);
+        }
+    }
+    Ok(((u, v), cov))
+}
+
 /// The chi-square of the casts' own first harmonics `own` (horizontal
 /// intensity, `(A, B)`, inverse covariance) about the field `(u, v)` nT.
 fn own_chi2(own: &[(f64, (f64, f64), [f64; 3])], (u, v): (f64, f64)) -> f64 {
@@ -692,39 +724,10 @@ fn pool_field(
         c * s * (sl - st),
         s * s * sl + c * c * st,
     ];
-    // The casts' own evidence: (h, (A, B), inverse covariance).
-    let own: Vec<(f64, (f64, f64), [f64; 3])> = members
-        .iter()
-        .filter_map(|&k| {
-            let f = casts[k].consistency.as_ref()?;
-            let h = casts[k].horizontal_nt?;
-            Some((h, (f.a_deg, f.b_deg), inv2(f.cov_deg2)?))
-        })
-        .collect();
-    if own.is_empty() {
-        return Pooling::NotPossible;
-    }
-    let Some(((u, v), normal)) = field_of_own(&own, (us, vs)) else {
-        return Pooling::NotPossible;
+    let ((u, v), cov_o) = match own_field(casts, members, (us, vs), 1) {
+        Ok(f) => f,
+        Err(p) => return p,
     };
-    let Some(mut cov_o) = inv2(normal) else {
-        return Pooling::NotPossible;
-    };
-    // The casts' scatter about their field against their sigmas: the
-    // goodness of fit of one field to the casts' own evidence.
-    let chi2 = own_chi2(&own, (u, v));
-    let dof = (2 * own.len()).saturating_sub(2);
-    if dof > 0 {
-        if chi2 > chi2_quantile_999(dof) {
-            return Pooling::Inconsistent { chi2, dof };
-        }
-        // Above 1 the sigmas are too small as a whole (the reduced
-        // chi-square, or Birge ratio): the covariance is scaled up by it.
-        let birge = chi2 / dof as f64;
-        if birge > 1.0 {
-            cov_o = cov_o.map(|c| c * birge);
-        }
-    }
     let (Some(ps), Some(po)) = (inv2(cov_s), inv2(cov_o)) else {
         return Pooling::NotPossible;
     };
@@ -749,9 +752,7 @@ fn pool_field(
     });
     // Further apart than their covariances allow: the scale factor of
     // [`combine`].
-    if d2 > 2.0 {
-        cov = cov.map(|c| c * 0.5 * d2);
-    }
+    cov = cov.map(|c| c * scale_factor2(d2));
     let disagree = d2 > DISAGREE_CHI2;
     if disagree {
         cov = [
@@ -772,10 +773,7 @@ fn pool_field(
         else {
             continue;
         };
-        // J cov J^T, the diagonal.
-        let var = |row: [f64; 2]| {
-            row[0] * row[0] * cov[0] + 2.0 * row[0] * row[1] * cov[1] + row[1] * row[1] * cov[2]
-        };
+        let var = harmonic_cov(j, cov);
         corr.model_fit = Some(Evidence {
             a_deg: corr.a_deg,
             b_deg: corr.b_deg,
@@ -784,7 +782,7 @@ fn pool_field(
         corr.a_deg = a;
         corr.b_deg = b;
         corr.planar = Some(planar);
-        corr.sigma_deg = Some((var(j[0]).sqrt(), var(j[1]).sqrt()));
+        corr.sigma_deg = Some((var[0].sqrt(), var[2].sqrt()));
         if disagree {
             corr.flags.push(Flag::OwnEvidenceDisagrees);
         }
