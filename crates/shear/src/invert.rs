@@ -365,6 +365,8 @@ pub(crate) struct System {
     pub d: Vec<f64>,
     /// Bin rows, grouped by used ensemble (CSR by `row_start`).
     pub rows: Vec<BinRow>,
+    /// Each bin row's velocity (u, v) as measured, m/s.
+    pub uv: Vec<(f64, f64)>,
     pub row_start: Vec<usize>,
     pub bt: Vec<bool>,
     pub w_bt2: f64,
@@ -514,6 +516,8 @@ struct Rows {
     /// Cast indices of the used ensembles.
     used: Vec<usize>,
     rows: Vec<BinRow>,
+    /// Each row's bin velocity (u, v) as measured, m/s.
+    uv: Vec<(f64, f64)>,
     /// Start of each used ensemble's rows (CSR), and the end.
     row_start: Vec<usize>,
     /// Whether each used ensemble has a kept bottom-track value.
@@ -525,6 +529,7 @@ fn bin_rows(cast: &Cast, mask: &Mask, cfg: &InversionConfig, kmin: i64, dz_m: f6
     let bottom = cast.bottom_index();
     let mut used = Vec::new();
     let mut rows = Vec::new();
+    let mut uv = Vec::new();
     let mut row_start = vec![0];
     let mut bt = Vec::new();
     for (i, e) in cast.ensembles.iter().enumerate() {
@@ -547,6 +552,7 @@ fn bin_rows(cast: &Cast, mask: &Mask, cfg: &InversionConfig, kmin: i64, dz_m: f6
                         down_cast: i <= bottom,
                         w2,
                     });
+                    uv.push((b.u_m_s, b.v_m_s));
                 }
             }
         }
@@ -560,6 +566,7 @@ fn bin_rows(cast: &Cast, mask: &Mask, cfg: &InversionConfig, kmin: i64, dz_m: f6
     Rows {
         used,
         rows,
+        uv,
         row_start,
         bt,
     }
@@ -813,6 +820,7 @@ impl System {
             dt,
             d: pkg.d,
             rows: rows.rows,
+            uv: rows.uv,
             row_start: rows.row_start,
             bt: rows.bt,
             w_bt2,
@@ -855,6 +863,29 @@ impl System {
         }
     }
 
+    /// [`System::apx`] of two vectors in one pass over the rows.
+    pub(crate) fn apx2(&self, x: [&[f64]; 2], out: [&mut [f64]; 2]) {
+        let [o0, o1] = out;
+        for (a, (p0, p1)) in o0.iter_mut().zip(o1.iter_mut()).enumerate() {
+            let (mut s0, mut s1) = (0.0, 0.0);
+            for r in &self.rows[self.row_start[a]..self.row_start[a + 1]] {
+                s0 += r.w2 * x[0][r.cell];
+                s1 += r.w2 * x[1][r.cell];
+            }
+            (*p0, *p1) = (-s0, -s1);
+        }
+    }
+
+    /// [`System::axp`] of two vectors in one pass over the rows.
+    pub(crate) fn axp2(&self, q: [&[f64]; 2], out: [&mut [f64]; 2]) {
+        let [o0, o1] = out;
+        o0.iter_mut().chain(o1.iter_mut()).for_each(|o| *o = 0.0);
+        for r in &self.rows {
+            o0[r.cell] -= r.w2 * q[0][r.ens];
+            o1[r.cell] -= r.w2 * q[1][r.ens];
+        }
+    }
+
     /// `(Axp q)_k`.
     pub(crate) fn axp(&self, q: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|o| *o = 0.0);
@@ -881,7 +912,7 @@ impl Data {
             (d.cos(), d.sin())
         };
         let mut last: Option<(usize, Looking, f64, f64)> = None;
-        for r in &sys.rows {
+        for (r, &(bu, bv)) in sys.rows.iter().zip(&sys.uv) {
             let i = sys.used[r.ens];
             let (c, s) = match last {
                 Some((li, ll, c, s)) if li == i && ll == r.looking => (c, s),
@@ -891,8 +922,7 @@ impl Data {
                     (c, s)
                 }
             };
-            let b = cast.ensembles[i].head(r.looking).map(|h| h.bins[r.bin]);
-            let (bu, bv) = b.map_or((0.0, 0.0), |b| rotate(b.u_m_s, b.v_m_s, c, s));
+            let (bu, bv) = rotate(bu, bv, c, s);
             u.push(bu);
             v.push(bv);
         }
@@ -916,45 +946,53 @@ struct Component {
     p: Vec<f64>,
 }
 
-fn solve_component(
-    sys: &System,
-    data: &[f64],
-    bt: &[f64],
-    disp: f64,
-    ref_comp: impl Fn(&(usize, f64, f64, f64)) -> f64,
-) -> Component {
-    let n = sys.used.len();
-    let mut bx = vec![0.0; sys.m];
-    let mut bp = vec![0.0; n];
-    for (r, &u) in sys.rows.iter().zip(data) {
-        bx[r.cell] += r.w2 * u;
-        bp[r.ens] -= r.w2 * u;
+/// The east and north solutions. The two problems share the design and the
+/// weights, so each pass over the rows serves both (each component's sums
+/// in the same order as alone).
+fn solve_components(sys: &System, data: &Data, (dx, dy): (f64, f64)) -> (Component, Component) {
+    let (n, m) = (sys.used.len(), sys.m);
+    let (mut bxu, mut bxv) = (vec![0.0; m], vec![0.0; m]);
+    let (mut bpu, mut bpv) = (vec![0.0; n], vec![0.0; n]);
+    for ((r, &u), &v) in sys.rows.iter().zip(&data.u).zip(&data.v) {
+        bxu[r.cell] += r.w2 * u;
+        bxv[r.cell] += r.w2 * v;
+        bpu[r.ens] -= r.w2 * u;
+        bpv[r.ens] -= r.w2 * v;
     }
     for a in 0..n {
         if sys.bt[a] {
-            bp[a] -= sys.w_bt2 * bt[a];
+            bpu[a] -= sys.w_bt2 * data.bt_u[a];
+            bpv[a] -= sys.w_bt2 * data.bt_v[a];
         }
-        bp[a] += sys.w_g2 * sys.dt[a] * disp;
+        bpu[a] += sys.w_g2 * sys.dt[a] * dx;
+        bpv[a] += sys.w_g2 * sys.dt[a] * dy;
     }
-    for rf in &sys.refs {
-        bx[rf.0] += rf.1 * ref_comp(rf);
+    for &(c, w2, u, v) in &sys.refs {
+        bxu[c] += w2 * u;
+        bxv[c] += w2 * v;
     }
-    // r = bx - Axp M^-1 bp
-    let mut mbp = bp.clone();
-    sys.apply_m_inv(&mut mbp);
-    let mut t = vec![0.0; sys.m];
-    sys.axp(&mbp, &mut t);
-    let mut rhs = Mat::<f64>::from_fn(sys.m, 1, |k, _| bx[k] - t[k]);
-    sys.llt.solve_in_place(rhs.as_mut());
-    let x: Vec<f64> = rhs.col_as_slice(0).to_vec();
+    // r = bx - Axp M^-1 bp, both columns solved at once.
+    let (mut mbu, mut mbv) = (bpu.clone(), bpv.clone());
+    sys.apply_m_inv(&mut mbu);
+    sys.apply_m_inv(&mut mbv);
+    let (mut tu, mut tv) = (vec![0.0; m], vec![0.0; m]);
+    sys.axp2([&mbu, &mbv], [&mut tu, &mut tv]);
+    let solve = |b: &[f64], t: &[f64]| {
+        let mut rhs = Mat::<f64>::from_fn(m, 1, |k, _| b[k] - t[k]);
+        sys.llt.solve_in_place(rhs.as_mut());
+        rhs.col_as_slice(0).to_vec()
+    };
+    let (xu, xv) = (solve(&bxu, &tu), solve(&bxv, &tv));
     // p = M^-1 (bp - Apx x)
-    let mut p = vec![0.0; n];
-    sys.apx(&x, &mut p);
-    for (pi, b) in p.iter_mut().zip(&bp) {
-        *pi = b - *pi;
+    let (mut pu, mut pv) = (vec![0.0; n], vec![0.0; n]);
+    sys.apx2([&xu, &xv], [&mut pu, &mut pv]);
+    for (p, b) in [(&mut pu, &bpu), (&mut pv, &bpv)] {
+        for (pi, b) in p.iter_mut().zip(b) {
+            *pi = b - *pi;
+        }
+        sys.apply_m_inv(p);
     }
-    sys.apply_m_inv(&mut p);
-    Component { x, p }
+    (Component { x: xu, p: pu }, Component { x: xv, p: pv })
 }
 
 /// Per-cell accumulator for the down/up profiles and the shear method's
@@ -1224,8 +1262,7 @@ fn solve_both(cast: &Cast, sys: &System, deltas: &Deltas) -> Result<Solved, Inve
     let disp = cast
         .ship_displacement
         .map_or((0.0, 0.0), |s| (s.east_m, s.north_m));
-    let cu = solve_component(sys, &data.u, &data.bt_u, disp.0, |r| r.2);
-    let cv = solve_component(sys, &data.v, &data.bt_v, disp.1, |r| r.3);
+    let (cu, cv) = solve_components(sys, &data, disp);
     if cu
         .x
         .iter()
