@@ -78,8 +78,10 @@ pub struct InversionConfig {
     /// ensemble). Only ratios of the sigmas change the profile; the errors
     /// are rescaled by the residual chi-square of their own component.
     pub bin_sigma_m_s: f64,
-    /// Weight each bin by its correlation, as LDEO IX does (weights
-    /// proportional to correlation): the bin's standard error is
+    /// Weight each bin by its correlation, as LDEO IX's correlation weights
+    /// do (`ps.std_weight = 0`; its default weights super-ensembles by their
+    /// scatter, which averaging single pings cannot give): the bin's
+    /// standard error is
     /// `bin_sigma_m_s * 128 / c`, `c` its smallest beam correlation in
     /// counts (below 32 taken as 32). A Doppler estimate's variance grows
     /// as the echo decorrelates, and the bins near the end of the range,

@@ -456,6 +456,9 @@ pub fn corrected_pass(
 /// results, not its pings; the cast can no longer be processed again.
 fn keep_for_products(r: &mut CastResult) {
     r.cast.reference = Vec::new();
+    // The editing outcome per bin goes with the bins (its counts stay).
+    let mask = &mut r.profiles.mask;
+    (mask.down, mask.up, mask.bottom_track) = (Vec::new(), Vec::new(), Vec::new());
     for e in &mut r.cast.ensembles {
         e.up = None;
         if let Some(h) = &mut e.down {
