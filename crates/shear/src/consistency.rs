@@ -35,7 +35,7 @@
 
 use ladcp_compass::{Planar, Sinusoid, first_harmonic};
 
-use crate::invert::{InversionConfig, InversionError, System, misfit};
+use crate::invert::{InversionConfig, InversionError, System, misfit, misfit_chi2};
 use crate::process::{CastResult, HeadingChanges};
 
 /// How [`fit_consistency`] searches.
@@ -152,9 +152,8 @@ pub fn fit_consistency(
     let sys = System::new(&r.cast, &r.profiles.mask, &fine)?;
     let has_up = r.cast.up_setup.is_some() && r.cast.ensembles.iter().any(|e| e.up.is_some());
     let n = if has_up { 3 } else { 2 };
-    // The inversion under parameters `p`: its chi-square per degree of
-    // freedom and every bin row's residual (u, v), m/s.
-    let eval = |p: [f64; 3]| -> Result<(f64, Vec<(f64, f64)>), ConsistencyError> {
+    // The heading changes under parameters `p`.
+    let deltas_at = |p: [f64; 3]| {
         let planar = planar_of(p[0], p[1]);
         let mut deltas = HeadingChanges {
             correction: &planar,
@@ -166,9 +165,17 @@ pub fn fit_consistency(
                 *d += p[2];
             }
         }
-        Ok(misfit(&r.cast, &sys, &deltas)?)
+        deltas
     };
-    let chi2 = |p: [f64; 3]| eval(p).map(|e| e.0);
+    // The inversion under parameters `p`: its chi-square per degree of
+    // freedom and every bin row's residual (u, v), m/s; or the chi-square
+    // alone.
+    let eval = |p: [f64; 3]| -> Result<(f64, Vec<(f64, f64)>), ConsistencyError> {
+        Ok(misfit(&r.cast, &sys, &deltas_at(p))?)
+    };
+    let chi2 = |p: [f64; 3]| -> Result<f64, ConsistencyError> {
+        Ok(misfit_chi2(&r.cast, &sys, &deltas_at(p))?)
+    };
     let wide = [
         cfg.step_deg.to_radians(),
         cfg.step_deg.to_radians(),

@@ -1049,7 +1049,7 @@ impl Acc {
 
 /// The residuals of a solution, row kind by row kind.
 struct Residuals {
-    /// Every bin row's (u, v) residual.
+    /// Every bin row's (u, v) residual (empty when not asked for).
     bins: Vec<(f64, f64)>,
     /// Sum of squares over the bin rows (both components), (m/s)^2.
     bin_ss: f64,
@@ -1073,8 +1073,9 @@ fn residuals(
     cu: &Component,
     cv: &Component,
     (dx, dy): (f64, f64),
+    keep_bins: bool,
 ) -> Residuals {
-    let mut bins = Vec::with_capacity(sys.rows.len());
+    let mut bins = Vec::with_capacity(if keep_bins { sys.rows.len() } else { 0 });
     // The east and north problems share the design and the weights: each
     // has its own residual chi-square, over half the degrees of freedom;
     // their sum is the inversion's.
@@ -1083,7 +1084,9 @@ fn residuals(
     for ((r, u), v) in sys.rows.iter().zip(&data.u).zip(&data.v) {
         let ru = cu.x[r.cell] - cu.p[r.ens] - u;
         let rv = cv.x[r.cell] - cv.p[r.ens] - v;
-        bins.push((ru, rv));
+        if keep_bins {
+            bins.push((ru, rv));
+        }
         bin_ss += ru * ru + rv * rv;
         chi2_uv[0] += r.w2 * ru * ru;
         chi2_uv[1] += r.w2 * rv * rv;
@@ -1259,7 +1262,12 @@ struct Solved {
     res: Residuals,
 }
 
-fn solve_both(cast: &Cast, sys: &System, deltas: &Deltas) -> Result<Solved, InversionError> {
+fn solve_both(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+    keep_bins: bool,
+) -> Result<Solved, InversionError> {
     let data = Data::new(cast, sys, deltas);
     let disp = cast
         .ship_displacement
@@ -1275,7 +1283,7 @@ fn solve_both(cast: &Cast, sys: &System, deltas: &Deltas) -> Result<Solved, Inve
     {
         return Err(InversionError::NotFinite { what: "solution" });
     }
-    let res = residuals(sys, &data, &cu, &cv, disp);
+    let res = residuals(sys, &data, &cu, &cv, disp, keep_bins);
     Ok(Solved { data, cu, cv, res })
 }
 
@@ -1287,9 +1295,19 @@ pub(crate) fn misfit(
     sys: &System,
     deltas: &Deltas,
 ) -> Result<(f64, Vec<(f64, f64)>), InversionError> {
-    let res = solve_both(cast, sys, deltas)?.res;
+    let res = solve_both(cast, sys, deltas, true)?.res;
     let (chi2_per_dof, _) = res.chi2_scale(sys);
     Ok((chi2_per_dof, res.bins))
+}
+
+/// [`misfit`]'s chi-square per degree of freedom alone (no residual is
+/// kept).
+pub(crate) fn misfit_chi2(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+) -> Result<f64, InversionError> {
+    Ok(solve_both(cast, sys, deltas, false)?.res.chi2_scale(sys).0)
 }
 
 /// The inversion for a fixed editing outcome and heading changes; also
@@ -1299,7 +1317,7 @@ pub(crate) fn solve(
     sys: &System,
     deltas: &Deltas,
 ) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
-    let Solved { data, cu, cv, res } = solve_both(cast, sys, deltas)?;
+    let Solved { data, cu, cv, res } = solve_both(cast, sys, deltas, true)?;
     let (chi2_per_dof, scale) = res.chi2_scale(sys);
     let p = profiles(sys, &data, &cu, &cv, scale);
     let n_bt = res.n_bt;
