@@ -12,11 +12,12 @@
 //! untouched cast's own, up to the composition of the two errors: the real
 //! error `e0(H)` seen as a function of the new heading, `e0(H' + e(H'))`,
 //! is no longer a sinusoid (a term of `|e0|` times the injected amplitude
-//! in radians). The first test is the issue's, as written; the second
+//! in radians: a constant and a second harmonic). The first test is the
+//! issue's, as written, and is ignored (not met, see its doc); the second
 //! injects on top of the untouched cast's own fit, which removes that term,
-//! so its spread is the estimator's own lack of invariance. Both run with
-//! `--ignored` until the estimator meets them (docs/validation.md, "Real
-//! casts", has the numbers).
+//! so its spread is the estimator's own lack of invariance, and runs
+//! (docs/validation.md, "Injected compass errors on a real cast", has the
+//! numbers).
 
 use std::path::{Path, PathBuf};
 
@@ -210,10 +211,15 @@ fn check(label: &str, relative: bool, up_on_down: Option<bool>) {
 }
 
 /// Plain injection into the stored headings. The real compass's own error
-/// `e0(H)` (the untouched fit: about 5 degrees) then reaches the injected
-/// cast as `e0(H' + e(H'))`, no longer a sinusoid of `H'`: its first
-/// harmonic moves by up to about `|e0| x |e|` in radians (3 degrees at 35),
-/// so this test also measures how the real error composes.
+/// `e0(H)` (the untouched fit: (7.4, -1.8) degrees) then reaches the
+/// injected cast as `e0(H' + e(H'))`, no longer a sinusoid of `H'`. Its
+/// first harmonic moves only at second order (0.6 degree over these
+/// injections, round the whole circle), but the rest, `e0'(H') e(H')`, is
+/// a constant and a second harmonic of up to 1.7-3.9 degrees, which no
+/// first-harmonic correction can take out; this cast held two headings
+/// (15 and 195 degrees), where it fixes `A` to 5.6 degrees only, so that
+/// rest moves the fitted `A` by degrees from one injection to the next.
+/// The bar is out of reach of any first-harmonic model on this cast.
 #[test]
 #[ignore = "issue 16 item 7 in its plain form, NOT MET (2026-12-24: fitted - injected spreads 2.25 deg \
             in A, 0.69 in B; 2.59 / 0.89 on 2026-12-18, 13.6 / 13.1 before the cast's own evidence; misfit 1.30 x \
