@@ -147,6 +147,7 @@ pub fn cast_problem(
         .iter()
         .flat_map(|e| e.down.iter().chain(e.up.iter()).map(|h| h.heading_deg))
         .collect();
+    let own = consistency.map(|c| fit_consistency(result, inv_cfg, c));
     let mut problem = CastProblem {
         id: id.to_string(),
         group: group.to_string(),
@@ -163,7 +164,11 @@ pub fn cast_problem(
         compared: None,
         // A cast without the curvature to say anything has no fit: the
         // models' corrections stand alone there.
-        consistency: consistency.and_then(|c| fit_consistency(result, inv_cfg, c).ok()),
+        consistency_error: own
+            .as_ref()
+            .and_then(|o| o.as_ref().err())
+            .map(|e| e.to_string()),
+        consistency: own.and_then(Result::ok),
     };
     let Some(sadcp) = sadcp else {
         return Ok(problem);

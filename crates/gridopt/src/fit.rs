@@ -186,6 +186,9 @@ pub struct Correction {
     /// The correction under which the cast's own pings agree best
     /// ([`CastProblem::consistency`]), where fitted.
     pub own: Option<Evidence>,
+    /// Why the cast's own fit gave nothing, where it was tried
+    /// ([`CastProblem::consistency_error`]).
+    pub own_missing: Option<String>,
 }
 
 /// One estimate of a cast's first harmonic, with its 1-sigma.
@@ -1035,6 +1038,7 @@ pub fn fit(
                     b_deg: f.b_deg,
                     sigma_deg: Some(f.sigma_deg()),
                 }),
+                own_missing: casts[k].consistency_error.clone(),
             };
             // The first-order model's own error: as far as the exact
             // model's first harmonic is, where that was fitted.
@@ -1396,6 +1400,7 @@ mod tests {
             why: Why::Supported,
             model_fit: None,
             own: None,
+            own_missing: None,
         }
     }
 
@@ -1438,6 +1443,7 @@ mod tests {
                 horizontal_nt: Some(h),
                 compared: None,
                 consistency: Some(own_of_field(6000.0, 40.0, h)),
+                consistency_error: None,
             })
             .collect()
     }

@@ -96,6 +96,10 @@ pub struct CastProblem {
     /// the SADCP ([`ladcp_shear::fit_consistency`]); `None` where it was not
     /// fitted or has no minimum.
     pub consistency: Option<ladcp_shear::ConsistencyFit>,
+    /// Why the cast's own fit was tried and gave nothing (no curvature, an
+    /// inversion that failed at a design point), in words for its log;
+    /// `None` where it was fitted or not tried.
+    pub consistency_error: Option<String>,
 }
 
 /// Reused buffers of one worker thread: a search allocates nothing per candidate.

@@ -47,7 +47,9 @@ pub(crate) fn decision_line(app: &Applied) -> String {
             o.b_deg,
             sigma(o.sigma_deg)
         ),
-        _ => String::new(),
+        (_, None) => app.own_missing.as_ref().map_or(String::new(), |why| {
+            format!("; no evidence from the cast's own pings ({why})")
+        }),
     };
     format!(
         "heading: {} correction A {:.2}, B {:.2} degrees{} {} ({}){evidence}",
@@ -131,4 +133,51 @@ pub(crate) fn cast_log(cruise: &Cruise, o: &CastOutcome, applied: Option<&Applie
         let _ = writeln!(s, "- {w}");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ladcp_gridopt::{Evidence, Model, Why};
+
+    fn applied(own: Option<Evidence>, own_missing: Option<&str>) -> Applied {
+        Applied {
+            id: "001".into(),
+            group: "g".into(),
+            model: Model::Sinusoid,
+            a_deg: 3.0,
+            b_deg: -1.0,
+            planar: None,
+            sigma_deg: Some((0.5, 0.4)),
+            flags: Vec::new(),
+            why: Why::Supported,
+            model_fit: None,
+            own,
+            own_missing: own_missing.map(str::to_string),
+        }
+    }
+
+    /// A cast whose own fit was tried and gave nothing says why in its
+    /// log; one whose fit was not tried says nothing of it, and one with
+    /// its own evidence gives that, not a reason.
+    #[test]
+    fn the_log_says_why_a_cast_has_no_own_evidence() {
+        let why = "the inversion's misfit has no curvature in the heading correction";
+        let line = decision_line(&applied(None, Some(why)));
+        assert!(
+            line.ends_with(&format!("; no evidence from the cast's own pings ({why})")),
+            "{line}"
+        );
+        assert!(!decision_line(&applied(None, None)).contains("own pings"));
+        let own = Evidence {
+            a_deg: 2.5,
+            b_deg: -0.5,
+            sigma_deg: Some((1.0, 1.0)),
+        };
+        let line = decision_line(&applied(Some(own), None));
+        assert!(
+            line.contains("the cast's own pings alone (not combined) A 2.50, B -0.50"),
+            "{line}"
+        );
+    }
 }

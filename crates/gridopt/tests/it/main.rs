@@ -147,6 +147,7 @@ fn problem_biased(t: &Toy, seed: u64, bias: (f64, f64)) -> CastProblem {
         horizontal_nt: None,
         compared: Some((resp, Box::new(Sadcp { u, v }))),
         consistency: None,
+        consistency_error: None,
     }
 }
 
