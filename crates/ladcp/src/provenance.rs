@@ -26,38 +26,68 @@ pub struct Sources {
     pub warnings: Vec<String>,
 }
 
-/// SHA-256 of a file's bytes, lowercase hex, read in 64 KiB blocks.
-pub fn sha256_file(path: &Path) -> Result<String> {
-    use sha2::{Digest, Sha256};
-    let mut file =
-        std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut hasher = Sha256::new();
-    let mut buf = vec![0u8; 1 << 16];
-    loop {
-        let n = file
-            .read(&mut buf)
-            .with_context(|| format!("reading {}", path.display()))?;
-        if n == 0 {
-            break;
+/// A reader that hashes (SHA-256) every byte read through it, so that a
+/// file's checksum is that of the bytes its parser read, in the same read.
+pub struct Hashing<R> {
+    inner: R,
+    hasher: sha2::Sha256,
+}
+
+impl<R: Read> Hashing<R> {
+    /// Hash what is read from `inner`.
+    pub fn new(inner: R) -> Self {
+        use sha2::Digest;
+        Self {
+            inner,
+            hasher: sha2::Sha256::new(),
         }
-        hasher.update(&buf[..n]);
     }
-    Ok(hasher
-        .finalize()
-        .iter()
-        .fold(String::with_capacity(64), |mut s, b| {
-            let _ = write!(s, "{b:02x}");
-            s
-        }))
+
+    /// Read what the parser left (a parser may stop before the end), and
+    /// give the SHA-256 of all the bytes, lowercase hex.
+    pub fn finish(mut self) -> std::io::Result<String> {
+        use sha2::Digest;
+        std::io::copy(&mut self, &mut std::io::sink())?;
+        Ok(self
+            .hasher
+            .finalize()
+            .iter()
+            .fold(String::with_capacity(64), |mut s, b| {
+                let _ = write!(s, "{b:02x}");
+                s
+            }))
+    }
+}
+
+impl<R: Read> Read for Hashing<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        use sha2::Digest;
+        let n = self.inner.read(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+}
+
+/// SHA-256 of a file's bytes, lowercase hex.
+pub fn sha256_file(path: &Path) -> Result<String> {
+    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    Hashing::new(std::io::BufReader::with_capacity(1 << 16, file))
+        .finish()
+        .with_context(|| format!("reading {}", path.display()))
 }
 
 /// One input file record (role, path as given, checksum).
 pub fn input_file(role: &str, path: &Path) -> Result<InputFile> {
-    Ok(InputFile {
+    Ok(input_record(role, path, sha256_file(path)?))
+}
+
+/// One input file record from a checksum already taken.
+pub fn input_record(role: &str, path: &Path, sha256: String) -> InputFile {
+    InputFile {
         role: role.to_string(),
         path: path.display().to_string(),
-        sha256: sha256_file(path)?,
-    })
+        sha256,
+    }
 }
 
 /// The instrument of one head from its first ensemble's fixed leader.
@@ -317,5 +347,24 @@ pub fn add_sadcp_warnings(
                 "SADCP file {file}: no comparison for this cast: {e}"
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FIPS 180-2's first example: SHA-256 of "abc". A parser that reads
+    /// one byte and stops still gets the checksum of every byte.
+    #[test]
+    fn a_checksum_is_of_every_byte_however_far_the_parser_read() {
+        let abc = "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad";
+        let mut r = Hashing::new(&b"abc"[..]);
+        let mut one = [0u8; 1];
+        r.read_exact(&mut one).unwrap();
+        assert_eq!(r.finish().unwrap(), abc);
+        let mut r = Hashing::new(&b"abc"[..]);
+        std::io::copy(&mut r, &mut std::io::sink()).unwrap();
+        assert_eq!(r.finish().unwrap(), abc);
     }
 }

@@ -43,8 +43,14 @@ pub struct CruiseInputs {
     pub defects: Vec<String>,
 }
 
-fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<Vec<ladcp_rdi::Ensemble>> {
-    let decoded = ladcp_rdi::decode_file(path)?;
+/// A head's ensembles and the SHA-256 of the bytes they were decoded from.
+fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<(Vec<ladcp_rdi::Ensemble>, String)> {
+    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
+    let mut reader = provenance::Hashing::new(file);
+    let decoded = ladcp_rdi::Decoder::new(&mut reader).into_decoded();
+    let sha256 = reader
+        .finish()
+        .with_context(|| format!("reading {}", path.display()))?;
     for d in &decoded.diagnostics {
         defects.push(format!("{}: {d}", path.display()));
     }
@@ -54,7 +60,7 @@ fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<Vec<ladcp_rdi::Ens
         path.display(),
         decoded.bytes
     );
-    Ok(decoded.ensembles)
+    Ok((decoded.ensembles, sha256))
 }
 
 /// Checks that most of a head's ensembles look the way the configuration
@@ -76,23 +82,31 @@ fn check_orientation(path: &Path, ensembles: &[ladcp_rdi::Ensemble], up: bool) -
 /// Read the files of one cast.
 pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
     let mut defects = Vec::new();
-    let down = read_pd0(&cast.down, &mut defects)?;
+    let mut inputs = Vec::new();
+    let (down, sha256) = read_pd0(&cast.down, &mut defects)?;
+    inputs.push(provenance::input_record("down", &cast.down, sha256));
     check_orientation(&cast.down, &down, false)?;
-    let up = cast
-        .up
-        .as_deref()
-        .map(|p| read_pd0(p, &mut defects))
-        .transpose()?;
-    if let (Some(p), Some(up)) = (&cast.up, &up) {
-        check_orientation(p, up, true)?;
-    }
+    let up = match cast.up.as_deref() {
+        Some(p) => {
+            let (up, sha256) = read_pd0(p, &mut defects)?;
+            inputs.push(provenance::input_record("up", p, sha256));
+            check_orientation(p, &up, true)?;
+            Some(up)
+        }
+        None => None,
+    };
     let ctd = cast
         .ctd
         .as_deref()
         .map(|p| -> Result<CtdSeries> {
             let file =
                 std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
-            let series = read_ctd_from(file, &p.display().to_string())?;
+            let mut reader = provenance::Hashing::new(file);
+            let series = read_ctd_from(&mut reader, &p.display().to_string())?;
+            let sha256 = reader
+                .finish()
+                .with_context(|| format!("reading {}", p.display()))?;
+            inputs.push(provenance::input_record("ctd", p, sha256));
             for d in &series.diagnostics {
                 defects.push(format!("{}: {d}", p.display()));
             }
@@ -101,21 +115,13 @@ pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
         .transpose()?;
     let mut sources = Sources {
         instruments: vec![provenance::instrument("downlooker", &down)],
+        inputs,
         ..Sources::default()
     };
     if let Some(up) = &up {
         sources
             .instruments
             .push(provenance::instrument("uplooker", up));
-    }
-    for (role, path) in [
-        ("down", Some(&cast.down)),
-        ("up", cast.up.as_ref()),
-        ("ctd", cast.ctd.as_ref()),
-    ] {
-        if let Some(p) = path {
-            sources.inputs.push(provenance::input_file(role, p)?);
-        }
     }
     Ok(CastFiles {
         down,
