@@ -855,44 +855,29 @@ impl System {
         }
     }
 
-    /// `(Apx x)_i = -sum over bins of i of w x_cell`.
-    pub(crate) fn apx(&self, x: &[f64], out: &mut [f64]) {
-        for (a, o) in out.iter_mut().enumerate() {
-            *o = -self.rows[self.row_start[a]..self.row_start[a + 1]]
-                .iter()
-                .map(|r| r.w2 * x[r.cell])
-                .sum::<f64>();
-        }
-    }
-
-    /// [`System::apx`] of two vectors in one pass over the rows.
-    pub(crate) fn apx2(&self, x: [&[f64]; 2], out: [&mut [f64]; 2]) {
-        let [o0, o1] = out;
-        for (a, (p0, p1)) in o0.iter_mut().zip(o1.iter_mut()).enumerate() {
-            let (mut s0, mut s1) = (0.0, 0.0);
+    /// `(Apx x)_i = -sum over bins of i of w x_cell`, for `N` vectors `x` in
+    /// one pass over the rows.
+    pub(crate) fn apx<const N: usize>(&self, x: [&[f64]; N], mut out: [&mut [f64]; N]) {
+        for a in 0..self.row_start.len() - 1 {
+            let mut s = [0.0; N];
             for r in &self.rows[self.row_start[a]..self.row_start[a + 1]] {
-                s0 += r.w2 * x[0][r.cell];
-                s1 += r.w2 * x[1][r.cell];
+                for (s, x) in s.iter_mut().zip(&x) {
+                    *s += r.w2 * x[r.cell];
+                }
             }
-            (*p0, *p1) = (-s0, -s1);
+            for (o, s) in out.iter_mut().zip(s) {
+                o[a] = -s;
+            }
         }
     }
 
-    /// [`System::axp`] of two vectors in one pass over the rows.
-    pub(crate) fn axp2(&self, q: [&[f64]; 2], out: [&mut [f64]; 2]) {
-        let [o0, o1] = out;
-        o0.iter_mut().chain(o1.iter_mut()).for_each(|o| *o = 0.0);
+    /// `(Axp q)_k`, for `N` vectors `q` in one pass over the rows.
+    pub(crate) fn axp<const N: usize>(&self, q: [&[f64]; N], mut out: [&mut [f64]; N]) {
+        out.iter_mut().for_each(|o| o.fill(0.0));
         for r in &self.rows {
-            o0[r.cell] -= r.w2 * q[0][r.ens];
-            o1[r.cell] -= r.w2 * q[1][r.ens];
-        }
-    }
-
-    /// `(Axp q)_k`.
-    pub(crate) fn axp(&self, q: &[f64], out: &mut [f64]) {
-        out.iter_mut().for_each(|o| *o = 0.0);
-        for r in &self.rows {
-            out[r.cell] -= r.w2 * q[r.ens];
+            for (o, q) in out.iter_mut().zip(&q) {
+                o[r.cell] -= r.w2 * q[r.ens];
+            }
         }
     }
 }
@@ -978,7 +963,7 @@ fn solve_components(sys: &System, data: &Data, (dx, dy): (f64, f64)) -> (Compone
     sys.apply_m_inv(&mut mbu);
     sys.apply_m_inv(&mut mbv);
     let (mut tu, mut tv) = (vec![0.0; m], vec![0.0; m]);
-    sys.axp2([&mbu, &mbv], [&mut tu, &mut tv]);
+    sys.axp([&mbu, &mbv], [&mut tu, &mut tv]);
     let solve = |b: &[f64], t: &[f64]| {
         let mut rhs = Mat::<f64>::from_fn(m, 1, |k, _| b[k] - t[k]);
         sys.llt.solve_in_place(rhs.as_mut());
@@ -987,7 +972,7 @@ fn solve_components(sys: &System, data: &Data, (dx, dy): (f64, f64)) -> (Compone
     let (xu, xv) = (solve(&bxu, &tu), solve(&bxv, &tv));
     // p = M^-1 (bp - Apx x)
     let (mut pu, mut pv) = (vec![0.0; n], vec![0.0; n]);
-    sys.apx2([&xu, &xv], [&mut pu, &mut pv]);
+    sys.apx([&xu, &xv], [&mut pu, &mut pv]);
     for (p, b) in [(&mut pu, &bpu), (&mut pv, &bpv)] {
         for (pi, b) in p.iter_mut().zip(b) {
             *pi = b - *pi;

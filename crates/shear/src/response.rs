@@ -134,7 +134,7 @@ impl HeadingResponse {
                         qo[sys.rows[j].ens] += sys.rows[j].w2 / wk;
                     }
                     sys.apply_m_inv(qo);
-                    sys.axp(qo, &mut tmp);
+                    sys.axp([qo], [&mut tmp]);
                     for (kc, v) in tmp.iter().enumerate() {
                         t[(kc, o)] = -v;
                     }
@@ -148,7 +148,7 @@ impl HeadingResponse {
         let mut mu = vec![0.0; n];
         for o in 0..kk {
             lam.iter_mut().enumerate().for_each(|(k, l)| *l = t[(k, o)]);
-            sys.apx(&lam, &mut mu);
+            sys.apx([&lam], [&mut mu]);
             sys.apply_m_inv(&mut mu);
             for (qv, mv) in q[o * n..(o + 1) * n].iter_mut().zip(&mu) {
                 *qv -= mv;
