@@ -70,10 +70,27 @@ impl<R: Read> Read for Hashing<R> {
 
 /// SHA-256 of a file's bytes, lowercase hex.
 pub fn sha256_file(path: &Path) -> Result<String> {
-    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-    Hashing::new(std::io::BufReader::with_capacity(1 << 16, file))
-        .finish()
-        .with_context(|| format!("reading {}", path.display()))
+    let ((), sha256) = read_hashed(path, |r| {
+        std::io::copy(
+            &mut std::io::BufReader::with_capacity(1 << 16, r),
+            &mut std::io::sink(),
+        )?;
+        Ok(())
+    })?;
+    Ok(sha256)
+}
+
+/// Open `path` and parse it with `parse` through a [`Hashing`] reader: what
+/// it made, and the SHA-256 of every byte of the file.
+pub fn read_hashed<T>(
+    path: &Path,
+    parse: impl FnOnce(&mut Hashing<std::fs::File>) -> Result<T>,
+) -> Result<(T, String)> {
+    let context = || format!("reading {}", path.display());
+    let mut reader = Hashing::new(std::fs::File::open(path).with_context(context)?);
+    let value = parse(&mut reader)?;
+    let sha256 = reader.finish().with_context(context)?;
+    Ok((value, sha256))
 }
 
 /// One input file record (role, path as given, checksum).

@@ -45,12 +45,8 @@ pub struct CruiseInputs {
 
 /// A head's ensembles and the SHA-256 of the bytes they were decoded from.
 fn read_pd0(path: &Path, defects: &mut Vec<String>) -> Result<(Vec<ladcp_rdi::Ensemble>, String)> {
-    let file = std::fs::File::open(path).with_context(|| format!("reading {}", path.display()))?;
-    let mut reader = provenance::Hashing::new(file);
-    let decoded = ladcp_rdi::Decoder::new(&mut reader).into_decoded();
-    let sha256 = reader
-        .finish()
-        .with_context(|| format!("reading {}", path.display()))?;
+    let (decoded, sha256) =
+        provenance::read_hashed(path, |r| Ok(ladcp_rdi::Decoder::new(r).into_decoded()))?;
     for d in &decoded.diagnostics {
         defects.push(format!("{}: {d}", path.display()));
     }
@@ -99,13 +95,8 @@ pub fn read_cast(cast: &CastConfig) -> Result<CastFiles> {
         .ctd
         .as_deref()
         .map(|p| -> Result<CtdSeries> {
-            let file =
-                std::fs::File::open(p).with_context(|| format!("reading {}", p.display()))?;
-            let mut reader = provenance::Hashing::new(file);
-            let series = read_ctd_from(&mut reader, &p.display().to_string())?;
-            let sha256 = reader
-                .finish()
-                .with_context(|| format!("reading {}", p.display()))?;
+            let (series, sha256) =
+                provenance::read_hashed(p, |r| Ok(read_ctd_from(r, &p.display().to_string())?))?;
             inputs.push(provenance::input_record("ctd", p, sha256));
             for d in &series.diagnostics {
                 defects.push(format!("{}: {d}", p.display()));
