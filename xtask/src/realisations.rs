@@ -77,8 +77,8 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
     label.push_str(&run.set_label());
     let to_doc = default_seed && run.set.is_empty();
     let mut rows = String::from(
-        "| noise seed | model | group | well-defined casts | max error (deg), well-defined | error / sigma, median | mean \\|LADCP - SADCP\\| / perfect | field model |\n\
-         | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        "| noise seed | model | group | well-defined casts | max error (deg), well-defined | error / sigma, median | mean \\|LADCP - SADCP\\| / perfect | profile RMS / perfect | field model |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
     );
     let mut tally: BTreeMap<(usize, String), Tally> = BTreeMap::new();
     let mut per_cast = String::from(CAST_HEADER);
@@ -158,9 +158,8 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
                     }
                     z.extend(over_sigma);
                 }
-                if sp > 0.0 {
-                    entry.profile_ratio.push((sa / sp).sqrt());
-                }
+                let profile_ratio = (sp > 0.0).then(|| (sa / sp).sqrt());
+                entry.profile_ratio.extend(profile_ratio);
                 entry.chosen.push(chosen.join("+"));
                 let ratio =
                     cmp.table2.iter().find(|r| r.group == *g).map(|r| {
@@ -176,7 +175,7 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
                 entry.z.extend(z);
                 let _ = writeln!(
                     rows,
-                    "| {noise_seed} | {} | {g} | {defined} | {} | {median:.2} | {} | {field} |",
+                    "| {noise_seed} | {} | {g} | {defined} | {} | {median:.2} | {} | {} | {field} |",
                     name(model),
                     if defined > 0 {
                         format!("{worst:.2}")
@@ -184,6 +183,7 @@ pub fn run(root: &Path, run: &Run, n: u64, doc: &Path) -> Result<()> {
                         "-".into()
                     },
                     ratio.map_or("-".into(), |r| format!("{r:.3}")),
+                    profile_ratio.map_or("-".into(), |r| format!("{r:.3}")),
                 );
             }
         }

@@ -255,9 +255,14 @@ struct FieldEstimate {
     /// The smallest `H_k` of the fitted casts, nT: `x <= MAX_R` keeps every
     /// fitted cast's `r` within bounds.
     h_ref: f64,
-    /// Covariance of `(x, alpha)` (xx, x alpha, alpha alpha), `None` where
+    /// Covariance of `(x, alpha)` (xx, x alpha, alpha alpha): the larger of
+    /// the sandwich and the jackknife per parameter, with the sandwich's
+    /// correlation (the field's own uncertainty, as reported). `None` where
     /// the criterion has no positive-definite curvature.
     cov: Option<[f64; 3]>,
+    /// The sandwich's covariance of `(x, alpha)` alone, carried to a cast's
+    /// `(A, B)` by [`FieldEstimate::for_cast`].
+    sandwich: Option<[f64; 3]>,
     /// The within-cast correlation the covariance used.
     rho: f64,
     /// The fits without each block of casts (the jackknife's).
@@ -341,6 +346,7 @@ fn estimate_field(
         alpha_deg,
         h_ref,
         cov,
+        sandwich,
         rho,
         held_out,
     })
@@ -375,8 +381,10 @@ impl FieldEstimate {
         };
         let (hx, ha) = FIELD_STEP;
         let (xc, alpha) = (self.x.max(hx), self.alpha_deg);
-        let sigma_deg = (|| {
-            let [cxx, cxa, caa] = self.cov?;
+        // The sandwich, carried to (A, B) by the Jacobian of the first
+        // harmonic in (x, alpha).
+        let sandwich = (|| {
+            let [cxx, cxa, caa] = self.sandwich?;
             let d = |p: Option<(f64, f64)>, q: Option<(f64, f64)>, h: f64| {
                 let (p, q) = (p?, q?);
                 Some(((p.0 - q.0) / (2.0 * h), (p.1 - q.1) / (2.0 * h)))
@@ -389,6 +397,41 @@ impl FieldEstimate {
                 var(jx.1, ja.1).max(0.0).sqrt(),
             ))
         })();
+        // The jackknife, of the blocks' fits as this cast sees them: in
+        // (A, B) itself, not carried from (x, alpha). The larger of the two
+        // is taken per component of (A, B), the reported basis, as the
+        // sinusoid's search does: the larger per parameter of (x, alpha),
+        // carried, is not the larger in (A, B) and can be twice it where
+        // the blocks' fits move along one direction of (A, B)
+        // (`docs/validation.md`, "The exact model's sigma in its reported
+        // basis").
+        let jackknife = (|| {
+            let g = self.held_out.len();
+            if g < 3 {
+                return None;
+            }
+            let fits: Vec<(f64, f64)> = self
+                .held_out
+                .iter()
+                .map(|h| ab(h.x, h.alpha_deg))
+                .collect::<Option<_>>()?;
+            let n = g as f64;
+            let (ma, mb) = fits
+                .iter()
+                .fold((0.0, 0.0), |(p, q), f| (p + f.0 / n, q + f.1 / n));
+            let scale = (n - 1.0) / n;
+            let (va, vb) = fits.iter().fold((0.0, 0.0), |(p, q), f| {
+                (
+                    p + scale * (f.0 - ma).powi(2),
+                    q + scale * (f.1 - mb).powi(2),
+                )
+            });
+            Some((va.sqrt(), vb.sqrt()))
+        })();
+        let sigma_deg = match (sandwich, jackknife) {
+            (Some(s), Some(j)) => Some((s.0.max(j.0), s.1.max(j.1))),
+            (s, _) => s,
+        };
         let r = r_at(self.x);
         let (a_deg, b_deg) = ab(self.x, alpha).unwrap_or((f64::NAN, f64::NAN));
         let after = planar_series(r, alpha, casts[k].max_harmonic(), cfg.series_tol)
@@ -542,6 +585,7 @@ pub fn fit_field(
                 alpha_deg: 0.0,
                 h_ref: 1.0,
                 cov: None,
+                sandwich: None,
                 rho: 0.0,
                 held_out: Vec::new(),
             });
