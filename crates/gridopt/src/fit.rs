@@ -189,6 +189,9 @@ pub struct Correction {
     /// Why the cast's own fit gave nothing, where it was tried
     /// ([`CastProblem::consistency_error`]).
     pub own_missing: Option<String>,
+    /// At the first cast after a detected break in its group's package
+    /// field, the test that found it ([`CastSearch::break_before`]).
+    pub break_before: Option<crate::BreakTest>,
 }
 
 /// One estimate of a cast's first harmonic, with its 1-sigma.
@@ -429,6 +432,8 @@ struct OwnContext<'a> {
     g: &'a str,
     model: Model,
     members: &'a [usize],
+    /// Each cast's segment of its group (`CastSearch::segment`).
+    segment: &'a [usize],
     cfg: &'a SearchConfig,
 }
 
@@ -447,6 +452,7 @@ fn apply_own_evidence(
         g,
         model,
         members,
+        segment,
         cfg,
     } = *ctx;
     let pooling = match field {
@@ -470,7 +476,14 @@ fn apply_own_evidence(
             let Some(own) = &casts[k].consistency else {
                 continue;
             };
-            let pooled = window_own(casts, members, pos, cfg.window);
+            // The window stays within the cast's segment, as the SADCP's does.
+            let same: Vec<usize> = members
+                .iter()
+                .copied()
+                .filter(|&m| segment[m] == segment[k])
+                .collect();
+            let pos = same.iter().position(|&m| m == k).unwrap_or(pos);
+            let pooled = window_own(casts, &same, pos, cfg.window);
             if let Some(corr) = out[k].as_mut() {
                 combine(corr, pooled.as_ref().unwrap_or(own), cfg);
             }
@@ -863,7 +876,8 @@ fn exact_candidates(
     results: &[CastSearch],
     cfg: &SearchConfig,
 ) -> Vec<Option<Candidate>> {
-    let wins = windows(casts, cfg.window);
+    let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
+    let wins = windows(casts, &segment, cfg.window);
     let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
     let rho: Vec<f64> = results.iter().map(|r| r.within_cast_correlation).collect();
     // Without the earth's field at a cast, its window holds one r.
@@ -984,7 +998,8 @@ pub fn fit(
             group_names.push(&c.group);
         }
     }
-    let wins = windows(casts, cfg.window);
+    let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
+    let wins = windows(casts, &segment, cfg.window);
     let mut out: Vec<Option<Correction>> = vec![None; casts.len()];
     let mut groups = Vec::new();
     for g in group_names {
@@ -995,7 +1010,7 @@ pub fn fit(
             .filter(|&k| casts[k].compared.is_some())
             .collect();
         let field_ok = members.iter().all(|&k| casts[k].horizontal_nt.is_some());
-        let mut notes = Vec::new();
+        let mut notes = break_notes(g, &members, casts, &results);
         let mut fitted: Vec<(Model, &Vec<Option<Candidate>>)> = vec![(Model::Sinusoid, &sinusoid)];
         if let Some(e) = &exact {
             fitted.push((Model::Exact, e));
@@ -1039,6 +1054,7 @@ pub fn fit(
                     sigma_deg: Some(f.sigma_deg()),
                 }),
                 own_missing: casts[k].consistency_error.clone(),
+                break_before: results[k].break_before,
             };
             // The first-order model's own error: as far as the exact
             // model's first harmonic is, where that was fitted.
@@ -1066,6 +1082,7 @@ pub fn fit(
                 g,
                 model,
                 members: &members,
+                segment: &segment,
                 cfg,
             };
             apply_own_evidence(casts, &ctx, field.filter(|_| pooled), &mut out, &mut notes);
@@ -1090,6 +1107,26 @@ pub fn fit(
         casts: out,
         groups,
     })
+}
+
+/// The group's breaks in its package field, as notes for the log.
+fn break_notes(
+    g: &str,
+    members: &[usize],
+    casts: &[CastProblem],
+    results: &[CastSearch],
+) -> Vec<String> {
+    members
+        .iter()
+        .filter_map(|&k| {
+            let t = results[k].break_before.as_ref()?;
+            Some(format!(
+                "group {g}: before cast {}, {}",
+                casts[k].id,
+                t.describe()
+            ))
+        })
+        .collect()
 }
 
 /// The models `auto` chooses among, the most parsimonious first: one field
@@ -1401,6 +1438,7 @@ mod tests {
             model_fit: None,
             own: None,
             own_missing: None,
+            break_before: None,
         }
     }
 

@@ -53,6 +53,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod breaks;
 mod cast;
 mod fit;
 mod models;
@@ -60,6 +61,7 @@ mod response;
 mod search;
 mod simd;
 
+pub use breaks::{BREAK_RATIO, BreakTest, MIN_IMPROVEMENT_M_S};
 pub use cast::{CastProblemError, cast_problem};
 pub use fit::{
     Apply, Correction, CruiseFit, Evidence, FitError, GroupFit, Model, UnknownName, Why, fit,

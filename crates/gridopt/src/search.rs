@@ -156,6 +156,10 @@ pub struct SearchConfig {
     /// Combine each cast's correction with the one under which its own
     /// pings agree best (`docs/heading.md`, "The cast's own evidence").
     pub consistency: bool,
+    /// Look for breaks in a group's package field (a battery or package
+    /// swap) and keep the running mean from crossing them
+    /// (`docs/heading.md`, "Breaks in the package field").
+    pub detect_breaks: bool,
 }
 
 impl Default for SearchConfig {
@@ -172,6 +176,7 @@ impl Default for SearchConfig {
             max_curvature_ratio: 25.0,
             series_tol: 1e-12,
             consistency: true,
+            detect_breaks: true,
         }
     }
 }
@@ -293,6 +298,11 @@ pub struct CastSearch {
     pub after: Option<Comparison>,
     /// Reasons not to trust the minimum; empty when well defined.
     pub flags: Vec<Flag>,
+    /// The cast's segment of its group: 0, then one more after each
+    /// detected break in the package field (running means stay within one).
+    pub segment: usize,
+    /// At the first cast after a detected break: the test that found it.
+    pub break_before: Option<crate::breaks::BreakTest>,
 }
 
 impl CastSearch {
@@ -383,16 +393,18 @@ pub(crate) fn raw_fields(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<Optio
 }
 
 /// For each cast, the indices of the casts of its running-mean window:
-/// centred, `window` wide, within its group (station order kept), shrinking
-/// at the ends of the group, and only casts that have a comparison.
-pub fn windows(casts: &[CastProblem], window: usize) -> Vec<Vec<usize>> {
+/// centred, `window` wide, within its group and its segment of the group
+/// (`segment[k]`, cast `k`'s: a break in the package field ends a
+/// segment; station order kept), shrinking at the ends of the segment,
+/// and only casts that have a comparison.
+pub fn windows(casts: &[CastProblem], segment: &[usize], window: usize) -> Vec<Vec<usize>> {
     let half = window / 2;
     casts
         .iter()
         .enumerate()
         .map(|(j, c)| {
             let group: Vec<usize> = (0..casts.len())
-                .filter(|&k| casts[k].group == c.group)
+                .filter(|&k| casts[k].group == c.group && segment[k] == segment[j])
                 .collect();
             let pos = group.iter().position(|&k| k == j).unwrap_or(0);
             let lo = pos.saturating_sub(half);
@@ -410,7 +422,8 @@ pub fn windows(casts: &[CastProblem], window: usize) -> Vec<Vec<usize>> {
 /// refinement, uncertainty and flags.
 pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastSearch> {
     let raw = raw_fields(casts, cfg);
-    let wins = windows(casts, cfg.window);
+    let (segment, break_tests) = crate::breaks::segments(casts, &raw, cfg);
+    let wins = windows(casts, &segment, cfg.window);
     let axis = cfg.axis();
     let first: Vec<(CastSearch, Option<Pending>)> = (0..casts.len())
         .into_par_iter()
@@ -430,9 +443,14 @@ pub fn search(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<CastSearch> {
     }
     first
         .into_iter()
-        .map(|(result, pending)| {
+        .enumerate()
+        .map(|(j, (result, pending))| {
             let rho = rho_of.get(&result.group).copied().unwrap_or(0.0);
-            finish(result, pending, rho, cfg)
+            CastSearch {
+                segment: segment[j],
+                break_before: break_tests[j],
+                ..finish(result, pending, rho, cfg)
+            }
         })
         .collect()
 }
@@ -494,6 +512,8 @@ fn search_cast(
         before: cast.compare(0.0, 0.0, cfg.series_tol),
         after: None,
         flags,
+        segment: 0,
+        break_before: None,
     };
     let Some(sm) = smoothed else {
         return (result, None);

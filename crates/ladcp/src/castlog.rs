@@ -84,6 +84,12 @@ pub fn cast_warnings(o: &CastOutcome, applied: Option<&Applied>) -> Vec<String> 
         );
     }
     if let Some(app) = applied {
+        if let Some(t) = &app.break_before {
+            w.push(format!(
+                "heading fit: just before this cast, {}",
+                t.describe()
+            ));
+        }
         for f in &app.flags {
             let name = provenance::flag_name(f);
             w.push(format!(
@@ -154,6 +160,7 @@ mod tests {
             model_fit: None,
             own,
             own_missing: own_missing.map(str::to_string),
+            break_before: None,
         }
     }
 

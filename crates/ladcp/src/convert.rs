@@ -314,6 +314,12 @@ pub fn cruise_product(
                 });
             }
             if let Some(app) = applied {
+                if let Some(t) = &app.break_before {
+                    p.notes.push(format!(
+                        "heading fit: just before this cast, {}",
+                        t.describe()
+                    ));
+                }
                 let s = Sinusoid {
                     a_deg: app.a_deg,
                     b_deg: app.b_deg,

@@ -213,7 +213,7 @@ fn recovers_a_known_sinusoid_and_respects_groups() {
         .enumerate()
         .map(|(k, t)| problem(t, k as u64 + 1, 0.005))
         .collect();
-    let w = windows(&casts, 5);
+    let w = windows(&casts, &[0; 8], 5);
     // Group B's first cast (index 5) averages only B casts: 5, 6, 7.
     assert_eq!(w[5], vec![5, 6, 7]);
     assert_eq!(w[2], vec![0, 1, 2, 3, 4]);
@@ -301,6 +301,102 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
         "RMS error / sandwich sigma = {rw}"
     );
     assert!((0.5..2.0).contains(&r), "RMS error / sigma = {r}");
+}
+
+/// A group of 16 toy casts (headings wandering, SADCP off by one 1 cm/s
+/// vector per cast) whose compass error is `before` for the first
+/// `change_at` casts and `after` from then on.
+fn changing_group(
+    seed: u64,
+    change_at: usize,
+    before: (f64, f64),
+    after: (f64, f64),
+) -> Vec<CastProblem> {
+    let mut state = seed;
+    let toys: Vec<Toy> = (0..16)
+        .map(|k| {
+            let (a, b) = if k < change_at { before } else { after };
+            Toy {
+                id: Box::leak(format!("{k:03}").into_boxed_str()),
+                group: "g",
+                delta_true: sinusoid(a, b),
+                declination_deg: 0.0,
+                headings: wandering(N_CELLS * PER_CELL, 53.0 * k as f64),
+                speed: 0.3,
+                ocean: (0.2, -0.1),
+            }
+        })
+        .collect();
+    offset_by_one_vector(&toys, &mut state, |k| seed + k as u64)
+}
+
+#[test]
+fn a_change_of_package_field_is_found_where_it_is_and_not_crossed() {
+    // The field changes by 25 degrees of (A, B) before cast 9 (index 8), as
+    // in a battery swap. The break must be found there and nowhere else on
+    // every one of four noise draws, the running means must stop at it,
+    // and no cast's correction may be off by more than 2 degrees (the 1 cm/s
+    // offsets on 0.3 m/s of flow move a 3-cast minimum by about 1 degree;
+    // 1.7 was the worst seen). Without the search, the casts next to the
+    // change average both fields: the worst cast must then be off by at
+    // least half as much again (2.8-3.9 degrees against 1.2-1.7 seen).
+    let (before, after) = ((10.0, 15.0), (-10.0, 0.0));
+    for seed in [3, 17, 29, 41] {
+        let casts = changing_group(seed, 8, before, after);
+        let results = search(&casts, &SearchConfig::default());
+        let breaks: Vec<&str> = results
+            .iter()
+            .filter(|r| r.break_before.is_some())
+            .map(|r| r.id.as_str())
+            .collect();
+        assert_eq!(breaks, ["008"], "seed {seed}");
+        let t = results[8].break_before.unwrap();
+        assert!(t.ratio > ladcp_gridopt::BREAK_RATIO && t.n_casts == 6);
+        let mut found_worst = 0.0f64;
+        for (k, r) in results.iter().enumerate() {
+            assert_eq!(r.segment, usize::from(k >= 8), "seed {seed}, cast {k}");
+            let (a, b) = if k < 8 { before } else { after };
+            let e = (r.a_deg - a).hypot(r.b_deg - b);
+            assert!(e < 2.0, "seed {seed}, cast {k}: error {e:.2} degrees");
+            found_worst = found_worst.max(e);
+        }
+        let blind = search(
+            &casts,
+            &SearchConfig {
+                detect_breaks: false,
+                ..SearchConfig::default()
+            },
+        );
+        let worst = blind
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let (a, b) = if k < 8 { before } else { after };
+                (r.a_deg - a).hypot(r.b_deg - b)
+            })
+            .fold(0.0, f64::max);
+        assert!(
+            worst > 1.5 * found_worst,
+            "seed {seed}: {worst:.2} against {found_worst:.2}"
+        );
+    }
+}
+
+#[test]
+fn an_unchanged_field_has_no_break() {
+    // The same cruises with one field throughout: no break on any of eight
+    // noise draws.
+    for seed in [3, 17, 29, 41, 53, 67, 79, 97] {
+        let casts = changing_group(seed, 16, (10.0, 15.0), (0.0, 0.0));
+        let results = search(&casts, &SearchConfig::default());
+        assert!(
+            results
+                .iter()
+                .all(|r| r.break_before.is_none() && r.segment == 0),
+            "seed {seed}: {:?}",
+            results.iter().find(|r| r.break_before.is_some())
+        );
+    }
 }
 
 #[test]
@@ -437,7 +533,7 @@ fn exact_and_field_models_recover_the_physical_field() {
     // its casts' r (noise-free, each cast's criterion is a sharp V): right
     // for the centred windows, wrong at the track's ends, where the
     // window is the end cast and its neighbour (r 0.046 and 0.15 off).
-    let wins = windows(&casts, 3);
+    let wins = windows(&casts, &[0; 6], 3);
     let rho = vec![0.0; casts.len()];
     let physical = fit_exact(&casts, &wins, &h_nt, &start, &rho, &cfg);
     let one_r = fit_exact(&casts, &wins, &[1.0; 6], &start, &rho, &cfg);
