@@ -61,7 +61,7 @@ mod response;
 mod search;
 mod simd;
 
-pub use breaks::{BREAK_RATIO, BreakTest, MIN_IMPROVEMENT_M_S};
+pub use breaks::BreakTest;
 pub use cast::{CastProblemError, cast_problem};
 pub use fit::{
     Apply, Correction, CruiseFit, Evidence, FitError, GroupFit, Model, UnknownName, Why, fit,
@@ -73,6 +73,7 @@ pub use search::{CastProblem, CastSearch, Flag, SearchConfig};
 /// seed's grid search on its own, the per-cast and per-group models, and
 /// the comparison and uncertainty pieces they share.
 pub mod parts {
+    pub use crate::breaks::{BREAK_RATIO, MIN_IMPROVEMENT_M_S};
     pub use crate::cast::SadcpObjective;
     pub use crate::models::{MAX_R, PlanarFit, fit_exact, fit_field};
     pub use crate::response::{

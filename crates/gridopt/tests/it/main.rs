@@ -351,7 +351,7 @@ fn a_change_of_package_field_is_found_where_it_is_and_not_crossed() {
             .collect();
         assert_eq!(breaks, ["008"], "seed {seed}");
         let t = results[8].break_before.unwrap();
-        assert!(t.ratio > ladcp_gridopt::BREAK_RATIO && t.n_casts == 6);
+        assert!(t.ratio > ladcp_gridopt::parts::BREAK_RATIO && t.n_casts == 6);
         let mut found_worst = 0.0f64;
         for (k, r) in results.iter().enumerate() {
             assert_eq!(r.segment, usize::from(k >= 8), "seed {seed}, cast {k}");
