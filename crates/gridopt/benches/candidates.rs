@@ -165,3 +165,42 @@ fn harmonic_moments(bencher: divan::Bencher) {
             .expect("moments")
     });
 }
+
+/// The seed's search (`parts::search`: every cast's error field on the grid,
+/// the running means, minima and sigmas) over 16 copies of the cast in one
+/// group, without and with the search for breaks in the package field
+/// (`detect_breaks`): what that search adds to a cruise's grid search
+/// (14 boundaries tested once: identical casts give no break).
+#[divan::bench(args = [false, true], sample_count = 5)]
+fn search_16_casts(bencher: divan::Bencher, detect_breaks: bool) {
+    let (result, sadcp) = processed();
+    let inv = Config::default().inversion;
+    let ids: Vec<String> = (0..16).map(|k| format!("{k:03}")).collect();
+    let casts: Vec<CastProblem> = ids
+        .iter()
+        .map(|id| {
+            cast_problem(
+                id,
+                "g",
+                &result,
+                &inv,
+                Some(&sadcp),
+                &CompareOptions::default(),
+                SINUSOID_MAX_HARMONIC,
+                None,
+            )
+            .map(|p| CastProblem {
+                // Some earth field, as the break search reads each cast's
+                // error field at its own (all equal here).
+                horizontal_nt: Some(14_000.0),
+                ..p
+            })
+            .expect("problem")
+        })
+        .collect();
+    let cfg = ladcp_gridopt::SearchConfig {
+        detect_breaks,
+        ..Default::default()
+    };
+    bencher.bench_local(|| ladcp_gridopt::parts::search(&casts, &cfg));
+}
