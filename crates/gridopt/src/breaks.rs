@@ -1,10 +1,11 @@
 //! Changes of the package field within a compass group (a battery or
-//! package swap, a part magnetised): where the casts just before a boundary
-//! and those just after it are each predicted better by their own side's
-//! correction than by the other side's. The running mean of the error
-//! fields does not cross such a break; without it the casts near the break
-//! take the mean of two fields and are wrong by up to the whole change
-//! (`docs/heading.md`, "Breaks in the package field").
+//! package swap, a part magnetised): boundaries where the casts just before
+//! and just after fit their SADCP comparisons much better with a correction
+//! per side than with one for all, against what the group's other
+//! boundaries gain by that. The running mean of the error fields does not
+//! cross such a break; without it the casts near the break take the mean
+//! of two fields and are wrong by up to the whole change (`docs/heading.md`,
+//! "Breaks in the package field").
 
 use std::collections::HashMap;
 
@@ -251,9 +252,9 @@ fn locate(
 /// on each side and at least 2, within the segment found so far (so a
 /// change after the first or before the last compared cast of a segment
 /// is not seen); the largest improvement above [`BREAK_RATIO`] times the
-/// group's upper quartile (and above [`MIN_IMPROVEMENT_M_S`]) is taken, placed by [`locate`], and the search goes on
-/// within the parts. A group with fewer than [`MIN_BOUNDARIES`] testable
-/// boundaries is not searched.
+/// group's upper quartile (and above [`MIN_IMPROVEMENT_M_S`]) is taken,
+/// placed by [`locate`], and the search goes on within the parts. A group
+/// with fewer than [`MIN_BOUNDARIES`] testable boundaries is not searched.
 pub(crate) fn segments(
     casts: &[CastProblem],
     raw: &[Option<Field>],
