@@ -101,7 +101,8 @@ fn rewrite(name: &str, injection: Injection) -> Vec<u8> {
 /// rule records its fit without applying it, and the misfit after
 /// correction would be the uncorrected cast's.
 fn cruise_dir(tag: &str, injection: Injection, up_on_down: Option<bool>) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("ladcp-injection-{}-{tag}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("injection-{tag}"));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     for f in [DOWN, UP] {
         std::fs::write(dir.join(f), rewrite(f, injection)).unwrap();
