@@ -145,7 +145,7 @@ fn resampled(
     raw: &[Option<Field>],
     sides: &[usize],
     at_cast: usize,
-    amplitude: &Amplitude,
+    grid: &Grid,
 ) -> Vec<Vec<f64>> {
     let known = |k: usize| casts[k].horizontal_nt.filter(|h| h.is_finite() && *h > 0.0);
     let scale: Option<Vec<f64>> = sides
@@ -162,9 +162,9 @@ fn resampled(
             (0..n * n)
                 .map(|p| {
                     let (a, b) = (axis[p / n], axis[p % n]);
-                    let m = a.hypot(b);
+                    let (m, r) = grid.polar[p];
                     let factor = match &scale {
-                        Some(s) if m > 0.0 => amplitude.of_r(amplitude.r_of(m) * s[i]) / m,
+                        Some(s) if m > 0.0 => grid.amplitude.of_r(r * s[i]) / m,
                         _ => 1.0,
                     };
                     if factor.is_finite() {
@@ -176,6 +176,27 @@ fn resampled(
                 .collect()
         })
         .collect()
+}
+
+/// The error fields' grid points as amplitude (degrees) and the 2-D
+/// model's `r` of that first-harmonic amplitude, once for every boundary.
+struct Grid {
+    amplitude: Amplitude,
+    polar: Vec<(f64, f64)>,
+}
+
+impl Grid {
+    fn new(axis: &[f64]) -> Self {
+        let amplitude = Amplitude::new();
+        let n = axis.len();
+        let polar = (0..n * n)
+            .map(|p| {
+                let m = axis[p / n].hypot(axis[p % n]);
+                (m, if m > 0.0 { amplitude.r_of(m) } else { 0.0 })
+            })
+            .collect();
+        Grid { amplitude, polar }
+    }
 }
 
 /// The grid point of least summed criterion of fields `fields`, and that sum.
@@ -199,10 +220,10 @@ fn test_boundary(
     raw: &[Option<Field>],
     before: &[usize],
     after: &[usize],
-    amplitude: &Amplitude,
+    grid: &Grid,
 ) -> Option<BreakTest> {
     let all: Vec<usize> = before.iter().chain(after).copied().collect();
-    let fields = resampled(casts, raw, &all, after[0], amplitude);
+    let fields = resampled(casts, raw, &all, after[0], grid);
     let nb = before.len();
     let (_, joint) = best(&fields);
     let (pb, sb) = best(&fields[..nb]);
@@ -233,10 +254,10 @@ fn locate(
     raw: &[Option<Field>],
     compared: &[usize],
     (p, lo, hi, reach): (usize, usize, usize, usize),
-    amplitude: &Amplitude,
+    grid: &Grid,
 ) -> usize {
     let (b, e) = (p.saturating_sub(reach + 1).max(lo), (p + reach + 1).min(hi));
-    let fields = resampled(casts, raw, &compared[b..e], compared[p], amplitude);
+    let fields = resampled(casts, raw, &compared[b..e], compared[p], grid);
     let cost = |q: usize| best(&fields[..q - b]).1 + best(&fields[q - b..]).1;
     (p - 1..=p + 1)
         .filter(|&q| q > b && q < e)
@@ -265,7 +286,10 @@ pub(crate) fn segments(
     if !cfg.detect_breaks {
         return (segment, tests);
     }
-    let amplitude = Amplitude::new();
+    let Some(axis) = raw.iter().flatten().next().map(|f| f.axis_deg.clone()) else {
+        return (segment, tests);
+    };
+    let grid = Grid::new(&axis);
     let reach = cfg.window / 2 + 1;
     let mut groups: Vec<&str> = Vec::new();
     for c in casts {
@@ -310,7 +334,7 @@ pub(crate) fn segments(
                 .par_iter()
                 .filter(|s| !memo.contains_key(*s))
                 .map(|&(b, p, e)| {
-                    let t = test_boundary(casts, raw, &compared[b..p], &compared[p..e], &amplitude);
+                    let t = test_boundary(casts, raw, &compared[b..p], &compared[p..e], &grid);
                     ((b, p, e), t)
                 })
                 .collect();
@@ -344,11 +368,11 @@ pub(crate) fn segments(
                 .max_by(|x, y| x.1.ratio.total_cmp(&y.1.ratio));
             let Some((p, t)) = top else { break };
             let (lo, hi) = bounds(p - 1);
-            let q = locate(casts, raw, &compared, (p, lo, hi, reach), &amplitude);
+            let q = locate(casts, raw, &compared, (p, lo, hi, reach), &grid);
             // The test as at the break's place (the same where `locate`
             // kept it).
             let (b, e) = (q.saturating_sub(reach).max(lo), (q + reach).min(hi));
-            let t = test_boundary(casts, raw, &compared[b..q], &compared[q..e], &amplitude).map_or(
+            let t = test_boundary(casts, raw, &compared[b..q], &compared[q..e], &grid).map_or(
                 t,
                 |at| BreakTest {
                     ratio: at.improvement_m_s / m,
