@@ -13,7 +13,7 @@ use ladcp_compass::Planar;
 use rayon::prelude::*;
 
 use crate::models::MAX_R;
-use crate::search::{CastProblem, Field, SearchConfig};
+use crate::search::{CastProblem, Field, SearchConfig, group_order};
 
 /// How many times the group's upper quartile a boundary's improvement
 /// must be to be a break, and [`MIN_IMPROVEMENT_M_S`] the least it must be.
@@ -291,13 +291,7 @@ pub(crate) fn segments(
     };
     let grid = Grid::new(&axis);
     let reach = cfg.window / 2 + 1;
-    let mut groups: Vec<&str> = Vec::new();
-    for c in casts {
-        if !groups.contains(&c.group.as_str()) {
-            groups.push(&c.group);
-        }
-    }
-    for g in groups {
+    for g in group_order(casts) {
         let members: Vec<usize> = (0..casts.len()).filter(|&k| casts[k].group == g).collect();
         let compared: Vec<usize> = members
             .iter()

@@ -11,7 +11,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::models::{FieldFit, PlanarFit, fit_exact, fit_field, planar_series};
 use crate::response::{DEFAULT_MAX_HARMONIC, RotationSeries, SINUSOID_MAX_HARMONIC};
-use crate::search::{CastProblem, CastSearch, Flag, Scratch, SearchConfig, search, windows};
+use crate::search::{
+    CastProblem, CastSearch, Flag, Scratch, SearchConfig, group_order, search, windows,
+};
 
 /// A heading-error model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -992,12 +994,7 @@ pub fn fit(
             }
         },
     );
-    let mut group_names: Vec<&str> = Vec::new();
-    for c in casts {
-        if !group_names.contains(&c.group.as_str()) {
-            group_names.push(&c.group);
-        }
-    }
+    let group_names = group_order(casts);
     let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
     let wins = windows(casts, &segment, cfg.window);
     let mut out: Vec<Option<Correction>> = vec![None; casts.len()];

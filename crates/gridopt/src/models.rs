@@ -7,8 +7,8 @@ use serde::Serialize;
 
 use crate::response::RotationSeries;
 use crate::search::{
-    CastProblem, Comparison, SearchConfig, hessian, meat_of, nelder_mead, sandwich_covariance,
-    within_cast_correlation,
+    CastProblem, Comparison, SearchConfig, group_order, hessian, meat_of, nelder_mead,
+    sandwich_covariance, within_cast_correlation,
 };
 
 /// Largest relative strength the fits may reach: at `r -> 1` the compass
@@ -553,13 +553,7 @@ pub fn fit_field(
     start: (f64, f64),
     cfg: &SearchConfig,
 ) -> Vec<FieldFit> {
-    let mut groups: Vec<&str> = Vec::new();
-    for c in casts {
-        if !groups.contains(&c.group.as_str()) {
-            groups.push(&c.group);
-        }
-    }
-    groups
+    group_order(casts)
         .par_iter()
         .map(|&g| {
             let members: Vec<usize> = (0..casts.len()).filter(|&k| casts[k].group == g).collect();

@@ -392,6 +392,17 @@ pub(crate) fn raw_fields(casts: &[CastProblem], cfg: &SearchConfig) -> Vec<Optio
     fields
 }
 
+/// The cruise's compass groups, in the order of their first casts.
+pub(crate) fn group_order(casts: &[CastProblem]) -> Vec<&str> {
+    let mut groups: Vec<&str> = Vec::new();
+    for c in casts {
+        if !groups.contains(&c.group.as_str()) {
+            groups.push(&c.group);
+        }
+    }
+    groups
+}
+
 /// For each cast, the indices of the casts of its running-mean window:
 /// centred, `window` wide, within its group and its segment of the group
 /// (`segment[k]`, cast `k`'s: a break in the package field ends a
