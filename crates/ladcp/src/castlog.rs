@@ -66,6 +66,12 @@ pub(crate) fn decision_line(app: &Applied) -> String {
     )
 }
 
+/// The note of the first cast after a break in its group's package field
+/// (its log and its product's notes).
+pub(crate) fn break_note(t: &ladcp_gridopt::BreakTest) -> String {
+    format!("heading fit: just before this cast, {}", t.describe())
+}
+
 /// A cast's warnings in words: input defects, input coverage, processing
 /// warnings and the heading fit's flags.
 pub fn cast_warnings(o: &CastOutcome, applied: Option<&Applied>) -> Vec<String> {
@@ -85,10 +91,7 @@ pub fn cast_warnings(o: &CastOutcome, applied: Option<&Applied>) -> Vec<String> 
     }
     if let Some(app) = applied {
         if let Some(t) = &app.break_before {
-            w.push(format!(
-                "heading fit: just before this cast, {}",
-                t.describe()
-            ));
+            w.push(break_note(t));
         }
         for f in &app.flags {
             let name = provenance::flag_name(f);

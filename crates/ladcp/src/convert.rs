@@ -315,10 +315,7 @@ pub fn cruise_product(
             }
             if let Some(app) = applied {
                 if let Some(t) = &app.break_before {
-                    p.notes.push(format!(
-                        "heading fit: just before this cast, {}",
-                        t.describe()
-                    ));
+                    p.notes.push(crate::castlog::break_note(t));
                 }
                 let s = Sinusoid {
                     a_deg: app.a_deg,
