@@ -184,6 +184,31 @@ fn wandering(n: usize, start_deg: f64) -> Vec<f64> {
         .collect()
 }
 
+/// `n` toy casts of group "g" (ids "000", "001", ...) whose headings
+/// wander, cast `k`'s from `start_step_deg * k`, at package speed `speed`,
+/// with the sinusoid compass error `ab(k)` = (A, B) degrees.
+fn wandering_toys(
+    n: usize,
+    start_step_deg: f64,
+    speed: f64,
+    ab: impl Fn(usize) -> (f64, f64),
+) -> Vec<Toy> {
+    (0..n)
+        .map(|k| {
+            let (a, b) = ab(k);
+            Toy {
+                id: Box::leak(format!("{k:03}").into_boxed_str()),
+                group: "g",
+                delta_true: sinusoid(a, b),
+                declination_deg: 0.0,
+                headings: wandering(N_CELLS * PER_CELL, start_step_deg * k as f64),
+                speed,
+                ocean: (0.2, -0.1),
+            }
+        })
+        .collect()
+}
+
 fn sinusoid(a: f64, b: f64) -> Box<dyn Fn(f64) -> f64> {
     Box::new(move |h: f64| a * h.to_radians().sin() + b * h.to_radians().cos())
 }
@@ -259,19 +284,7 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
     // offset, and neighbouring windows share 4 of their 5 casts.
     let (a_true, b_true) = (15.0, -8.0);
     let mut state = 99u64;
-    let n = 40;
-    let ids: Vec<String> = (0..n).map(|k| format!("{k:03}")).collect();
-    let toys: Vec<Toy> = (0..n)
-        .map(|k| Toy {
-            id: Box::leak(ids[k].clone().into_boxed_str()),
-            group: "g",
-            delta_true: sinusoid(a_true, b_true),
-            declination_deg: 0.0,
-            headings: wandering(N_CELLS * PER_CELL, 37.0 * k as f64),
-            speed: 0.4,
-            ocean: (0.2, -0.1),
-        })
-        .collect();
+    let toys = wandering_toys(40, 37.0, 0.4, |_| (a_true, b_true));
     let casts = offset_by_one_vector(&toys, &mut state, |k| k as u64 + 7);
     let results = search(&casts, &SearchConfig::default());
     let (mut z2, mut z2_sandwich) = (Vec::new(), Vec::new());
@@ -313,20 +326,14 @@ fn changing_group(
     after: (f64, f64),
 ) -> Vec<CastProblem> {
     let mut state = seed;
-    let toys: Vec<Toy> = (0..16)
-        .map(|k| {
-            let (a, b) = if k < change_at { before } else { after };
-            Toy {
-                id: Box::leak(format!("{k:03}").into_boxed_str()),
-                group: "g",
-                delta_true: sinusoid(a, b),
-                declination_deg: 0.0,
-                headings: wandering(N_CELLS * PER_CELL, 53.0 * k as f64),
-                speed: 0.3,
-                ocean: (0.2, -0.1),
-            }
-        })
-        .collect();
+    let toys = wandering_toys(
+        16,
+        53.0,
+        0.3,
+        |k| {
+            if k < change_at { before } else { after }
+        },
+    );
     offset_by_one_vector(&toys, &mut state, |k| seed + k as u64)
 }
 
