@@ -22,7 +22,7 @@
 //!   navigation's sees its time-weighted mean. The error accumulates down
 //!   from the top like a random walk (the cells' variances below), so their
 //!   difference says how far the walk has gone, and each cell gets the
-//!   walk's conditional mean given it ([`brownian_bridge`]; the navigation
+//!   walk's conditional mean given it ([`bridge_coefficients`]; the navigation
 //!   constant's own error, `barotropic_sigma_m` over the cast's duration,
 //!   and the bottom track's scatter are weighed in; what it gains is in
 //!   `docs/validation.md`, "Lab notes");
@@ -30,9 +30,10 @@
 //!   ensembles of `-u_bt - mean_j(U_rel(z_j) - u_j)`;
 //! - with neither, `c` makes the depth mean zero (a relative profile).
 //!
-//! The error of a cell is the accumulated standard error of the integrated
-//! cell-mean shears (a random walk), plus that of the referencing constant
-//! (not reduced for the bottom track's second reference: an upper bound).
+//! The error of a cell is the standard deviation of the profile's error
+//! there for independent bin errors, the profile and its referencing taken
+//! as the linear functions of the bins they are ([`stated_variance`]); the
+//! bins' noise is their pairs' scatter about the cells' mean shears.
 
 use crate::cast::{Cast, Deltas, ShipDisplacement};
 use crate::invert::{Acc, Data, InversionError, Profile, Referencing, System, gap_runs, min_count};
@@ -50,6 +51,17 @@ struct Cells {
     acc: Vec<Acc>,
     min_n: usize,
     gaps: Vec<std::ops::Range<usize>>,
+    /// Every bin pair's shear, in row order.
+    pairs: Vec<Pair>,
+}
+
+/// One bin pair's shear `(u[row + 1] - u[row]) / dzb`, averaged in `cell`
+/// with weight `w` (the inverse of the sum of its bins' variances).
+struct Pair {
+    row: usize,
+    cell: usize,
+    w: f64,
+    dzb: f64,
 }
 
 impl Cells {
@@ -100,20 +112,22 @@ pub(crate) fn shear_profile(
     };
     let mut reference = Referencing::Relative;
     let mut c = None;
+    let mut consts = Vec::new();
     // The velocity added to each cell on top of the constant: the
     // bottom-track bridge (see `navigation_constant`).
     let mut bridge = vec![(0.0, 0.0); m];
-    if let Some((nav, used_bt, bt_bridge)) = cast
+    if let Some(nc) = cast
         .ship_displacement
         .and_then(|sd| navigation_constant(&refs, sd))
     {
-        c = Some(nav);
+        c = Some(nc.nav);
         reference = Referencing::Navigation {
-            bottom_track: used_bt,
+            bottom_track: nc.bridge.is_some(),
         };
-        if let Some(b) = bt_bridge {
+        if let Some(b) = nc.bridge {
             bridge = b;
         }
+        consts = nc.constants;
     }
     let acc = &cells.acc;
     if c.is_none()
@@ -121,16 +135,22 @@ pub(crate) fn shear_profile(
     {
         c = Some(bt);
         reference = Referencing::BottomTrack;
+        consts = vec![bottom_track_constant(sys, &bt_refs)];
     }
     let (cu, cv) = c.unwrap_or_else(|| {
         let mu = urel.iter().map(|x| x.0).sum::<f64>() / m as f64;
         let mv = urel.iter().map(|x| x.1).sum::<f64>() / m as f64;
         (-mu, -mv)
     });
-    // The constant's error: the profile's mean error, which the referencing
-    // does not remove.
-    let mean_var = |f: fn(&(f64, f64)) -> f64| var.iter().map(f).sum::<f64>() / m as f64;
-    let (cvu, cvv) = (mean_var(|x| x.0), mean_var(|x| x.1));
+    if c.is_none() {
+        consts = vec![Constant {
+            direct: vec![0.0; sys.rows.len()],
+            w: vec![1.0 / m as f64; m],
+            noise_var: 0.0,
+            mu: [vec![1.0; m], vec![1.0; m]],
+        }];
+    }
+    let (eu, ev) = stated_errors(sys, &data, &cells, &s, &consts);
     let mut p = Profile::default();
     for k in 0..m {
         if !enough(k) && (k == 0 || k + 1 == m) {
@@ -139,8 +159,8 @@ pub(crate) fn shear_profile(
         p.depth_m.push(sys.cell_depth_m(k));
         p.u_m_s.push(urel[k].0 + cu + bridge[k].0);
         p.v_m_s.push(urel[k].1 + cv + bridge[k].1);
-        p.u_err_m_s.push((var[k].0 + cvu).sqrt());
-        p.v_err_m_s.push((var[k].1 + cvv).sqrt());
+        p.u_err_m_s.push(eu[k]);
+        p.v_err_m_s.push(ev[k]);
         p.n_samples.push(acc[k].n);
     }
     if p.u_m_s.iter().chain(&p.v_m_s).any(|x| !x.is_finite()) {
@@ -151,11 +171,67 @@ pub(crate) fn shear_profile(
     Ok((p, reference))
 }
 
+/// The stated errors (u, v) of the shear-method profile's cells, m/s
+/// ([`stated_variance`]): the bins' noise is the pairs' scatter about their
+/// cells' mean shears (per component, pooled over the cells, each pair
+/// weighted by its prior weight), in proportion to each bin's prior
+/// variance (the inversion's row weights).
+fn stated_errors(
+    sys: &System,
+    data: &Data,
+    cells: &Cells,
+    s: &[CellShear],
+    consts: &[Constant],
+) -> (Vec<f64>, Vec<f64>) {
+    let m = sys.m;
+    let dz = sys.dz_m;
+    let measured = |k: usize| cells.enough(k);
+    let mut sw = vec![0.0; m];
+    for p in cells.pairs.iter().filter(|p| measured(p.cell)) {
+        sw[p.cell] += p.w;
+    }
+    let mut pair_gain = vec![None; sys.rows.len()];
+    let (mut ssu, mut ssv, mut n) = (0.0, 0.0, 0usize);
+    for p in cells.pairs.iter().filter(|p| measured(p.cell)) {
+        pair_gain[p.row] = Some((p.cell, dz * p.w / (sw[p.cell] * p.dzb)));
+        let (su, sv) = (s[p.cell].0, s[p.cell].1);
+        ssu += p.w * (data.u[p.row + 1] - data.u[p.row] - p.dzb * su).powi(2);
+        ssv += p.w * (data.v[p.row + 1] - data.v[p.row] - p.dzb * sv).powi(2);
+        n += 1;
+    }
+    let dof = n
+        .saturating_sub((0..m).filter(|&k| measured(k)).count())
+        .max(1) as f64;
+    let (s2u, s2v) = (ssu / dof, ssv / dof);
+    // The walk of the cells whose shear is not their pairs' mean.
+    let (mut vxu, mut vxv) = (vec![0.0; m], vec![0.0; m]);
+    let (mut wu, mut wv) = (0.0, 0.0);
+    for k in 0..m {
+        let (vu, vv) = if measured(k) {
+            (0.0, 0.0)
+        } else {
+            (s[k].2, s[k].3)
+        };
+        vxu[k] = wu + 0.25 * dz * dz * vu;
+        vxv[k] = wv + 0.25 * dz * dz * vv;
+        wu += dz * dz * vu;
+        wv += dz * dz * vv;
+    }
+    let sigma2 = |s2: f64| -> Vec<f64> { sys.rows.iter().map(|r| s2 / r.w2).collect() };
+    let var_u = stated_variance(m, &pair_gain, &sigma2(s2u), &vxu, consts, 0);
+    let var_v = stated_variance(m, &pair_gain, &sigma2(s2v), &vxv, consts, 1);
+    (
+        var_u.into_iter().map(f64::sqrt).collect(),
+        var_v.into_iter().map(f64::sqrt).collect(),
+    )
+}
+
 /// The vertical shear of every pair of neighbouring kept bins, accumulated
 /// in the cell of its mid-depth (see the module documentation).
 fn accumulate(cast: &Cast, sys: &System, data: &Data) -> Cells {
     let m = sys.m;
     let mut acc = vec![Acc::default(); m];
+    let mut pairs = Vec::new();
     // Rows are grouped by ensemble and head, in bin order.
     for (a, w) in sys.rows.windows(2).enumerate() {
         let (r1, r2) = (w[0], w[1]);
@@ -176,12 +252,24 @@ fn accumulate(cast: &Cast, sys: &System, data: &Data) -> Cells {
         let zm = 0.5 * (z1 + z2);
         let k = ((zm / sys.dz_m).floor() as i64 - sys.k0).clamp(0, m as i64 - 1) as usize;
         // The difference of two bins has the sum of their variances.
-        acc[k].add(1.0 / (1.0 / r1.w2 + 1.0 / r2.w2), su, sv);
+        let w = 1.0 / (1.0 / r1.w2 + 1.0 / r2.w2);
+        acc[k].add(w, su, sv);
+        pairs.push(Pair {
+            row: a,
+            cell: k,
+            w,
+            dzb,
+        });
     }
     let counts: Vec<usize> = acc.iter().map(|a| a.n).collect();
     let min_n = min_count(&counts, sys.gap_min_fraction);
     let gaps = gap_runs(&counts, min_n);
-    Cells { acc, min_n, gaps }
+    Cells {
+        acc,
+        min_n,
+        gaps,
+        pairs,
+    }
 }
 
 /// The cells' mean shears and variances: measured where a cell has enough
@@ -381,13 +469,10 @@ fn bottom_track_constants(
 
 /// The navigation constant (the barotropic constraint) and, with two or
 /// more bottom-tracking ensembles, the bottom-track bridge on top of it
-/// ([`brownian_bridge`]; whether it was used, and its per-cell velocity).
-/// `None` when no ensemble has bins.
-#[allow(clippy::type_complexity)]
-fn navigation_constant(
-    refs: &Refs,
-    sd: ShipDisplacement,
-) -> Option<((f64, f64), bool, Option<Vec<(f64, f64)>>)> {
+/// ([`bridge_coefficients`]; its per-cell velocity), with the constants it
+/// is made of as the stated errors need them. `None` when no ensemble has
+/// bins.
+fn navigation_constant(refs: &Refs, sd: ShipDisplacement) -> Option<NavConstant> {
     let Refs {
         sys,
         data,
@@ -415,58 +500,118 @@ fn navigation_constant(
         return None;
     }
     let nav = (xu / t, xv / t);
-    let mut used_bt = false;
-    let mut bridge = None;
-    if let (Some((bt, bt_var)), true) = (bt_c, bt_refs.len() >= 2) {
-        // Each cell's share of the time-weighted bins (navigation) and
-        // of the bottom-tracking ensembles' bins.
-        let (mut w_nav, mut w_bt) = (vec![0.0; m], vec![0.0; m]);
-        for (a, mean_a) in mean.iter().enumerate() {
-            if mean_a.is_none() {
-                continue;
+    // Each cell's share of the time-weighted bins, each bin's own weight
+    // in the constant, and the constant's error of its own: the
+    // displacement's sigma over the cast's duration, and the bottom track
+    // of the ensembles without bins.
+    let (mut w_nav, mut direct) = (vec![0.0; m], vec![0.0; sys.rows.len()]);
+    let mut noise_var = 0.0;
+    for (a, mean_a) in mean.iter().enumerate() {
+        let rows = sys.row_start[a]..sys.row_start[a + 1];
+        if mean_a.is_none() {
+            if sys.bt[a] {
+                noise_var += (sys.dt[a] / t).powi(2) / sys.w_bt2;
             }
-            let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
-            let share = 1.0 / rows.len() as f64;
-            for r in rows {
-                w_nav[r.cell] += sys.dt[a] / t * share;
-            }
+            continue;
         }
-        for &(a, _, _) in bt_refs {
-            let rows = &sys.rows[sys.row_start[a]..sys.row_start[a + 1]];
-            let share = 1.0 / (rows.len() * bt_refs.len()) as f64;
-            for r in rows {
-                w_bt[r.cell] += share;
-            }
-        }
-        // The navigation constant's own error: the displacement's
-        // sigma over the cast's duration.
-        let nav_var = if sys.w_g2 > 0.0 {
-            1.0 / (sys.w_g2 * t * t)
-        } else {
-            0.0
-        };
-        let corr_u = brownian_bridge(
-            &var.iter().map(|v| v.0).collect::<Vec<_>>(),
-            (&w_nav, nav_var),
-            (&w_bt, bt_var.0),
-            bt.0 - nav.0,
-        );
-        let corr_v = brownian_bridge(
-            &var.iter().map(|v| v.1).collect::<Vec<_>>(),
-            (&w_nav, nav_var),
-            (&w_bt, bt_var.1),
-            bt.1 - nav.1,
-        );
-        if let (Some(cu), Some(cv)) = (corr_u, corr_v) {
-            bridge = Some(cu.into_iter().zip(cv).collect());
-            used_bt = true;
+        let share = 1.0 / rows.len() as f64;
+        for r in rows {
+            w_nav[sys.rows[r].cell] += sys.dt[a] / t * share;
+            direct[r] = sys.dt[a] / t * share;
         }
     }
-    Some((nav, used_bt, bridge))
+    let nav_var = if sys.w_g2 > 0.0 {
+        1.0 / (sys.w_g2 * t * t)
+    } else {
+        0.0
+    };
+    let mut navigation = Constant {
+        direct,
+        w: w_nav,
+        noise_var: noise_var + nav_var,
+        mu: [vec![1.0; m], vec![1.0; m]],
+    };
+    let mut out = NavConstant {
+        nav,
+        bridge: None,
+        constants: Vec::new(),
+    };
+    if let (Some((bt, bt_var)), true) = (bt_c, bt_refs.len() >= 2) {
+        let bottom = bottom_track_constant(sys, bt_refs);
+        let lambda = |comp: fn(&(f64, f64)) -> f64, bt_var: f64| {
+            bridge_coefficients(
+                &var.iter().map(comp).collect::<Vec<_>>(),
+                (&navigation.w, nav_var),
+                (&bottom.w, bt_var),
+            )
+        };
+        let (du, dv) = (bt.0 - nav.0, bt.1 - nav.1);
+        if let (Some(lu), Some(lv), true) = (
+            lambda(|v| v.0, bt_var.0),
+            lambda(|v| v.1, bt_var.1),
+            du.is_finite() && dv.is_finite(),
+        ) {
+            out.bridge = Some(lu.iter().zip(&lv).map(|(a, b)| (a * du, b * dv)).collect());
+            navigation.mu = [
+                lu.iter().map(|l| 1.0 - l).collect(),
+                lv.iter().map(|l| 1.0 - l).collect(),
+            ];
+            out.constants.push(Constant {
+                mu: [lu, lv],
+                ..bottom
+            });
+        }
+    }
+    out.constants.insert(0, navigation);
+    Some(out)
+}
+
+/// What [`navigation_constant`] gives: the constant, the bottom-track
+/// bridge where it was made, and the constants the profile is made of.
+struct NavConstant {
+    nav: (f64, f64),
+    bridge: Option<Vec<(f64, f64)>>,
+    constants: Vec<Constant>,
+}
+
+/// A referencing constant as the stated errors see it: `C = sum_b
+/// direct[b] u_b - sum_k w[k] U_rel(k)` over the bin rows `b` and the cells
+/// `k`, plus an error of its own of variance `noise_var`, and added to cell
+/// `k` of the profile times `mu[component][k]`.
+struct Constant {
+    direct: Vec<f64>,
+    w: Vec<f64>,
+    noise_var: f64,
+    mu: [Vec<f64>; 2],
+}
+
+/// The bottom-track constant, the mean over the bottom-tracking ensembles
+/// with bins of `-u_bt - mean_j(U_rel(z_j) - u_j)`, as a [`Constant`]
+/// entering every cell once (its bottom-track velocities' error: their
+/// sigma, `bottom_track_sigma_m_s`, over their number).
+fn bottom_track_constant(sys: &System, bt_refs: &[(usize, f64, f64)]) -> Constant {
+    let m = sys.m;
+    let (mut w, mut direct) = (vec![0.0; m], vec![0.0; sys.rows.len()]);
+    let nb = bt_refs.len() as f64;
+    for &(a, _, _) in bt_refs {
+        let rows = sys.row_start[a]..sys.row_start[a + 1];
+        let share = 1.0 / (rows.len() as f64 * nb);
+        for r in rows {
+            w[sys.rows[r].cell] += share;
+            direct[r] = share;
+        }
+    }
+    Constant {
+        direct,
+        w,
+        noise_var: 1.0 / (sys.w_bt2 * nb),
+        mu: [vec![1.0; m], vec![1.0; m]],
+    }
 }
 
 /// The best linear correction of a navigation-referenced shear-method
-/// profile by bottom track, per cell, for one component.
+/// profile by bottom track, per cell, for one component, per unit of their
+/// difference.
 ///
 /// The integrated cell shears carry an error `e` that accumulates down from
 /// the top cell like a random walk: `Cov(e_k, e_l) = V[min(k, l)]`, `V` the
@@ -478,49 +623,179 @@ fn navigation_constant(
 /// sees `<e>_bt` (weights `w_bt`, the bins of the bottom-tracking
 /// ensembles) with variance `bt_var`. Their difference `d` (bottom track
 /// less navigation) measures `D = <e>_bt - <e>_nav` plus both constants'
-/// errors, and the correction of cell `k` is
-/// `d (Cov(e_k - <e>_nav, D) + nav_var) / (Var(D) + nav_var + bt_var)`:
+/// errors, and the correction of cell `k` is `d` times
+/// `(Cov(e_k - <e>_nav, D) + nav_var) / (Var(D) + nav_var + bt_var)`:
 /// the conditional mean of the profile's error. For a walk of equal steps
 /// and an exact bottom track it is the Brownian bridge; where the walk is
 /// small against the navigation's error (a shallow cast) it moves the whole
 /// profile to the bottom track's constant. `None` when the denominator is
 /// not positive.
-fn brownian_bridge(
+fn bridge_coefficients(
     v: &[f64],
     (w_nav, nav_var): (&[f64], f64),
     (w_bt, bt_var): (&[f64], f64),
-    d: f64,
 ) -> Option<Vec<f64>> {
-    // C[k] = sum_l w[l] V[min(k, l)], by prefix sums.
-    let cov_with = |w: &[f64]| -> Vec<f64> {
-        let m = v.len();
-        let mut below = vec![0.0; m + 1]; // sum_{l < k} w[l] V[l]
-        for k in 0..m {
-            below[k + 1] = below[k] + w[k] * v[k];
-        }
-        let mut above = vec![0.0; m + 1]; // sum_{l >= k} w[l]
-        for k in (0..m).rev() {
-            above[k] = above[k + 1] + w[k];
-        }
-        (0..m).map(|k| below[k] + v[k] * above[k]).collect()
-    };
-    let (c_nav, c_bt) = (cov_with(w_nav), cov_with(w_bt));
-    let dot = |w: &[f64], c: &[f64]| w.iter().zip(c).map(|(a, b)| a * b).sum::<f64>();
+    let (c_nav, c_bt) = (walk_cov_with(v, w_nav), walk_cov_with(v, w_bt));
     let (s_nn, s_bb, s_nb) = (dot(w_nav, &c_nav), dot(w_bt, &c_bt), dot(w_nav, &c_bt));
     let var_d = s_bb - 2.0 * s_nb + s_nn + nav_var + bt_var;
-    if !(var_d > 0.0 && var_d.is_finite() && d.is_finite()) {
+    if !(var_d > 0.0 && var_d.is_finite()) {
         return None;
     }
     Some(
         (0..v.len())
-            .map(|k| d * (c_bt[k] - c_nav[k] - s_nb + s_nn + nav_var) / var_d)
+            .map(|k| (c_bt[k] - c_nav[k] - s_nb + s_nn + nav_var) / var_d)
             .collect(),
     )
 }
 
+/// `C[k] = sum_l w[l] V[min(k, l)]`, the covariance of a walk of
+/// accumulated variances `V` at cell `k` with its `w`-weighted mean, by
+/// prefix sums.
+fn walk_cov_with(v: &[f64], w: &[f64]) -> Vec<f64> {
+    let m = v.len();
+    let mut below = vec![0.0; m + 1]; // sum_{l < k} w[l] V[l]
+    for k in 0..m {
+        below[k + 1] = below[k] + w[k] * v[k];
+    }
+    let mut above = vec![0.0; m + 1]; // sum_{l >= k} w[l]
+    for k in (0..m).rev() {
+        above[k] = above[k + 1] + w[k];
+    }
+    (0..m).map(|k| below[k] + v[k] * above[k]).collect()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The variance, per cell, of one component of the shear-method profile
+/// `U(k) = U_rel(k) + sum_r mu_r[k] C_r` (the [`Constant`]s `consts`), for
+/// bins whose errors are independent with variances `sigma2` (per row).
+///
+/// `U_rel` is linear in the bins: the shear of pair `p` (rows `b`, `b + 1`)
+/// enters its cell's mean with weight `w_p / sum w`, and that mean enters
+/// `U_rel(k)` times `dz` below the cell and `dz / 2` at its centre. A bin
+/// is the deep end of one pair and the shallow end of the next, so its
+/// error enters two neighbouring shears with opposite signs and cancels
+/// from the integral where both are in one cell: the profile's error is
+/// not the walk of independent cell-mean shears, whose variance grows with
+/// the number of cells (ten times the actual error on a 3000-m simulated
+/// cast). Each bin's coefficient in `U_rel(k)` is a step function of `k`
+/// with at most two steps, so the sums over bins are formed in one pass
+/// (difference arrays over the cells). The cells whose shear does not come
+/// from their own pairs (gaps, the ends) keep the walk of their stated
+/// variances `vx` (accumulated, `Cov = vx[min(k, l)]`).
+fn stated_variance(
+    m: usize,
+    pair_gain: &[Option<(usize, f64)>],
+    sigma2: &[f64],
+    vx: &[f64],
+    consts: &[Constant],
+    comp: usize,
+) -> Vec<f64> {
+    let nr = consts.len();
+    // T_r(c) = w_r[c] / 2 + sum_{k > c} w_r[k]: the weight in C_r of a
+    // shear of cell c, per unit of its step.
+    let steps: Vec<Vec<f64>> = consts
+        .iter()
+        .map(|c| {
+            let mut t = vec![0.0; m];
+            let mut after = 0.0;
+            for k in (0..m).rev() {
+                t[k] = 0.5 * c.w[k] + after;
+                after += c.w[k];
+            }
+            t
+        })
+        .collect();
+    // Difference arrays of sum_b sigma2 alpha^2 and sum_b sigma2 alpha rho_r
+    // over the cells, and the sums sum_b sigma2 rho_r rho_s.
+    let mut aa = vec![0.0; m + 1];
+    let mut ar = vec![vec![0.0; m + 1]; nr];
+    let mut rr = vec![vec![0.0; nr]; nr];
+    let mut rho = vec![0.0; nr];
+    for b in 0..sigma2.len() {
+        // The bin's terms: the first bin of pair b, the second of pair b - 1.
+        let mut terms: [(usize, f64); 2] = [(0, 0.0); 2];
+        let mut n = 0;
+        if let Some((c, g)) = pair_gain[b] {
+            terms[n] = (c, -g);
+            n += 1;
+        }
+        if b > 0
+            && let Some((c, g)) = pair_gain[b - 1]
+        {
+            terms[n] = (c, g);
+            n += 1;
+        }
+        let terms = &mut terms[..n];
+        terms.sort_by_key(|t| t.0);
+        let s2 = sigma2[b];
+        for (r, c) in consts.iter().enumerate() {
+            rho[r] = c.direct[b] - terms.iter().map(|&(k, a)| a * steps[r][k]).sum::<f64>();
+        }
+        for r in 0..nr {
+            for q in 0..nr {
+                rr[r][q] += s2 * rho[r] * rho[q];
+            }
+        }
+        // alpha(k): 0 above the first step's cell, half the step at its
+        // cell, the whole step below.
+        let mut add = |lo: usize, hi: usize, alpha: f64| {
+            if lo >= hi || alpha == 0.0 {
+                return;
+            }
+            aa[lo] += s2 * alpha * alpha;
+            aa[hi] -= s2 * alpha * alpha;
+            for r in 0..nr {
+                ar[r][lo] += s2 * alpha * rho[r];
+                ar[r][hi] -= s2 * alpha * rho[r];
+            }
+        };
+        let (mut cum, mut from) = (0.0, 0);
+        let mut i = 0;
+        while i < terms.len() {
+            let c = terms[i].0;
+            let mut step = 0.0;
+            while i < terms.len() && terms[i].0 == c {
+                step += terms[i].1;
+                i += 1;
+            }
+            add(from, c, cum);
+            add(c, c + 1, cum + 0.5 * step);
+            cum += step;
+            from = c + 1;
+        }
+        add(from, m, cum);
+    }
+    let cwx: Vec<Vec<f64>> = consts.iter().map(|c| walk_cov_with(vx, &c.w)).collect();
+    let wcw: Vec<Vec<f64>> = consts
+        .iter()
+        .map(|c| cwx.iter().map(|x| dot(&c.w, x)).collect())
+        .collect();
+    let (mut sa, mut sr) = (0.0, vec![0.0; nr]);
+    (0..m)
+        .map(|k| {
+            sa += aa[k];
+            for r in 0..nr {
+                sr[r] += ar[r][k];
+            }
+            let mu = |r: usize| consts[r].mu[comp][k];
+            let mut v = sa + vx[k];
+            for r in 0..nr {
+                v += 2.0 * mu(r) * (sr[r] - cwx[r][k]) + mu(r) * mu(r) * consts[r].noise_var;
+                for q in 0..nr {
+                    v += mu(r) * mu(q) * (rr[r][q] + wcw[r][q]);
+                }
+            }
+            v.max(0.0)
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
-    use super::brownian_bridge;
+    use super::bridge_coefficients;
 
     // A walk of equal steps over `m` cells (V[k] = k + 1), navigation
     // weighting every cell equally, bottom track seeing only the deepest
@@ -537,7 +812,11 @@ mod tests {
         let mut w_bt = vec![0.0; m];
         w_bt[m - 1] = 1.0;
         let d = 0.1;
-        let c = brownian_bridge(&v, (&w_nav, 0.0), (&w_bt, 0.0), d).unwrap();
+        let c: Vec<f64> = bridge_coefficients(&v, (&w_nav, 0.0), (&w_bt, 0.0))
+            .unwrap()
+            .iter()
+            .map(|l| l * d)
+            .collect();
         for k in [0, m / 4, m / 2, 3 * m / 4, m - 1] {
             let z = (k + 1) as f64 / m as f64;
             let expected = d * (1.5 * z * z - 0.5);
@@ -563,9 +842,11 @@ mod tests {
         let w_nav = vec![1.0 / m as f64; m];
         let w_bt: Vec<f64> = (0..m).map(|k| if k >= 40 { 0.1 } else { 0.0 }).collect();
         let d = 0.02;
-        let shift = brownian_bridge(&v, (&w_nav, 1e-4), (&w_bt, 0.0), d).unwrap();
+        let shift = bridge_coefficients(&v, (&w_nav, 1e-4), (&w_bt, 0.0)).unwrap();
+        let shift: Vec<f64> = shift.iter().map(|l| l * d).collect();
         assert!(shift.iter().all(|c| (c - d).abs() < 1e-4 * d), "{shift:?}");
-        let none = brownian_bridge(&v, (&w_nav, 0.0), (&w_bt, 1e-4), d).unwrap();
+        let none = bridge_coefficients(&v, (&w_nav, 0.0), (&w_bt, 1e-4)).unwrap();
+        let none: Vec<f64> = none.iter().map(|l| l * d).collect();
         assert!(none.iter().all(|c| c.abs() < 1e-4 * d), "{none:?}");
     }
 }
