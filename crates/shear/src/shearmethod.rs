@@ -679,8 +679,8 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// error enters two neighbouring shears with opposite signs and cancels
 /// from the integral where both are in one cell: the profile's error is
 /// not the walk of independent cell-mean shears, whose variance grows with
-/// the number of cells (ten times the actual error on a 3000-m simulated
-/// cast). Each bin's coefficient in `U_rel(k)` is a step function of `k`
+/// the number of cells (`docs/validation.md`, "The shear method's stated
+/// error"). Each bin's coefficient in `U_rel(k)` is a step function of `k`
 /// with at most two steps, so the sums over bins are formed in one pass
 /// (difference arrays over the cells). The cells whose shear does not come
 /// from their own pairs (gaps, the ends) keep the walk of their stated

@@ -593,9 +593,8 @@ fn the_east_and_north_errors_are_each_their_own() {
 // references), so six casts hold a few dozen independent values: a ratio
 // known to some 25 %, and 1.6 leaves room for the truth's structure
 // within a cell, which no error of the bins describes. The walk of
-// independent cell-mean shears, as stated before, was 6-11 times the
-// actual error here (`docs/validation.md`, "The shear method's stated
-// error").
+// independent cell-mean shears, as stated before, was several times the
+// actual error (`docs/validation.md`, "The shear method's stated error").
 #[test]
 fn the_shear_methods_stated_error_is_its_actual_error() {
     for (nav, bt, depth) in [
