@@ -1152,6 +1152,85 @@ impl Residuals {
     }
 }
 
+/// Consecutive used ensembles per block of [`block_variances`]: about two
+/// minutes of pings, as the own-evidence fit's blocks
+/// (`ConsistencyConfig::block_ensembles`).
+const ERROR_BLOCK_ENSEMBLES: usize = 100;
+
+/// The ocean profile's variance per cell (east, north) by a sandwich whose
+/// scores are summed over blocks of [`ERROR_BLOCK_ENSEMBLES`] consecutive
+/// ensembles (their bin and bottom-track rows; the navigation, smoothness
+/// and reference rows are the prior the blocks share). The formal error,
+/// `S^-1` scaled by the residual chi-square, takes every bin as an
+/// independent sample of noise; the bins of nearby pings see the same
+/// water and the same package motion, and the down-cast and up-cast pass
+/// each depth minutes apart, so on a real cast their errors are not
+/// independent and the formal error is several times too small
+/// (`docs/validation.md`, "The inversion's stated error"). Block `b`'s
+/// scores are `g_x` (bins: `w r` in their cells, `r = x - p - u` the
+/// row's residual) and `g_p` (per ensemble: `-w r` over its bins plus
+/// `w_bt (p + u_bt)`); its influence on the ocean unknowns is
+/// `S^-1 (g_x - Axp M^-1 g_p)`, and the variance is `G / (G - 1)` times the
+/// sum of the influences' squares over the `G` blocks. `None` for fewer
+/// than 3 blocks.
+fn block_variances(sys: &System, data: &Data, comps: [&Component; 2]) -> Option<[Vec<f64>; 2]> {
+    let (n, m) = (sys.used.len(), sys.m);
+    let g = n.div_ceil(ERROR_BLOCK_ENSEMBLES);
+    if g < 3 {
+        return None;
+    }
+    // M^-1 = D^-1 - sm_c (D^-1 g)(D^-1 g)^T: the block's own ensembles
+    // through D^-1, and the barotropic row's coupling through the one
+    // vector Axp D^-1 g.
+    let mut axp_dinv_g = vec![0.0; m];
+    sys.axp([&sys.dinv_g], [&mut axp_dinv_g]);
+    let mut out = [vec![0.0; m], vec![0.0; m]];
+    let (mut gx, mut infl) = (vec![0.0; m], vec![0.0; m]);
+    for (c, comp) in comps.iter().enumerate() {
+        let obs = if c == 0 { &data.u } else { &data.v };
+        let bt = if c == 0 { &data.bt_u } else { &data.bt_v };
+        for b in 0..g {
+            let ens = b * ERROR_BLOCK_ENSEMBLES..((b + 1) * ERROR_BLOCK_ENSEMBLES).min(n);
+            gx.fill(0.0);
+            let mut g_dinv_gp = 0.0; // (D^-1 g) . g_p
+            for a in ens {
+                let rows = sys.row_start[a]..sys.row_start[a + 1];
+                let mut gp = 0.0;
+                for (r, o) in sys.rows[rows.clone()].iter().zip(&obs[rows.clone()]) {
+                    let res = comp.x[r.cell] - comp.p[a] - o;
+                    gx[r.cell] += r.w2 * res;
+                    gp -= r.w2 * res;
+                }
+                if sys.bt[a] {
+                    gp += sys.w_bt2 * (comp.p[a] + bt[a]);
+                }
+                g_dinv_gp += sys.dinv_g[a] * gp;
+                // - Axp D^-1 g_p: Axp is minus the bins' weights.
+                let q = gp / sys.d[a];
+                for r in &sys.rows[rows] {
+                    gx[r.cell] += r.w2 * q;
+                }
+            }
+            // + sm_c (D^-1 g . g_p) Axp D^-1 g.
+            for (x, v) in gx.iter_mut().zip(&axp_dinv_g) {
+                *x += sys.sm_c * g_dinv_gp * v;
+            }
+            // S^-1 (g_x - Axp M^-1 g_p).
+            for (k, v) in infl.iter_mut().enumerate() {
+                *v = (0..m).map(|l| sys.s_inv[(k, l)] * gx[l]).sum();
+            }
+            for (o, v) in out[c].iter_mut().zip(&infl) {
+                *o += v * v;
+            }
+        }
+    }
+    let f = g as f64 / (g as f64 - 1.0);
+    for o in out.iter_mut() {
+        o.iter_mut().for_each(|v| *v *= f);
+    }
+    Some(out)
+}
+
 /// The combined, down- and up-cast profiles of a solution, and the mean
 /// and RMS of down minus up over the cells both have (m/s).
 struct SolvedProfiles {
@@ -1184,14 +1263,16 @@ fn profiles(
     for r in &sys.rows {
         counts[r.cell] += 1;
     }
+    let blocks = block_variances(sys, data, [cu, cv]);
     for (k, &count) in counts.iter().enumerate() {
         let e = sys.s_inv[(k, k)].max(0.0).sqrt();
+        let block = |c: usize| blocks.as_ref().map_or(0.0, |b| b[c][k].sqrt());
         combined.push(
             sys.cell_depth_m(k),
             cu.x[k],
             cv.x[k],
-            scale_u * e,
-            scale_v * e,
+            (scale_u * e).max(block(0)),
+            (scale_v * e).max(block(1)),
             count,
         );
     }
@@ -1285,6 +1366,17 @@ pub(crate) fn misfit(
     Ok((chi2_per_dof, res.bins))
 }
 
+/// Every bin's residual (u, v), m/s, in the order of `sys.rows`, for a
+/// fixed editing outcome and heading changes: [`solve`] without the
+/// profiles and their errors, for the outlier passes.
+pub(crate) fn bin_residuals(
+    cast: &Cast,
+    sys: &System,
+    deltas: &Deltas,
+) -> Result<Vec<(f64, f64)>, InversionError> {
+    Ok(solve_both(cast, sys, deltas, true)?.res.bins)
+}
+
 /// [`misfit`]'s chi-square per degree of freedom alone (no residual is
 /// kept).
 pub(crate) fn misfit_chi2(
@@ -1295,14 +1387,13 @@ pub(crate) fn misfit_chi2(
     Ok(solve_both(cast, sys, deltas, false)?.res.chi2_scale(sys).0)
 }
 
-/// The inversion for a fixed editing outcome and heading changes; also
-/// returns every bin's residual (u, v), for the outlier passes.
+/// The inversion for a fixed editing outcome and heading changes.
 pub(crate) fn solve(
     cast: &Cast,
     sys: &System,
     deltas: &Deltas,
-) -> Result<(InversionSolution, Vec<(f64, f64)>), InversionError> {
-    let Solved { data, cu, cv, res } = solve_both(cast, sys, deltas, true)?;
+) -> Result<InversionSolution, InversionError> {
+    let Solved { data, cu, cv, res } = solve_both(cast, sys, deltas, false)?;
     let (chi2_per_dof, scale) = res.chi2_scale(sys);
     let p = profiles(sys, &data, &cu, &cv, scale);
     let n_bt = res.n_bt;
@@ -1331,16 +1422,13 @@ pub(crate) fn solve(
         u_m_s: cu.p,
         v_m_s: cv.p,
     };
-    Ok((
-        InversionSolution {
-            combined: p.combined,
-            down: p.down,
-            up: p.up,
-            package,
-            diagnostics,
-        },
-        res.bins,
-    ))
+    Ok(InversionSolution {
+        combined: p.combined,
+        down: p.down,
+        up: p.up,
+        package,
+        diagnostics,
+    })
 }
 
 /// The inversion for a fixed editing outcome: the "full reprocess" of one
@@ -1352,5 +1440,5 @@ pub fn invert(
     cfg: &InversionConfig,
 ) -> Result<InversionSolution, InversionError> {
     let sys = System::new(cast, mask, cfg)?;
-    solve(cast, &sys, deltas).map(|(s, _)| s)
+    solve(cast, &sys, deltas)
 }

@@ -133,7 +133,7 @@ pub fn process_profiles(
     let mut mask = edit(cast, edit_cfg);
     for &k in &edit_cfg.outlier_sigmas {
         let sys = System::new(cast, &mask, inv_cfg)?;
-        let (_, res) = invert::solve(cast, &sys, deltas)?;
+        let res = invert::bin_residuals(cast, &sys, deltas)?;
         // Magnitudes of the residual vectors, so that the rule does not
         // depend on the orientation of the axes.
         let n = res.len().max(1) as f64;
@@ -151,7 +151,7 @@ pub fn process_profiles(
         }
     }
     let sys = System::new(cast, &mask, inv_cfg)?;
-    let (inversion, _) = invert::solve(cast, &sys, deltas)?;
+    let inversion = invert::solve(cast, &sys, deltas)?;
     let (shear, shear_referencing) = shearmethod::shear_profile(cast, &sys, deltas)?;
     Ok(Profiles {
         mask,

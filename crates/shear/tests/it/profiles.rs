@@ -583,27 +583,30 @@ fn the_east_and_north_errors_are_each_their_own() {
     );
 }
 
-// The shear method's stated error is the size of its actual error, for
-// every referencing: navigation with and without bottom track, bottom
-// track alone, and none (a relative profile, judged without its depth
-// mean). Over six seeds of a 3000-m cast (2000 m for the relative one)
+// The stated errors of both profiles are the size of their actual errors,
+// for every referencing: navigation with and without bottom track, bottom
+// track alone, and none (the shear method's relative profile, judged
+// without its depth mean). Over six seeds of a 3000-m cast (2000 m for the relative one)
 // with 8 cm/s bin noise, the RMS error over the cells against the truth's
 // cell means, over the RMS stated error, is within a factor of 1.6 of 1.
 // The error is smooth over hundreds of metres (a walk pinned by the
 // references), so six casts hold a few dozen independent values: a ratio
 // known to some 25 %, and 1.6 leaves room for the truth's structure
-// within a cell, which no error of the bins describes. The walk of
-// independent cell-mean shears, as stated before, was several times the
-// actual error (`docs/validation.md`, "The shear method's stated error").
+// within a cell, which no error of the bins describes, and for the
+// navigation's 20 m, which the synthetic navigation does not have. The
+// shear method's walk of independent cell-mean shears, as stated before,
+// was several times its actual error (`docs/validation.md`, "The shear
+// method's stated error").
 #[test]
-fn the_shear_methods_stated_error_is_its_actual_error() {
+fn stated_errors_are_the_actual_errors() {
     for (nav, bt, depth) in [
         (true, true, 3000.0),
         (true, false, 3000.0),
         (false, true, 3000.0),
         (false, false, 2000.0),
     ] {
-        let (mut actual, mut stated) = (0.0, 0.0);
+        // (actual, stated) sums of squares: the shear method, the inversion.
+        let mut sums = [(0.0, 0.0); 2];
         for seed in 1..=6 {
             let spec = Spec {
                 seed,
@@ -616,31 +619,40 @@ fn the_shear_methods_stated_error_is_its_actual_error() {
                 ..Spec::default()
             };
             let (p, _) = run(&spec, |c| Deltas::uniform(c, 0.0));
-            let s = &p.shear;
-            let err: Vec<(f64, f64)> = (0..s.depth_m.len())
-                .map(|k| {
-                    let (tu, tv) = synth::cell_mean(s.depth_m[k], CELL_M);
-                    (s.u_m_s[k] - tu, s.v_m_s[k] - tv)
-                })
-                .collect();
-            // A relative profile is defined up to its depth mean.
-            let n = err.len() as f64;
-            let (mu, mv) = if nav || bt {
-                (0.0, 0.0)
-            } else {
-                err.iter()
-                    .fold((0.0, 0.0), |(a, b), e| (a + e.0 / n, b + e.1 / n))
-            };
-            for (k, e) in err.iter().enumerate() {
-                actual += (e.0 - mu).powi(2) + (e.1 - mv).powi(2);
-                stated += s.u_err_m_s[k].powi(2) + s.v_err_m_s[k].powi(2);
+            for (sum, prof) in sums.iter_mut().zip([&p.shear, &p.inversion.combined]) {
+                let err: Vec<(f64, f64)> = (0..prof.depth_m.len())
+                    .map(|k| {
+                        let (tu, tv) = synth::cell_mean(prof.depth_m[k], CELL_M);
+                        (prof.u_m_s[k] - tu, prof.v_m_s[k] - tv)
+                    })
+                    .collect();
+                // A relative profile is defined up to its depth mean.
+                let n = err.len() as f64;
+                let (mu, mv) = if nav || bt {
+                    (0.0, 0.0)
+                } else {
+                    err.iter()
+                        .fold((0.0, 0.0), |(a, b), e| (a + e.0 / n, b + e.1 / n))
+                };
+                for (k, e) in err.iter().enumerate() {
+                    sum.0 += (e.0 - mu).powi(2) + (e.1 - mv).powi(2);
+                    sum.1 += prof.u_err_m_s[k].powi(2) + prof.v_err_m_s[k].powi(2);
+                }
             }
         }
-        let ratio = (actual / stated).sqrt();
-        eprintln!("navigation {nav}, bottom track {bt}: actual / stated RMS {ratio:.2}");
-        assert!(
-            (1.0 / 1.6..=1.6).contains(&ratio),
-            "navigation {nav}, bottom track {bt}: actual / stated {ratio}"
-        );
+        for (name, (actual, stated)) in ["shear method", "inversion"].iter().zip(sums) {
+            // The relative inversion's stated error includes its level,
+            // which its `mean(x) = 0` row holds to `bin_sigma_m_s`: not the
+            // error of its shape.
+            if *name == "inversion" && !(nav || bt) {
+                continue;
+            }
+            let ratio = (actual / stated).sqrt();
+            eprintln!("navigation {nav}, bottom track {bt}: {name} actual / stated RMS {ratio:.2}");
+            assert!(
+                (1.0 / 1.6..=1.6).contains(&ratio),
+                "navigation {nav}, bottom track {bt}: {name} actual / stated {ratio}"
+            );
+        }
     }
 }

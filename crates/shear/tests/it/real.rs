@@ -815,3 +815,79 @@ fn an_instruments_heading_bias_is_removed_once() {
     let d = max_diff(earth.final_profile(), earth_kept.final_profile());
     assert!(d > 0.05, "earth coordinates, bias kept: {d} m/s");
 }
+
+/// RMS over the cells both profiles have of `a - b` (u and v), and the RMS
+/// of `sqrt(err_a^2 + err_b^2)` over them: their difference and what their
+/// stated errors say it should be.
+fn difference_and_stated(a: &Profile, b: &Profile) -> (f64, f64) {
+    let (mut d2, mut e2, mut n) = (0.0, 0.0, 0);
+    for (k, z) in a.depth_m.iter().enumerate() {
+        let Some(j) = b.depth_m.iter().position(|y| (y - z).abs() < 1e-6) else {
+            continue;
+        };
+        d2 += (a.u_m_s[k] - b.u_m_s[j]).powi(2) + (a.v_m_s[k] - b.v_m_s[j]).powi(2);
+        e2 += a.u_err_m_s[k].powi(2)
+            + b.u_err_m_s[j].powi(2)
+            + a.v_err_m_s[k].powi(2)
+            + b.v_err_m_s[j].powi(2);
+        n += 1;
+    }
+    assert!(n >= 20, "{n} cells in common");
+    ((d2 / n as f64).sqrt(), (e2 / n as f64).sqrt())
+}
+
+/// Half the RMS of down-cast minus up-cast over the cells both have (u and
+/// v), and the RMS stated error of `combined` over them.
+fn half_difference_and_stated(down: &Profile, up: &Profile, combined: &Profile) -> (f64, f64) {
+    let (mut d2, mut e2, mut n) = (0.0, 0.0, 0);
+    for (k, z) in down.depth_m.iter().enumerate() {
+        let at = |p: &Profile| p.depth_m.iter().position(|y| (y - z).abs() < 1e-6);
+        let (Some(j), Some(c)) = (at(up), at(combined)) else {
+            continue;
+        };
+        d2 += (0.5 * (down.u_m_s[k] - up.u_m_s[j])).powi(2)
+            + (0.5 * (down.v_m_s[k] - up.v_m_s[j])).powi(2);
+        e2 += combined.u_err_m_s[c].powi(2) + combined.v_err_m_s[c].powi(2);
+        n += 1;
+    }
+    assert!(n >= 20, "{n} cells in common");
+    ((d2 / n as f64).sqrt(), (e2 / n as f64).sqrt())
+}
+
+// On the real casts the stated errors are the size of what the data show:
+// the inversion's profile against the shear method's (an independent
+// integration of the same bins; both profiles' errors in quadrature), and
+// half the difference between the inversion's down-cast and up-cast
+// profiles (the same water minutes to an hour apart) against the combined
+// profile's error. Their RMS over the RMS stated error is within a factor
+// of 2 of 1: real bins share errors that no sigma of independent bins
+// describes, so the stated errors come from the data (the shear method's
+// from its pairs' scatter, the inversion's from a sandwich over two-minute
+// blocks of pings), and 2 is as close as two casts can tell. The
+// inversion's formal error alone was about a third of half the difference
+// between its halves on TEST_CAST_004 (`docs/validation.md`, "The
+// inversion's stated error").
+#[test]
+fn real_stated_errors_are_the_size_of_the_differences() {
+    let tc = test_cast();
+    let n = nav("TEST_CAST_004/WS1501_nav.csv");
+    for (name, r) in [
+        ("TEST_CAST_004", run(&tc, Some(&n))),
+        ("AB1705_004", run(&ab1705(), None)),
+    ] {
+        let inv = &r.profiles.inversion;
+        for (what, (d, e)) in [
+            (
+                "inversion - shear method",
+                difference_and_stated(&inv.combined, &r.profiles.shear),
+            ),
+            (
+                "(down-cast - up-cast) / 2",
+                half_difference_and_stated(&inv.down, &inv.up, &inv.combined),
+            ),
+        ] {
+            eprintln!("{name} {what}: RMS {d:.4} m/s, stated {e:.4} m/s");
+            assert!((0.5..=2.0).contains(&(d / e)), "{name} {what}: {d} vs {e}");
+        }
+    }
+}
