@@ -532,11 +532,19 @@ pub fn read_netcdf(path: &Path) -> Result<Dataset, ReadError> {
     })
 }
 
-/// A temporary folder of its own, removed when dropped.
-struct TempDir(PathBuf);
+/// A temporary folder of its own, removed when dropped (also the unit
+/// tests' scratch folder).
+pub(crate) struct TempDir(PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
 
 impl TempDir {
-    fn new() -> std::io::Result<Self> {
+    pub(crate) fn new() -> std::io::Result<Self> {
         static COUNT: AtomicU64 = AtomicU64::new(0);
         let nanos = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)

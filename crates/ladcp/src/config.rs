@@ -629,13 +629,9 @@ impl Cruise {
 mod tests {
     use super::*;
 
-    fn dir_with(files: &[&str]) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "ladcp-config-{}-{}",
-            std::process::id(),
-            files.join("_").replace(['/', '.'], "")
-        ));
-        std::fs::create_dir_all(&dir).unwrap();
+    /// A scratch folder with `files` in it, removed when dropped.
+    fn dir_with(files: &[&str]) -> crate::api::TempDir {
+        let dir = crate::api::TempDir::new().unwrap();
         for f in files {
             std::fs::write(dir.join(f), b"x").unwrap();
         }

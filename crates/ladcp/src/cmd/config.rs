@@ -17,7 +17,7 @@ mod tests {
     /// and every section equals the code's defaults.
     #[test]
     fn template_is_the_defaults() {
-        let dir = std::env::temp_dir().join(format!("ladcp-template-{}", std::process::id()));
+        let dir = crate::api::TempDir::new().unwrap();
         std::fs::create_dir_all(dir.join("raw")).unwrap();
         std::fs::write(dir.join("raw/001_01m.000"), b"x").unwrap();
         let c = Cruise::parse(&dir.join("cruise.toml"), TEMPLATE).unwrap();
