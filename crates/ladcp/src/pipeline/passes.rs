@@ -106,6 +106,9 @@ pub fn progress_println(line: &str, verbosity: Verbosity) {
 struct Progress {
     bar: Option<&'static indicatif::ProgressBar>,
     verbosity: Verbosity,
+    /// The pass (`process`, `correct`, ...), which each line names: a
+    /// heading fit processes every cast twice.
+    what: String,
     done: AtomicUsize,
     total: usize,
 }
@@ -116,6 +119,7 @@ impl Progress {
         Progress {
             bar: shared_bar(verbosity),
             verbosity,
+            what: what.to_string(),
             done: AtomicUsize::new(0),
             total,
         }
@@ -130,7 +134,9 @@ impl Progress {
                     bar.println(line);
                 }
             }
-            None if self.verbosity != Verbosity::Quiet => eprintln!("[{k}/{}] {line}", self.total),
+            None if self.verbosity != Verbosity::Quiet => {
+                eprintln!("[{k}/{} {}] {line}", self.total, self.what)
+            }
             None => {}
         }
     }

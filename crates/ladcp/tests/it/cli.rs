@@ -1119,7 +1119,7 @@ fn report_after_heading_reuses_its_products_until_an_input_changes() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         String::from_utf8_lossy(&o.stderr).into_owned()
     };
-    // Every cast's progress line (`[k/n] cast ...`) says it was read and
+    // Every cast's progress line (`[k/n pass] cast ...`) says it was read and
     // processed; a reusing report says none.
     let processed = |log: &str| log.lines().filter(|l| l.contains("] cast ")).count();
 
