@@ -510,23 +510,32 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
         table,
     ];
     lines.extend(fit.groups.iter().flat_map(|g| g.notes.iter().cloned()));
-    for g in &fit.field {
-        lines.push(format!(
-            "group {}: spurious field {:.0} nT at {:.1} degrees{}",
-            g.group,
-            g.strength_nt,
-            g.alpha_deg,
-            g.sigma
-                .map_or(" (not determined by the data)".into(), |(s, a)| format!(
-                    " (1-sigma {s:.0} nT, {a:.1} degrees)"
-                ))
-        ));
-    }
+    lines.extend(fit.field.iter().map(field_line));
     lines.extend(failures(&after));
     Ok(Outcome {
         code: summary_code(&after),
         lines,
     })
+}
+
+/// The terminal's line of a group's field: its strength and angle with
+/// their 1-sigma; an angle whose sigma passes a quarter circle is said to
+/// be undetermined, and a strength within two sigmas of zero not told
+/// from no field.
+fn field_line(g: &ladcp_gridopt::FieldFit) -> String {
+    let sigma = match g.sigma {
+        None => " (not determined by the data)".to_string(),
+        Some((s, a)) if a > 90.0 => format!(" (1-sigma {s:.0} nT; the direction not determined)"),
+        Some((s, a)) => format!(" (1-sigma {s:.0} nT, {a:.1} degrees)"),
+    };
+    let zero = match g.sigma {
+        Some((s, _)) if g.strength_nt < 2.0 * s => ": not told from no field",
+        _ => "",
+    };
+    format!(
+        "group {}: spurious field {:.0} nT at {:.1} degrees{sigma}{zero}",
+        g.group, g.strength_nt, g.alpha_deg
+    )
 }
 
 /// `ladcp report`: the HTML report. In a folder where `ladcp heading`
@@ -601,4 +610,41 @@ pub fn report(args: &CruiseArgs, verbosity: Verbosity) -> Result<Outcome> {
             args.out.display()
         )],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::field_line;
+
+    fn field(strength_nt: f64, sigma: Option<(f64, f64)>) -> ladcp_gridopt::FieldFit {
+        ladcp_gridopt::FieldFit {
+            group: "A".into(),
+            strength_nt,
+            alpha_deg: 36.2,
+            n_casts: 10,
+            sigma,
+            within_cast_correlation: 0.5,
+            casts: Vec::new(),
+        }
+    }
+
+    // A determined field is given with its sigmas; an angle sigma past a
+    // quarter circle (the example's group without a compass error: 437
+    // degrees) is not a number to print, and a strength within two sigmas
+    // of zero is said to be one.
+    #[test]
+    fn the_field_line_says_what_the_data_determine() {
+        assert_eq!(
+            field_line(&field(5112.0, Some((453.0, 6.4)))),
+            "group A: spurious field 5112 nT at 36.2 degrees (1-sigma 453 nT, 6.4 degrees)"
+        );
+        let weak = field_line(&field(68.0, Some((415.0, 437.4))));
+        assert!(
+            weak.ends_with(
+                "(1-sigma 415 nT; the direction not determined): not told from no field"
+            ),
+            "{weak}"
+        );
+        assert!(field_line(&field(0.0, None)).ends_with("(not determined by the data)"));
+    }
 }
