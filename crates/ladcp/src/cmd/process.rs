@@ -501,8 +501,9 @@ pub fn heading(args: &HeadingArgs, verbosity: Verbosity) -> Result<Outcome> {
     let applied = fit.applied.iter().flatten().filter(|a| a.applied()).count();
     let mut lines = vec![
         format!(
-            "{} casts, {fitted} with a heading correction fitted (model {}), {applied} applied; products in {}",
+            "{} cast{}, {fitted} with a heading correction fitted (model {}), {applied} applied; products in {}",
             after.len(),
+            if after.len() == 1 { "" } else { "s" },
             fit.model.name(),
             args.cruise.out.display()
         ),
