@@ -1366,17 +1366,6 @@ pub(crate) fn misfit(
     Ok((chi2_per_dof, res.bins))
 }
 
-/// Every bin's residual (u, v), m/s, in the order of `sys.rows`, for a
-/// fixed editing outcome and heading changes: [`solve`] without the
-/// profiles and their errors, for the outlier passes.
-pub(crate) fn bin_residuals(
-    cast: &Cast,
-    sys: &System,
-    deltas: &Deltas,
-) -> Result<Vec<(f64, f64)>, InversionError> {
-    Ok(solve_both(cast, sys, deltas, true)?.res.bins)
-}
-
 /// [`misfit`]'s chi-square per degree of freedom alone (no residual is
 /// kept).
 pub(crate) fn misfit_chi2(

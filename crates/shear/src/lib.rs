@@ -133,7 +133,8 @@ pub fn process_profiles(
     let mut mask = edit(cast, edit_cfg);
     for &k in &edit_cfg.outlier_sigmas {
         let sys = System::new(cast, &mask, inv_cfg)?;
-        let res = invert::bin_residuals(cast, &sys, deltas)?;
+        // The residuals alone: the profiles and their errors are the last pass's.
+        let (_, res) = invert::misfit(cast, &sys, deltas)?;
         // Magnitudes of the residual vectors, so that the rule does not
         // depend on the orientation of the axes.
         let n = res.len().max(1) as f64;
