@@ -876,10 +876,9 @@ fn sinusoid_candidates(
 fn exact_candidates(
     casts: &[CastProblem],
     results: &[CastSearch],
+    wins: &[Vec<usize>],
     cfg: &SearchConfig,
 ) -> Vec<Option<Candidate>> {
-    let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
-    let wins = windows(casts, &segment, cfg.window);
     let start: Vec<(f64, f64)> = results.iter().map(|r| (r.a_deg, r.b_deg)).collect();
     let rho: Vec<f64> = results.iter().map(|r| r.within_cast_correlation).collect();
     // Without the earth's field at a cast, its window holds one r.
@@ -887,7 +886,7 @@ fn exact_candidates(
         .iter()
         .map(|c| c.horizontal_nt.unwrap_or(f64::NAN))
         .collect();
-    fit_exact(casts, &wins, &horizontal, &start, &rho, cfg)
+    fit_exact(casts, wins, &horizontal, &start, &rho, cfg)
         .iter()
         .zip(results)
         .map(|(f, r)| Some(Candidate::of_planar(f.as_ref()?, data_flags(r), cfg)))
@@ -975,6 +974,9 @@ pub fn fit(
         return Err(FitError::NoEarthField { cast: c.id.clone() });
     }
     let results = search(casts, cfg);
+    // The running-mean windows the search used, within each segment.
+    let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
+    let wins = windows(casts, &segment, cfg.window);
     // The models' fits are independent given the search: in parallel (each
     // is parallel inside too; together they keep every core busy through
     // the others' serial steps).
@@ -982,7 +984,10 @@ pub fn fit(
         || {
             rayon::join(
                 || sinusoid_candidates(casts, &results, cfg),
-                || (model != Model::Sinusoid).then(|| exact_candidates(casts, &results, cfg)),
+                || {
+                    (model != Model::Sinusoid)
+                        .then(|| exact_candidates(casts, &results, &wins, cfg))
+                },
             )
         },
         || {
@@ -995,8 +1000,6 @@ pub fn fit(
         },
     );
     let group_names = group_order(casts);
-    let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
-    let wins = windows(casts, &segment, cfg.window);
     let mut out: Vec<Option<Correction>> = vec![None; casts.len()];
     let mut groups = Vec::new();
     for g in group_names {
