@@ -23,10 +23,11 @@
 //!    the cast. Without a CTD: the integral of the package's vertical
 //!    velocity, with the linear drift removed that brings it back to the
 //!    surface at the end.
-//! 4. Sound speed: with CTD temperature and salinity, velocities and ranges
-//!    are scaled by `c_CTD / c_instrument` at the package (TEOS-10 sound
-//!    speed; in-situ temperature stands for conservative temperature and
-//!    reference salinity for absolute salinity, errors in `c` below 0.02 %).
+//! 4. Sound speed: with CTD temperature and salinity, each head's velocities
+//!    and ranges are scaled by `c_CTD / c_instrument` at the package, with
+//!    that head's own `c_instrument` (TEOS-10 sound speed from the in-situ
+//!    temperature's potential temperature; reference salinity stands for
+//!    absolute salinity, an error in `c` below 0.03 m/s).
 //! 5. Uplooker ensembles are matched, on the CTD clock, to the nearest
 //!    downlooker ensemble within half the downlooker's median ensemble
 //!    interval. The uplooker is put on the downlooker's compass, ping by
@@ -684,7 +685,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         pc,
         &mut log,
     )?; // 3
-    let sound = sound_speed_factors(&heads.down, &depth, inputs.ctd, pc); // 4
+    let sound = sound_speed_at_package(&depth, inputs.ctd, pc); // 4
     let matched = match_uplooker(&heads, &depth, &sound, clocks.up_offset_s); // 5
     let span = matched.span().ok_or(CastError::NoCtdOverlap {
         offset_s: clocks.down.offset_s,
@@ -939,25 +940,40 @@ fn integrated_depth(pkg_w: &[f64], t: &[f64]) -> (Vec<f64>, f64) {
     (z, end)
 }
 
-/// Step 4: the sound-speed factor `c_CTD / c_instrument` of each ensemble
-/// of the cast (1 without a correction).
+/// Step 4: the CTD's sound speed at the package for each ensemble of the
+/// cast, from which each head's factor `c_CTD / c_instrument` is made with
+/// that head's own sound speed (the heads may use different settings).
 struct SoundSpeed {
-    /// One per [`PackageDepth::in_cast`] ensemble.
-    factor: Vec<f64>,
+    /// One per [`PackageDepth::in_cast`] ensemble, m/s; NaN without a
+    /// correction (factor 1).
+    ctd_m_s: Vec<f64>,
 }
 
-fn sound_speed_factors(
-    down: &HeadSeries,
+impl SoundSpeed {
+    /// The factor `c_CTD / c_instrument` for the `k`th in-cast ensemble of a
+    /// head whose instrument used `instrument_m_s`; 1 where either is
+    /// missing or implausible.
+    fn factor(&self, k: usize, instrument_m_s: f64) -> f64 {
+        let c = self.ctd_m_s[k];
+        if c.is_finite() && instrument_m_s > 1000.0 {
+            c / instrument_m_s
+        } else {
+            1.0
+        }
+    }
+}
+
+fn sound_speed_at_package(
     depth: &PackageDepth,
     ctd: Option<&CtdSeries>,
     pc: &ProcessingConfig,
 ) -> SoundSpeed {
-    let factor_at = |i: usize| -> f64 {
+    let ctd_at = |i: usize| -> f64 {
         let Some(ctd) = ctd.filter(|_| pc.sound_speed_correction) else {
-            return 1.0;
+            return f64::NAN;
         };
         let (Some(tt), Some(ss)) = (&ctd.temperature_deg_c, &ctd.salinity_psu) else {
-            return 1.0;
+            return f64::NAN;
         };
         let k = ctd
             .time
@@ -965,22 +981,20 @@ fn sound_speed_factors(
             .min(ctd.time.len().saturating_sub(1));
         let (Some(&t), Some(&sp), Some(&p)) = (tt.get(k), ss.get(k), ctd.pressure_dbar.get(k))
         else {
-            return 1.0;
+            return f64::NAN;
         };
         // Reference salinity for absolute salinity: the regional anomaly
         // (< 0.03 g/kg) changes c by < 0.03 m/s.
         let sa = gsw::conversions::sr_from_sp(sp);
-        let c =
-            gsw::conversions::ct_from_pt(sa, t).and_then(|ct| gsw::volume::sound_speed(sa, ct, p));
-        match c {
-            Ok(c) if c.is_finite() && down.sound_speed_m_s[i] > 1000.0 => {
-                c / down.sound_speed_m_s[i]
-            }
-            _ => 1.0,
-        }
+        let pt = ladcp_units::seawater::potential_temperature_deg_c(sp, t, p, 0.0);
+        gsw::conversions::ct_from_pt(sa, pt)
+            .and_then(|ct| gsw::volume::sound_speed(sa, ct, p))
+            .ok()
+            .filter(|c| c.is_finite())
+            .unwrap_or(f64::NAN)
     };
     SoundSpeed {
-        factor: depth.in_cast.iter().map(|&i| factor_at(i)).collect(),
+        ctd_m_s: depth.in_cast.iter().map(|&i| ctd_at(i)).collect(),
     }
 }
 
@@ -1010,19 +1024,20 @@ fn match_uplooker(
     let n = depth.in_cast.len();
     let mut ensembles = Vec::with_capacity(n);
     let mut up_time: Vec<f64> = Vec::with_capacity(n);
-    for (&i, &f) in depth.in_cast.iter().zip(&sound.factor) {
+    for (k, &i) in depth.in_cast.iter().enumerate() {
         let z = depth.depth_m[i];
         let t_true = depth.true_time_s[i];
         // On the true clock: the heads' clocks differ by seconds.
         let up_head = heads.up.as_ref().and_then(|u| {
             let t = t_true + up_offset_s;
-            let k = u.time_s.partition_point(|&x| x < t);
-            let best = [k.wrapping_sub(1), k]
+            let next = u.time_s.partition_point(|&x| x < t);
+            let best = [next.wrapping_sub(1), next]
                 .into_iter()
                 .filter(|&j| j < u.time_s.len())
                 .min_by(|&a, &b| (u.time_s[a] - t).abs().total_cmp(&(u.time_s[b] - t).abs()))?;
             ((u.time_s[best] - t).abs() <= half_dt).then(|| {
                 up_time.push(u.time_s[best] - up_offset_s);
+                let f = sound.factor(k, u.sound_speed_m_s[best]);
                 place(u.heads[best].clone(), z, -1.0, f)
             })
         });
@@ -1032,7 +1047,12 @@ fn match_uplooker(
         ensembles.push(Ensemble {
             time: UtcTime(t_true),
             depth_m: z,
-            down: Some(place(down.heads[i].clone(), z, 1.0, f)),
+            down: Some(place(
+                down.heads[i].clone(),
+                z,
+                1.0,
+                sound.factor(k, down.sound_speed_m_s[i]),
+            )),
             up: up_head,
         });
     }

@@ -45,6 +45,10 @@ pub struct Instrument {
     /// Heading of the instrument's forward axis (beam 3) clockwise from the
     /// package's forward axis, degrees: how it is mounted on the package.
     pub mount_deg: f64,
+    /// The sound speed the instrument assumes, m/s (`EC`, with `EZ0`); `None`:
+    /// computed by the instrument from its own temperature sensor at
+    /// salinity 35 and zero depth (`EZ1` with `ES35`, `ED0`).
+    pub sound_speed_m_s: Option<f64>,
 }
 
 /// The Janus beam angle of Workhorse LADCPs, degrees.
@@ -75,6 +79,7 @@ impl Instrument {
             echo_decay_m: 220.0,
             serial: 18145,
             mount_deg: 0.0,
+            sound_speed_m_s: Some(1500.0),
         }
     }
 
@@ -96,6 +101,7 @@ impl Instrument {
             echo_decay_m: 55.0,
             serial: 13493,
             mount_deg: 0.0,
+            sound_speed_m_s: Some(1500.0),
         }
     }
 
@@ -256,10 +262,11 @@ fn headings(
 /// down-looker measures the bottom's velocity relative to itself along each
 /// beam (`boundary_beams`, m/s, written by `to_frame`), and the vertical
 /// range to where each beam (`dirs`, earth) meets the bottom `boundary_m`
-/// below; else no bottom.
+/// below, both scaled by the sound speeds' ratio `scale` (`c_instrument /
+/// c_water`); else no bottom.
 fn bottom_track(
     inst: &Instrument,
-    boundary_m: f64,
+    (boundary_m, scale): (f64, f64),
     dirs: &[[f64; 3]; 4],
     boundary_beams: [f64; 4],
     rng: &mut ChaCha8Rng,
@@ -291,9 +298,11 @@ fn bottom_track(
         let mut beams = [0.0; 4];
         for b in 0..4 {
             let slant = boundary_m / -dirs[b][2];
-            let range_cm = (slant * cos_b * 100.0 + n(rng, 20.0)).round().max(1.0);
+            let range_cm = (scale * slant * cos_b * 100.0 + n(rng, 20.0))
+                .round()
+                .max(1.0);
             bt.range_lsb_cm[b] = range_cm.min(65535.0) as u16;
-            beams[b] = boundary_beams[b] + n(rng, 0.01);
+            beams[b] = scale * boundary_beams[b] + n(rng, 0.01);
             bt.correlation[b] = 255;
             bt.eval_amp[b] = clamp_u8(52.0 + n(rng, 3.0));
             bt.percent_good[b] = 100;
@@ -310,11 +319,10 @@ fn bottom_track(
 fn variable_leader(
     cast: &CastSpec,
     s: &PackageState,
-    t_s: f64,
-    clock_offset_s: f64,
-    number: u32,
+    (t_s, clock_offset_s, number): (f64, f64, u32),
+    (pressure_dbar, sound_speed_m_s): (f64, u16),
     (heading_cdeg, pitch_cdeg, roll_cdeg): (u16, i16, i16),
-) -> Result<VariableLeader, SimError> {
+) -> VariableLeader {
     // The instrument clock, in hundredths of a second.
     let centis = ((cast.start.0 + t_s + clock_offset_s) * 100.0).round() as i64;
     let (year, month, day) = ladcp_units::civil_from_days(centis.div_euclid(8_640_000));
@@ -328,14 +336,12 @@ fn variable_leader(
         (rem / 100 % 60) as u8,
         (rem % 100) as u8,
     ];
-    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
-        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
-    let variable = VariableLeader {
+    VariableLeader {
         number_lsb: (number & 0xFFFF) as u16,
         rtc: clock,
         number_msb: (number >> 16) as u8,
         bit_result: 0,
-        sound_speed_m_s: 1500,
+        sound_speed_m_s,
         depth_dm: 0,
         heading_cdeg,
         pitch_cdeg,
@@ -363,8 +369,52 @@ fn variable_leader(
             clock[6],
         ]),
         ..VariableLeader::default()
-    };
-    Ok(variable)
+    }
+}
+
+/// The package's pressure and the sound speeds of a ping.
+struct Acoustics {
+    pressure_dbar: f64,
+    /// The sound speed the instrument uses (and records), whole m/s.
+    c_instrument: u16,
+    /// `c_instrument / c_water`.
+    scale: f64,
+}
+
+/// The instrument turns echo times into distances and Doppler shifts into
+/// velocities with its own sound speed: both come out scaled by
+/// `c_instrument / c_water` (the water's at the transducer; along the beam
+/// it changes by under 1 % over a profiling range).
+fn acoustics(inst: &Instrument, cast: &CastSpec, s: &PackageState) -> Result<Acoustics, SimError> {
+    let pressure_dbar = gsw::conversions::p_from_z(-s.depth_m, cast.lat_deg, None, None)
+        .map_err(|e| SimError::Parameter(format!("cast {}: pressure: {e:?}", cast.id)))?;
+    let temperature_deg_c = cast.temperature_deg_c(s.depth_m);
+    let c_water = sound_speed_m_s(
+        cast.salinity_psu(s.depth_m),
+        temperature_deg_c,
+        pressure_dbar,
+    )?;
+    let c_instrument = match inst.sound_speed_m_s {
+        Some(c) => c,
+        None => sound_speed_m_s(35.0, temperature_deg_c, 0.0)?,
+    }
+    .round() as u16;
+    Ok(Acoustics {
+        pressure_dbar,
+        c_instrument,
+        scale: f64::from(c_instrument) / c_water,
+    })
+}
+
+/// Sound speed, m/s, of water of practical salinity `sp` at in-situ
+/// temperature `t_deg_c` and sea pressure `p_dbar` (TEOS-10 from the
+/// potential temperature; reference salinity for absolute salinity).
+fn sound_speed_m_s(sp: f64, t_deg_c: f64, p_dbar: f64) -> Result<f64, SimError> {
+    let sa = gsw::conversions::sr_from_sp(sp);
+    let pt = ladcp_units::seawater::potential_temperature_deg_c(sp, t_deg_c, p_dbar, 0.0);
+    gsw::conversions::ct_from_pt(sa, pt)
+        .and_then(|ct| gsw::volume::sound_speed(sa, ct, p_dbar))
+        .map_err(|e| SimError::Parameter(format!("sound speed: {e:?}")))
 }
 
 /// Simulate one ping of `inst` at true time `t_s` (s since the cast start).
@@ -381,6 +431,8 @@ pub(crate) fn ping(
     let n = |rng: &mut ChaCha8Rng, sd: f64| if ctx.noise { sd * gauss(rng) } else { 0.0 };
     let (heading_deg, magnetic, measured, (heading_cdeg, pitch_cdeg, roll_cdeg)) =
         headings(inst, ctx, rng, &s)?;
+    let acoustic = acoustics(inst, cast, &s)?;
+    let scale = acoustic.scale;
 
     let true_rot = Rotation::from_attitude(&Attitude {
         heading_deg,
@@ -423,10 +475,11 @@ pub(crate) fn ping(
     let mut corr = Vec::with_capacity(nc * 4);
     let mut echo = Vec::with_capacity(nc * 4);
     for (k, cell) in beam_m_s.iter_mut().enumerate() {
-        let d = inst.cell_distance_m(k);
+        // The true distance of the cell the instrument calls `cell_distance_m`.
+        let (d, cell_m) = (inst.cell_distance_m(k) / scale, inst.cell_m / scale);
         let slant = d / cos_b;
-        let near_edge = d - 0.5 * inst.cell_m;
-        let far_edge = d + 0.5 * inst.cell_m;
+        let near_edge = d - 0.5 * cell_m;
+        let far_edge = d + 0.5 * cell_m;
         for b in 0..4 {
             let depth = s.depth_m - slant * dirs[b][2];
             let water = beam_of(relative(depth))[b];
@@ -441,11 +494,11 @@ pub(crate) fn ping(
                 (
                     110.0,
                     base_echo + 60.0,
-                    0.3 * water + 0.7 * boundary_beams[b],
+                    scale * (0.3 * water + 0.7 * boundary_beams[b]),
                 )
             } else {
-                let c = 12.0 + 116.0 / (1.0 + ((d - range_m) / (0.7 * inst.cell_m)).exp());
-                (c, base_echo, water)
+                let c = 12.0 + 116.0 / (1.0 + ((d - range_m) / (0.7 * cell_m)).exp());
+                (c, base_echo, scale * water)
             };
             let c = (c + n(rng, 3.0)).clamp(0.0, 255.0);
             corr.push(clamp_u8(c));
@@ -486,7 +539,7 @@ pub(crate) fn ping(
 
     let bt = bottom_track(
         inst,
-        boundary_m,
+        (boundary_m, scale),
         &dirs,
         boundary_beams,
         rng,
@@ -497,11 +550,10 @@ pub(crate) fn ping(
     let variable = variable_leader(
         cast,
         &s,
-        t_s,
-        clock_offset_s,
-        number,
+        (t_s, clock_offset_s, number),
+        (acoustic.pressure_dbar, acoustic.c_instrument),
         (heading_cdeg, pitch_cdeg, roll_cdeg),
-    )?;
+    );
     let cells = |d: Vec<u8>| CellBeam::new(nc, 4, d);
     let mut e = Ensemble::new(
         inst.fixed_leader(ctx.frame),

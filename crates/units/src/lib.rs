@@ -18,7 +18,8 @@
 //!
 //! - [`geo`]: the figure of the Earth, named once (the sphere of every
 //!   great-circle distance, the WGS-84 ellipsoid); [`interp`]: linear
-//!   interpolation in a table.
+//!   interpolation in a table; [`seawater`]: potential temperature from
+//!   in-situ temperature.
 //!
 //! The crate has no dependencies, so that every other workspace crate but
 //! the leaf `ladcp-rdi` may use it.
@@ -41,6 +42,7 @@ use std::ops::{Add, Sub};
 
 pub mod geo;
 pub mod interp;
+pub mod seawater;
 
 /// Seconds in one day.
 pub const SECONDS_PER_DAY: f64 = 86_400.0;

@@ -368,3 +368,62 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
     eprintln!("mean error ({ma:+.3}, {mb:+.3}) degrees");
     assert!(ma.abs() < 0.1 && mb.abs() < 0.1, "({ma}, {mb})");
 }
+
+// Each head's velocities and ranges are scaled by the CTD's sound speed
+// over that head's own: cast 018 (full depth, noise-free, true headings)
+// with the uplooker computing its sound speed from its own temperature at
+// salinity 35 (1464-1487 m/s here) while the downlooker assumes 1500. With
+// the downlooker's sound speed for both heads the uplooker's velocities
+// were 1-2.5 % off the downlooker's and the profile 1.8 cm/s RMS off the
+// truth; with each head's own it is the cast's both-at-1500 result (0.46
+// cm/s) within 0.1 mm/s. Without any correction the heads disagree by the
+// same 1-2.5 %, and the profile is off by as much again.
+#[test]
+fn each_head_is_corrected_with_its_own_sound_speed() {
+    let full = ladcp_sim::Cruise::build(
+        ladcp_sim::Scenario::NorthAtlantic,
+        ladcp_sim::Scenario::DEFAULT_SEED,
+    )
+    .expect("cruise");
+    let run = |up_computes: bool, correction: bool| {
+        let mut cruise = full.clone();
+        cruise.noise = false;
+        cruise.casts = vec![full.casts[17].clone()];
+        if up_computes {
+            cruise.up.as_mut().expect("uplooker").sound_speed_m_s = None;
+        }
+        let files = files_of(&cruise);
+        let sim = cruise.simulate_cast(0).expect("simulate");
+        let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
+        let (lo, hi) = up.iter().fold((u16::MAX, 0), |(lo, hi), e| {
+            let c = e.variable.sound_speed_m_s;
+            (lo.min(c), hi.max(c))
+        });
+        assert_eq!(up_computes, (lo, hi) != (1500, 1500), "{lo}..{hi}");
+        let inputs = CastInputs {
+            down: &down,
+            up: Some(&up),
+            ctd: Some(&ctd),
+            nav: Some(&nav),
+            correction: &sim.compass,
+            reference: &[],
+        };
+        let mut cfg = Config::default();
+        cfg.processing.sound_speed_correction = correction;
+        let r = process_cast(&inputs, &cfg).expect("processes");
+        let truth = truth_profile(&files["truth/profiles/018.csv"]);
+        rms_vs_truth(r.final_profile(), &truth)
+    };
+    let alike = run(false, true);
+    let own = run(true, true);
+    let uncorrected = run(true, false);
+    eprintln!(
+        "cast 018: heads at 1500 m/s {alike:.4}, uplooker computing its own {own:.4}, uncorrected {uncorrected:.4} m/s"
+    );
+    // The bar of this noise-free cast (uplooker_offset_and_clock_...).
+    assert!(own < 0.01, "{own}");
+    // Only the range-cell sampling differs between the two runs (the
+    // uplooker's cells sit 1-2.5 % farther out): 0.5 mm/s.
+    assert!((own - alike).abs() < 5e-4, "{own} vs {alike}");
+    assert!(uncorrected > 2.0 * own, "{uncorrected} vs {own}");
+}

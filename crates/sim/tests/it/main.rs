@@ -18,6 +18,25 @@ fn one_cast(noise: bool) -> Cruise {
     c
 }
 
+/// `c_instrument / c_water` of a ping: the instrument's sound speed (the
+/// variable leader's) over the TEOS-10 sound speed of the cast's water at
+/// the package, computed here from its T and S profiles.
+fn sound_speed_ratio(spec: &ladcp_sim::CastSpec, e: &ladcp_rdi::Ensemble, depth_m: f64) -> f64 {
+    let p = gsw::conversions::p_from_z(-depth_m, spec.lat_deg, None, None).unwrap();
+    let sp = spec.salinity_psu(depth_m);
+    let pt = ladcp_units::seawater::potential_temperature_deg_c(
+        sp,
+        spec.temperature_deg_c(depth_m),
+        p,
+        0.0,
+    );
+    let sa = gsw::conversions::sr_from_sp(sp);
+    let ct = gsw::conversions::ct_from_pt(sa, pt).unwrap();
+    let c_water = gsw::volume::sound_speed(sa, ct, p).unwrap();
+    assert!((1400.0..1600.0).contains(&c_water), "{c_water}");
+    f64::from(e.variable.sound_speed_m_s) / c_water
+}
+
 fn files(cruise: &Cruise) -> BTreeMap<String, Vec<u8>> {
     let mut out = BTreeMap::new();
     cruise
@@ -57,15 +76,19 @@ fn noise_free_beams_give_back_the_water_velocity_relative_to_the_package() {
             roll_deg: p.state.roll_deg,
             up: false,
         });
+        // The instrument's velocities and distances are the true ones times
+        // its sound speed over the water's.
+        let scale = sound_speed_ratio(&cruise.casts[0], e, p.state.depth_m);
         let want = [
             0.23 - p.state.velocity_m_s[0],
             -0.11 - p.state.velocity_m_s[1],
             -p.state.velocity_m_s[2],
-        ];
+        ]
+        .map(|x| scale * x);
         let h = bottom - p.state.depth_m;
         for k in 0..usize::from(e.fixed.n_cells) {
             // Cells clear of the bottom's side lobes (RDI: h cos(beam angle)).
-            let far = e.bin1_distance_m() + e.cell_size_m() * (k as f64 + 0.5);
+            let far = (e.bin1_distance_m() + e.cell_size_m() * (k as f64 + 0.5)) / scale;
             let beams: Option<Vec<f64>> = (0..4).map(|b| e.velocity_m_s(k, b)).collect();
             let (Some(beams), true) = (beams, far < h * cos_b) else {
                 continue;
@@ -73,10 +96,13 @@ fn noise_free_beams_give_back_the_water_velocity_relative_to_the_package() {
             let i = geometry.beam_to_instrument([beams[0], beams[1], beams[2], beams[3]]);
             let got = rot.instrument_to_earth([i[0], i[1], i[2]]);
             // Beam velocities are stored in whole mm/s: 0.5 mm/s per beam
-            // becomes at most 1.5 mm/s per component (|1/(2 sin 20)| = 1.46).
+            // becomes at most 1.46 mm/s in instrument x and y (1/(2 sin 20))
+            // and 0.53 in z (1/(4 cos 20)); turning x and y to east and north
+            // adds them with weights |cos h| + |sin h| <= sqrt 2 (2.07 mm/s),
+            // and tilts of a few degrees add under 0.05 mm/s of z's.
             for c in 0..3 {
                 assert!(
-                    (got[c] - want[c]).abs() < 2e-3,
+                    (got[c] - want[c]).abs() < 2.12e-3,
                     "cell {k} component {c}: {got:?} vs {want:?}"
                 );
             }
@@ -255,10 +281,12 @@ fn pd0_files_decode_with_no_defect_and_keep_the_clock_offset() {
     let bottom = cruise.casts[0].bottom_depth_m;
     for (d, p) in decoded.ensembles.iter().zip(&cast.pings) {
         let bt = d.bottom_track.as_ref().unwrap();
-        let h = bottom - p.state.depth_m;
+        let h_true = bottom - p.state.depth_m;
+        // The range the instrument's sound speed makes of that height.
+        let h = h_true * sound_speed_ratio(&cruise.casts[0], d, p.state.depth_m);
         match bt.range_m() {
             [Some(r1), Some(r2), Some(r3), Some(r4)] => {
-                assert!(h < 300.0);
+                assert!(h_true < 300.0);
                 // RDI's BT range is vertical: a tilt t changes one beam's by
                 // cos(20)/cos(20 +- t) - 1 (< 5 % for t < 6 degrees), and
                 // opposite beams' changes cancel to first order, so their
@@ -273,8 +301,8 @@ fn pd0_files_decode_with_no_defect_and_keep_the_clock_offset() {
                 );
             }
             _ => assert!(
-                h >= 300.0 || h <= 2.0,
-                "no bottom track at {h} m above the bottom"
+                h_true >= 300.0 || h_true <= 2.0,
+                "no bottom track at {h_true} m above the bottom"
             ),
         }
     }
