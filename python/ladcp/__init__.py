@@ -255,8 +255,9 @@ def process(cruise_toml, casts=None, **overrides) -> dict:
 _HEADING_COLUMNS = [
     "cast", "a_deg", "b_deg", "amplitude_deg", "phase_deg", "err_before_m_s", "err_after_m_s",
     "n_compared", "group", "model", "sigma_a_deg", "sigma_b_deg", "flags", "applied", "why",
-    "fitted_a_deg", "fitted_b_deg", "model_a_deg", "model_b_deg", "own_a_deg", "own_b_deg",
-    "own_sigma_a_deg", "own_sigma_b_deg",
+    "fitted_a_deg", "fitted_b_deg", "model_a_deg", "model_b_deg",
+    "model_sigma_a_deg", "model_sigma_b_deg", "own_a_deg", "own_b_deg", "own_sigma_a_deg",
+    "own_sigma_b_deg",
 ]
 
 

@@ -297,6 +297,8 @@ fn heading_to_py<'py>(py: Python<'py>, rows: &[api::HeadingRow]) -> PyResult<Bou
         fitted_b_deg,
         model_a_deg,
         model_b_deg,
+        model_sigma_a_deg,
+        model_sigma_b_deg,
         own_a_deg,
         own_b_deg,
         own_sigma_a_deg,

@@ -312,6 +312,10 @@ pub struct HeadingRow {
     pub model_a_deg: f64,
     /// The model's B likewise, degrees.
     pub model_b_deg: f64,
+    /// One-sigma uncertainty of `model_a_deg` (`NaN` if none).
+    pub model_sigma_a_deg: f64,
+    /// One-sigma uncertainty of `model_b_deg` (`NaN` if none).
+    pub model_sigma_b_deg: f64,
     /// A under which the cast's own pings agree best, degrees (`NaN` if not fitted).
     pub own_a_deg: f64,
     /// B likewise, degrees (`NaN` if not fitted).
@@ -337,6 +341,7 @@ fn heading_rows(before: &[CastOutcome], fit: &HeadingFit, cmp: &Comparisons) -> 
         let (sa, sb) = app.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
         let model = app.model_evidence();
         let (ma_deg, mb_deg) = (model.a_deg, model.b_deg);
+        let model_sigma = model.sigma_deg.unwrap_or((f64::NAN, f64::NAN));
         let own = app.own.map_or((f64::NAN, f64::NAN), |e| (e.a_deg, e.b_deg));
         let own_sigma = app
             .own
@@ -367,6 +372,8 @@ fn heading_rows(before: &[CastOutcome], fit: &HeadingFit, cmp: &Comparisons) -> 
             fitted_b_deg: app.b_deg,
             model_a_deg: ma_deg,
             model_b_deg: mb_deg,
+            model_sigma_a_deg: model_sigma.0,
+            model_sigma_b_deg: model_sigma.1,
             own_a_deg: own.0,
             own_b_deg: own.1,
             own_sigma_a_deg: own_sigma.0,

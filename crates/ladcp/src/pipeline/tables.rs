@@ -160,7 +160,7 @@ pub fn write_heading(
 ) -> Result<String> {
     create_dir(&out.folder(&["fields"])?)?;
     let mut csv = String::from(
-        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why,fitted_a_deg,fitted_b_deg,model_a_deg,model_b_deg,own_a_deg,own_b_deg,own_sigma_a_deg,own_sigma_b_deg\n",
+        "cast,a_deg,b_deg,amplitude_deg,phase_deg,err_before_m_s,err_after_m_s,n_compared,group,model,sigma_a_deg,sigma_b_deg,flags,applied,why,fitted_a_deg,fitted_b_deg,model_a_deg,model_b_deg,model_sigma_a_deg,model_sigma_b_deg,own_a_deg,own_b_deg,own_sigma_a_deg,own_sigma_b_deg\n",
     );
     let mut heading_log = format!("heading fit, model {}\n", fit.model.name());
     let mut fields = Vec::new();
@@ -197,7 +197,7 @@ pub fn write_heading(
         let _ = writeln!(heading_log, "cast {}: {}", o.config.id, decision_line(app));
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             csv_field(&o.config.id),
             num(a_applied),
             num(b_applied),
@@ -217,6 +217,8 @@ pub fn write_heading(
             num(app.b_deg),
             num(model.a_deg),
             num(model.b_deg),
+            opt(model.sigma_deg.map(|s| s.0)),
+            opt(model.sigma_deg.map(|s| s.1)),
             opt(app.own.map(|e| e.a_deg)),
             opt(app.own.map(|e| e.b_deg)),
             opt(app.own.and_then(|e| e.sigma_deg).map(|s| s.0)),

@@ -22,19 +22,30 @@ fn run(args: &[&str]) -> Output {
     Command::new(BIN).args(args).output().expect("binary runs")
 }
 
-/// A CSV file as its header and rows of fields.
+/// A CSV file as its header and rows of fields (RFC 4180 quoting, as the
+/// writers quote a field holding a comma or a quote).
 fn csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
     let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let fields = |line: &str| {
+        let (mut out, mut field, mut quoted) = (Vec::new(), String::new(), false);
+        let mut chars = line.chars().peekable();
+        while let Some(c) = chars.next() {
+            match (c, quoted) {
+                ('"', true) if chars.peek() == Some(&'"') => {
+                    field.push('"');
+                    chars.next();
+                }
+                ('"', _) => quoted = !quoted,
+                (',', false) => out.push(std::mem::take(&mut field)),
+                _ => field.push(c),
+            }
+        }
+        out.push(field);
+        out
+    };
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_string)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(str::to_string).collect())
-        .collect();
+    let header = fields(lines.next().unwrap());
+    let rows = lines.map(fields).collect();
     (header, rows)
 }
 
@@ -337,10 +348,22 @@ fn netcdf_and_figures_are_written() {
 /// The (A, B) error fields are one NetCDF for the cruise, `(cast, a, b)`,
 /// with CF units; no CSV per cast unless `[output] field_csv`. Each cast's
 /// smoothed field (`err_smoothed`) has its minimum near the simulator's
-/// true first harmonic.
+/// true first harmonic, within what the SADCP comparison alone supports:
+/// the sinusoid's fit of that field before the cast's own evidence is
+/// combined with it (`model_*` of `heading.csv`).
 #[test]
 fn error_fields_are_one_cruise_netcdf_near_the_truth() {
-    let out = heading_out();
+    let out = temp("heading-sinusoid");
+    let o = run(&[
+        "heading",
+        example().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--model",
+        "sinusoid",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let csvs: Vec<_> = std::fs::read_dir(out.join("fields"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -398,8 +421,8 @@ fn error_fields_are_one_cruise_netcdf_near_the_truth() {
             continue;
         };
         let (sa, sb) = (
-            num(&row[col(&h, "sigma_a_deg")]),
-            num(&row[col(&h, "sigma_b_deg")]),
+            num(&row[col(&h, "model_sigma_a_deg")]),
+            num(&row[col(&h, "model_sigma_b_deg")]),
         );
         if !(sa.is_finite() && sb.is_finite()) {
             continue;
@@ -413,10 +436,12 @@ fn error_fields_are_one_cruise_netcdf_near_the_truth() {
             .min_by(|&i, &j| field[i].total_cmp(&field[j]))
             .unwrap();
         let (ga, gb) = (a[best / n_b], b[best % n_b]);
-        // The smoothed field's grid minimum against the truth: as
-        // `heading_recovers_the_true_first_harmonic` (three standard errors
-        // plus half a degree for the exact model's higher harmonics) plus
-        // one grid step (the minimum is a node, the truth anywhere between).
+        // The smoothed field's grid minimum against the truth: three of the
+        // SADCP-only fit's standard errors plus half a degree for the exact
+        // compass error's higher harmonics, plus one grid step (the minimum
+        // is a node, the truth anywhere between). The same minimum against
+        // that fit of the field: within two grid steps (the fit is a
+        // quadratic about the minimum, not the node).
         let step = a[1] - a[0];
         let (ea, eb) = ((ga - f(t, "a_deg")).abs(), (gb - f(t, "b_deg")).abs());
         assert!(
@@ -424,6 +449,14 @@ fn error_fields_are_one_cruise_netcdf_near_the_truth() {
             "cast {id}: grid minimum ({ga}, {gb}) vs truth ({}, {}), sigma ({sa}, {sb})",
             f(t, "a_deg"),
             f(t, "b_deg")
+        );
+        let (fa, fb) = (
+            num(&row[col(&h, "model_a_deg")]),
+            num(&row[col(&h, "model_b_deg")]),
+        );
+        assert!(
+            (ga - fa).abs() <= 2.0 * step && (gb - fb).abs() <= 2.0 * step,
+            "cast {id}: grid minimum ({ga}, {gb}) vs the fit of the field ({fa}, {fb})"
         );
         checked += 1;
     }
