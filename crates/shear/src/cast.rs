@@ -48,6 +48,9 @@ pub struct Bin {
     pub correlation: u8,
     /// Percent good of the velocity solution, 0 to 100.
     pub percent_good: u8,
+    /// Echo intensity, mean over the beams, counts (`None` where the file
+    /// has none): what shows previous-ping interference.
+    pub echo_counts: Option<f64>,
 }
 
 /// Bottom-track velocity and range of one ensemble of the downlooker.

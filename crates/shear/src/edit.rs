@@ -6,7 +6,12 @@
 //! first bin dropped, error velocity 0.5 m/s, speed 2.5 m/s, tilt 22 degrees,
 //! tilt change 4 degrees per ensemble, side lobes with a margin of one cell,
 //! previous-ping interference, outliers at 4 and then 3 standard deviations
-//! of the inversion residual.
+//! of the inversion residual. Unlike LDEO IX, the previous-ping layer is
+//! removed only where the echo shows the previous ping's boundary echo in
+//! it ([`EditConfig::ppi_echo_excess_counts`]): the layer sits at a fixed
+//! depth (`c dt / 2` above the bottom, or below the surface), so removing
+//! it blindly leaves a band that no ensemble samples, which a 300 kHz head,
+//! whose echo from a kilometre away is lost in absorption, never needed.
 
 use serde::{Deserialize, Serialize};
 
@@ -45,6 +50,16 @@ pub struct EditConfig {
     /// Sound speed for the previous-ping interference range, m/s.
     /// Default 1500.
     pub ppi_sound_speed_m_s: f64,
+    /// The layer is removed from an ensemble only where its echo shows the
+    /// interference: some cell within a cell of the layer brighter, by more
+    /// than this many counts, than the brightest of the two cells on each
+    /// side beyond it. The echo falls with range, so a layer without the
+    /// previous ping's boundary echo is never brighter than its nearer
+    /// neighbours; the bottom's echo is tens of counts above the water's.
+    /// Where the file has no echo intensity, or the layer has no
+    /// neighbours, it is removed. Default 10 (about 4.5 dB); 0 removes the
+    /// layer whatever its echo.
+    pub ppi_echo_excess_counts: f64,
     /// Use bottom track at all. Default true; false gives a profile
     /// referenced by navigation alone (or a relative one without it).
     pub use_bottom_track: bool,
@@ -72,6 +87,7 @@ impl Default for EditConfig {
             side_lobe_margin_cells: 1.0,
             ppi_margin_cells: 1.0,
             ppi_sound_speed_m_s: 1500.0,
+            ppi_echo_excess_counts: 10.0,
             use_bottom_track: true,
             bottom_track_max_deviation_m: 20.0,
             outlier_sigmas: vec![4.0, 3.0],
@@ -105,6 +121,9 @@ pub struct EditCounts {
     pub side_lobe_surface: usize,
     /// Previous-ping interference.
     pub previous_ping: usize,
+    /// Ensembles whose previous-ping layer was within range but whose echo
+    /// did not show the interference (the layer kept).
+    pub previous_ping_clear: usize,
     /// Outliers of the inversion residual.
     pub outlier: usize,
     /// Bins kept.
@@ -194,18 +213,31 @@ pub fn edit(cast: &Cast, cfg: &EditConfig) -> Mask {
     for looking in [Looking::Down, Looking::Up] {
         let setup = cast.setup(looking);
         let mut prev_tilt: Option<f64> = None;
-        for e in &cast.ensembles {
+        let mut prev_time: Option<f64> = None;
+        let baseline = echo_baseline(cast, looking);
+        for (e, echo_baseline) in cast.ensembles.iter().zip(&baseline) {
             let keep = match (e.head(looking), setup) {
                 (Some(h), Some(s)) => {
                     let tilt = h.tilt_deg();
                     let dtilt = prev_tilt.map_or(0.0, |p| (tilt - p).abs());
                     prev_tilt = Some(tilt);
+                    // The previous ping's time, where the interval is the
+                    // usual one within half (staggered pings); else, after
+                    // a gap, the median interval.
+                    let median = s.ping_interval_s;
+                    let dt = prev_time
+                        .map(|p| e.time.0 - p)
+                        .filter(|&d| median.is_some_and(|m| (d / m - 1.0).abs() <= 0.5))
+                        .or(median);
+                    prev_time = Some(e.time.0);
                     let ctx = Ctx {
                         cfg,
                         setup: s,
                         looking,
                         tilt,
                         dtilt,
+                        ping_interval_s: dt,
+                        echo_baseline,
                         package_depth_m: e.depth_m,
                         bottom_depth_m: bottom,
                     };
@@ -252,8 +284,113 @@ struct Ctx<'a> {
     looking: Looking,
     tilt: f64,
     dtilt: f64,
+    /// Seconds since this head's previous ping.
+    ping_interval_s: Option<f64>,
+    /// The ensemble's cells' echo baseline ([`echo_baseline`]).
+    echo_baseline: &'a [f64],
     package_depth_m: f64,
     bottom_depth_m: Option<f64>,
+}
+
+/// Half width, in ensembles, of the running median that is each cell's
+/// echo baseline: the previous-ping layer crosses a cell in a few tens of
+/// ensembles while the package moves, so the median over 201 is the water's
+/// echo at that range and depth (a bottle stop of up to a minute and a half
+/// at a depth where the layer is in range leaves it contaminated).
+const ECHO_BASELINE_HALF_WIDTH: usize = 100;
+
+/// Each ensemble's cells' echo baseline for one head: the median echo of the
+/// same cell over [`ECHO_BASELINE_HALF_WIDTH`] ensembles each side (`NaN`
+/// without echo).
+fn echo_baseline(cast: &Cast, looking: Looking) -> Vec<Vec<f64>> {
+    let echo: Vec<Vec<f64>> = cast
+        .ensembles
+        .iter()
+        .map(|e| {
+            e.head(looking).map_or_else(Vec::new, |h| {
+                h.bins
+                    .iter()
+                    .map(|b| b.echo_counts.unwrap_or(f64::NAN))
+                    .collect()
+            })
+        })
+        .collect();
+    let n = echo.len();
+    let mut window = Vec::with_capacity(2 * ECHO_BASELINE_HALF_WIDTH + 1);
+    (0..n)
+        .map(|i| {
+            let (from, to) = (
+                i.saturating_sub(ECHO_BASELINE_HALF_WIDTH),
+                (i + ECHO_BASELINE_HALF_WIDTH + 1).min(n),
+            );
+            (0..echo[i].len())
+                .map(|j| {
+                    window.clear();
+                    window.extend(
+                        echo[from..to]
+                            .iter()
+                            .filter_map(|e| e.get(j).copied().filter(|x| x.is_finite())),
+                    );
+                    if window.is_empty() {
+                        return f64::NAN;
+                    }
+                    let mid = window.len() / 2;
+                    *window.select_nth_unstable_by(mid, f64::total_cmp).1
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Uncertainty of the sound speed between the head and the boundary that
+/// the layer's predicted range carries, m/s (sea water's sound speed spans
+/// 1450-1550 m/s about the default 1500).
+const PPI_SOUND_SPEED_SPAN_M_S: f64 = 50.0;
+
+/// The bins of `h` that the previous ping's boundary echo contaminates,
+/// for the layer `(lo, hi)` (vertical range, m) predicted for the ping
+/// interval `dt` (s), with `base` the cells' echo baseline
+/// ([`echo_baseline`]): see [`EditConfig::ppi_echo_excess_counts`]. Where
+/// the echo can tell, the cells near the predicted layer brighter than
+/// their baseline by more than the excess, and their neighbours (a cell
+/// the layer only grazes is less bright); else the predicted layer.
+fn previous_ping_bins(
+    h: &HeadEnsemble,
+    base: &[f64],
+    (lo, hi): (f64, f64),
+    (cell, dt): (f64, f64),
+    excess: f64,
+) -> Vec<bool> {
+    let in_layer: Vec<bool> = h
+        .bins
+        .iter()
+        .map(|b| b.range_m >= lo && b.range_m <= hi)
+        .collect();
+    // Where the layer may lie: the sound speed's span moves it by up to
+    // `span dt / 2`.
+    let reach = cell + 0.5 * PPI_SOUND_SPEED_SPAN_M_S * dt;
+    let anomaly: Vec<f64> = h
+        .bins
+        .iter()
+        .zip(base)
+        .map(|(b, &m)| {
+            if b.range_m >= lo - reach && b.range_m <= hi + reach {
+                b.echo_counts.unwrap_or(f64::NAN) - m
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    if excess <= 0.0 || anomaly.iter().all(|a| !a.is_finite()) {
+        return in_layer;
+    }
+    let bright = |j: usize| anomaly.get(j).is_some_and(|&a| a > excess);
+    (0..h.bins.len())
+        .map(|j| {
+            anomaly[j].is_finite()
+                && (bright(j) || bright(j + 1) || j.checked_sub(1).is_some_and(bright))
+        })
+        .collect()
 }
 
 fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> {
@@ -269,7 +406,7 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
     // The previous ping's echo from the boundary reaches the current ping
     // between vertical ranges (h - c dt / 2) cos(b) (side lobe straight
     // below/above) and h - (c dt / 2) cos(b) (along the beams).
-    let ppi = match (boundary_m, ctx.setup.ping_interval_s) {
+    let ppi = match (boundary_m, ctx.ping_interval_s) {
         (Some(hb), Some(dt)) if dt > 0.0 => {
             let half = 0.5 * cfg.ppi_sound_speed_m_s * dt;
             let a = (hb - half) * cos_b;
@@ -279,6 +416,23 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
         }
         _ => None,
     };
+    let ppi: Option<Vec<bool>> = ppi.zip(ctx.ping_interval_s).map(|(layer, dt)| {
+        let bins = previous_ping_bins(
+            h,
+            ctx.echo_baseline,
+            layer,
+            (cell, dt),
+            cfg.ppi_echo_excess_counts,
+        );
+        let within = h
+            .bins
+            .iter()
+            .any(|b| b.range_m >= layer.0 && b.range_m <= layer.1);
+        if within && !bins.iter().any(|&x| x) {
+            counts.previous_ping_clear += 1;
+        }
+        bins
+    });
     h.bins
         .iter()
         .enumerate()
@@ -305,7 +459,7 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
                     Looking::Down => Rule::SideLobeBottom,
                     Looking::Up => Rule::SideLobeSurface,
                 })
-            } else if ppi.is_some_and(|(lo, hi)| b.range_m >= lo && b.range_m <= hi) {
+            } else if ppi.as_ref().is_some_and(|m| m[j]) {
                 Some(Rule::PreviousPing)
             } else {
                 None

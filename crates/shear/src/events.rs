@@ -350,7 +350,15 @@ impl fmt::Display for EditCounts {
             },
             c.bottom_track_kept,
             c.bottom_track_rejected
-        )
+        )?;
+        if c.previous_ping_clear > 0 {
+            write!(
+                f,
+                "; previous-ping layer in range but clear in the echo in {} ensembles (kept)",
+                c.previous_ping_clear
+            )?;
+        }
+        Ok(())
     }
 }
 

@@ -53,6 +53,7 @@
 //!                 err_m_s: 0.0,
 //!                 correlation: 120,
 //!                 percent_good: 100,
+//!                 echo_counts: None,
 //!             })
 //!             .collect();
 //!         Ensemble {

@@ -533,6 +533,7 @@ fn convert_head(
                 err_m_s: f64::NAN,
                 correlation: (0..nb).map(corr).min().unwrap_or(0),
                 percent_good: 100,
+                echo_counts: mean_echo(e, j, nb),
             };
             match coord {
                 CoordinateSystem::Beam if nb == 4 => {
@@ -592,6 +593,17 @@ fn convert_head(
         setup,
         heading_bias_deg,
     })
+}
+
+/// The echo intensity of cell `j`, mean over the first `nb` beams, counts
+/// (`None` without an echo block).
+fn mean_echo(e: &ladcp_rdi::Ensemble, j: usize, nb: usize) -> Option<f64> {
+    let echo = e.echo.as_ref()?;
+    let counts: Vec<f64> = (0..nb)
+        .filter_map(|b| echo.get(j, b))
+        .map(f64::from)
+        .collect();
+    (!counts.is_empty()).then(|| counts.iter().sum::<f64>() / counts.len() as f64)
 }
 
 /// A ping's bottom track in earth coordinates with the measured attitude
@@ -1578,6 +1590,7 @@ mod tests {
                                 err_m_s: 0.0,
                                 correlation: 120,
                                 percent_good: 100,
+                                echo_counts: None,
                             }
                         })
                         .collect(),
@@ -1643,6 +1656,7 @@ mod tests {
                     err_m_s: 0.0,
                     correlation: 120,
                     percent_good: 100,
+                    echo_counts: None,
                 }],
                 bottom_track: None,
             }

@@ -49,6 +49,12 @@ pub struct Instrument {
     /// computed by the instrument from its own temperature sensor at
     /// salinity 35 and zero depth (`EZ1` with `ES35`, `ED0`).
     pub sound_speed_m_s: Option<f64>,
+    /// Previous-ping interference: where the previous ping's echo from the
+    /// boundary the instrument faces arrives during this ping's listening,
+    /// its cells' echo is this many counts higher, their correlation high
+    /// and their velocity mostly the boundary's (as side lobes). 0: none
+    /// (the default).
+    pub previous_ping_echo_counts: f64,
 }
 
 /// The Janus beam angle of Workhorse LADCPs, degrees.
@@ -80,6 +86,7 @@ impl Instrument {
             serial: 18145,
             mount_deg: 0.0,
             sound_speed_m_s: Some(1500.0),
+            previous_ping_echo_counts: 0.0,
         }
     }
 
@@ -102,6 +109,7 @@ impl Instrument {
             serial: 13493,
             mount_deg: 0.0,
             sound_speed_m_s: Some(1500.0),
+            previous_ping_echo_counts: 0.0,
         }
     }
 
@@ -208,6 +216,8 @@ pub(crate) struct PingContext<'a> {
     pub declination_deg: f64,
     pub frame: Frame,
     pub noise: bool,
+    /// Seconds between pings.
+    pub ping_interval_s: f64,
 }
 
 fn clamp_u8(x: f64) -> u8 {
@@ -377,6 +387,8 @@ struct Acoustics {
     pressure_dbar: f64,
     /// The sound speed the instrument uses (and records), whole m/s.
     c_instrument: u16,
+    /// The water's sound speed at the package, m/s.
+    c_water_m_s: f64,
     /// `c_instrument / c_water`.
     scale: f64,
 }
@@ -402,6 +414,7 @@ fn acoustics(inst: &Instrument, cast: &CastSpec, s: &PackageState) -> Result<Aco
     Ok(Acoustics {
         pressure_dbar,
         c_instrument,
+        c_water_m_s: c_water,
         scale: f64::from(c_instrument) / c_water,
     })
 }
@@ -415,6 +428,44 @@ fn sound_speed_m_s(sp: f64, t_deg_c: f64, p_dbar: f64) -> Result<f64, SimError> 
     gsw::conversions::ct_from_pt(sa, pt)
         .and_then(|ct| gsw::volume::sound_speed(sa, ct, p_dbar))
         .map_err(|e| SimError::Parameter(format!("sound speed: {e:?}")))
+}
+
+/// Beam velocities as the PD0 file stores them: in beam coordinates, or
+/// turned to earth by the instrument with its measured attitude.
+struct Framer {
+    frame: Frame,
+    geometry: BeamGeometry,
+    measured: Rotation,
+}
+
+impl Framer {
+    fn new(inst: &Instrument, frame: Frame, (h, p, r): (u16, i16, i16)) -> Self {
+        Framer {
+            frame,
+            geometry: inst.geometry(),
+            measured: Rotation::from_attitude(&Attitude {
+                heading_deg: f64::from(h) / 100.0,
+                pitch_deg: f64::from(p) / 100.0,
+                roll_deg: f64::from(r) / 100.0,
+                up: inst.up,
+            }),
+        }
+    }
+
+    /// Four beam velocities (m/s) as stored, mm/s; all bad if one is.
+    fn to_frame(&self, b: [f64; 4]) -> [i16; 4] {
+        if b.iter().any(|x| !x.is_finite()) {
+            return [BAD_VELOCITY; 4];
+        }
+        match self.frame {
+            Frame::Beam => b.map(mm_s),
+            Frame::Earth => {
+                let i = self.geometry.beam_to_instrument(b);
+                let e = self.measured.instrument_to_earth([i[0], i[1], i[2]]);
+                [e[0], e[1], e[2], i[3]].map(mm_s)
+            }
+        }
+    }
 }
 
 /// Simulate one ping of `inst` at true time `t_s` (s since the cast start).
@@ -470,6 +521,13 @@ pub(crate) fn ping(
             + (1.0 - inst.range_deep_fraction) * (-s.depth_m / 1000.0).exp())
         * (1.0 + n(rng, 0.05));
     let cos_b = BEAM_ANGLE_DEG.to_radians().cos();
+    // The previous ping's boundary echo, as true distances along the axis:
+    // from its side lobe (straight at the boundary) to each beam's.
+    let back_m = 0.5 * acoustic.c_water_m_s * ctx.ping_interval_s;
+    let previous_ping = (inst.previous_ping_echo_counts > 0.0).then(|| {
+        let along = |b: usize| (boundary_m / dirs[b][2].abs() - back_m) * cos_b;
+        ((boundary_m - back_m) * cos_b, [0, 1, 2, 3].map(along))
+    });
     let nc = usize::from(inst.n_cells);
     let mut beam_m_s = vec![[f64::NAN; 4]; nc];
     let mut corr = Vec::with_capacity(nc * 4);
@@ -488,12 +546,20 @@ pub(crate) fn ping(
             let (c, e, v) = if near_edge >= boundary_m {
                 // Beyond the bottom or the surface: no water.
                 (15.0, inst.echo_floor + 10.0, f64::NAN)
-            } else if far_edge > boundary_m * cos_b {
-                // Side-lobe contamination: the boundary echo, strong and
-                // moving with the boundary, swamps the water's.
+            } else if far_edge > boundary_m * cos_b
+                || previous_ping.is_some_and(|(lo, hi)| far_edge > lo && near_edge < hi[b])
+            {
+                // Side-lobe contamination or the previous ping's: the
+                // boundary echo, strong and moving with the boundary,
+                // swamps the water's.
+                let extra = if far_edge > boundary_m * cos_b {
+                    60.0
+                } else {
+                    inst.previous_ping_echo_counts
+                };
                 (
                     110.0,
-                    base_echo + 60.0,
+                    base_echo + extra,
                     scale * (0.3 * water + 0.7 * boundary_beams[b]),
                 )
             } else {
@@ -510,25 +576,8 @@ pub(crate) fn ping(
         }
     }
 
-    let measured_rot = Rotation::from_attitude(&Attitude {
-        heading_deg: f64::from(heading_cdeg) / 100.0,
-        pitch_deg: f64::from(pitch_cdeg) / 100.0,
-        roll_deg: f64::from(roll_cdeg) / 100.0,
-        up: inst.up,
-    });
-    let to_frame = |b: [f64; 4]| -> [i16; 4] {
-        if b.iter().any(|x| !x.is_finite()) {
-            return [BAD_VELOCITY; 4];
-        }
-        match ctx.frame {
-            Frame::Beam => b.map(mm_s),
-            Frame::Earth => {
-                let i = geometry.beam_to_instrument(b);
-                let e = measured_rot.instrument_to_earth([i[0], i[1], i[2]]);
-                [e[0], e[1], e[2], i[3]].map(mm_s)
-            }
-        }
-    };
+    let framer = Framer::new(inst, ctx.frame, (heading_cdeg, pitch_cdeg, roll_cdeg));
+    let to_frame = |b: [f64; 4]| framer.to_frame(b);
     let mut velocity = Vec::with_capacity(nc * 4);
     let mut good = Vec::with_capacity(nc * 4);
     for cell in &beam_m_s {

@@ -180,6 +180,7 @@ impl Cruise {
             declination_deg: f.declination_deg,
             frame: self.frame,
             noise: self.noise,
+            ping_interval_s: self.ping_interval_s,
         };
         let mut rng = ChaCha8Rng::seed_from_u64(self.noise_seed ^ 0x5EED_AD0C);
         rng.set_stream(index as u64 + 1);

@@ -427,3 +427,79 @@ fn each_head_is_corrected_with_its_own_sound_speed() {
     assert!((own - alike).abs() < 5e-4, "{own} vs {alike}");
     assert!(uncorrected > 2.0 * own, "{uncorrected} vs {own}");
 }
+
+// Previous-ping interference is removed where the echo shows it and only
+// there: cast 018 (full depth, noise-free, true headings) simulated without
+// and with the previous ping's boundary echo (the bottom's in the
+// downlooker, the surface's in the uplooker; 40 counts over the water's,
+// velocities mostly the bottom's, correlation high: only this rule can
+// remove them). Without it the layer, in range for the ~250 m above the
+// depth `c dt / 2` (975 m) over the bottom, is kept; with it the rule
+// removes the contaminated cells, and the profile is the clean cast's to
+// within what the lost cells cost; kept (the rule told it sees nothing) the
+// contamination spoils the profile.
+#[test]
+fn previous_ping_interference_is_removed_where_the_echo_shows_it() {
+    let full = ladcp_sim::Cruise::build(
+        ladcp_sim::Scenario::NorthAtlantic,
+        ladcp_sim::Scenario::DEFAULT_SEED,
+    )
+    .expect("cruise");
+    let run = |ppi_counts: f64, excess: f64| {
+        let mut cruise = full.clone();
+        cruise.noise = false;
+        cruise.casts = vec![full.casts[17].clone()];
+        cruise.down.previous_ping_echo_counts = ppi_counts;
+        cruise
+            .up
+            .as_mut()
+            .expect("uplooker")
+            .previous_ping_echo_counts = ppi_counts;
+        let files = files_of(&cruise);
+        let sim = cruise.simulate_cast(0).expect("simulate");
+        let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
+        let inputs = CastInputs {
+            down: &down,
+            up: Some(&up),
+            ctd: Some(&ctd),
+            nav: Some(&nav),
+            correction: &sim.compass,
+            reference: &[],
+        };
+        let mut cfg = Config::default();
+        cfg.editing.ppi_echo_excess_counts = excess;
+        let r = process_cast(&inputs, &cfg).expect("processes");
+        let truth = truth_profile(&files["truth/profiles/018.csv"]);
+        let counts = r
+            .log
+            .iter()
+            .find_map(|e| match e {
+                ladcp_shear::LogEvent::Editing(c) => Some(*c),
+                _ => None,
+            })
+            .expect("editing logged");
+        (rms_vs_truth(r.final_profile(), &truth), counts)
+    };
+    let (clean, c0) = run(0.0, 10.0);
+    let (edited, c1) = run(40.0, 10.0);
+    let (kept, c2) = run(40.0, 1000.0);
+    let (always, c3) = run(0.0, 0.0);
+    eprintln!(
+        "cast 018: clean {clean:.4} ({} removed, {} clear), interference edited {edited:.4} ({} removed, {} clear), kept {kept:.4}, layer always removed {always:.4} ({} removed) m/s",
+        c0.previous_ping,
+        c0.previous_ping_clear,
+        c1.previous_ping,
+        c1.previous_ping_clear,
+        c3.previous_ping
+    );
+    // Nothing to remove: every ensemble with the layer in range is clear.
+    assert_eq!(c0.previous_ping, 0);
+    assert!(c0.previous_ping_clear > 100, "{}", c0.previous_ping_clear);
+    // With the interference: removed, in (nearly) every such ensemble.
+    assert!(c1.previous_ping > 0 && c1.previous_ping_clear < c0.previous_ping_clear / 10);
+    assert_eq!(c2.previous_ping, 0);
+    // The clean cast's bar (1 cm/s, as uplooker_offset_and_clock_...) holds
+    // with the interference edited; kept, it does not.
+    assert!(edited < 0.01, "{edited}");
+    assert!(kept > 2.0 * edited, "{kept} vs {edited}");
+}

@@ -140,6 +140,7 @@ pub fn cast(spec: &Spec) -> Cast {
                         err_m_s: 0.02 * normal(rng),
                         correlation,
                         percent_good: 100,
+                        echo_counts: None,
                     }
                 })
                 .collect();
