@@ -214,8 +214,8 @@ pub fn edit(cast: &Cast, cfg: &EditConfig) -> Mask {
         let setup = cast.setup(looking);
         let mut prev_tilt: Option<f64> = None;
         let mut prev_time: Option<f64> = None;
-        let baseline = echo_baseline(cast, looking);
-        for (e, echo_baseline) in cast.ensembles.iter().zip(&baseline) {
+        let echo = EchoTable::new(cast, looking);
+        for (i, e) in cast.ensembles.iter().enumerate() {
             let keep = match (e.head(looking), setup) {
                 (Some(h), Some(s)) => {
                     let tilt = h.tilt_deg();
@@ -237,7 +237,7 @@ pub fn edit(cast: &Cast, cfg: &EditConfig) -> Mask {
                         tilt,
                         dtilt,
                         ping_interval_s: dt,
-                        echo_baseline,
+                        echo: (&echo, i),
                         package_depth_m: e.depth_m,
                         bottom_depth_m: bottom,
                     };
@@ -286,8 +286,8 @@ struct Ctx<'a> {
     dtilt: f64,
     /// Seconds since this head's previous ping.
     ping_interval_s: Option<f64>,
-    /// The ensemble's cells' echo baseline ([`echo_baseline`]).
-    echo_baseline: &'a [f64],
+    /// The head's echo and this ensemble's index in it.
+    echo: (&'a EchoTable, usize),
     package_depth_m: f64,
     bottom_depth_m: Option<f64>,
 }
@@ -299,47 +299,44 @@ struct Ctx<'a> {
 /// at a depth where the layer is in range leaves it contaminated).
 const ECHO_BASELINE_HALF_WIDTH: usize = 100;
 
-/// Each ensemble's cells' echo baseline for one head: the median echo of the
-/// same cell over [`ECHO_BASELINE_HALF_WIDTH`] ensembles each side (`NaN`
-/// without echo).
-fn echo_baseline(cast: &Cast, looking: Looking) -> Vec<Vec<f64>> {
-    let echo: Vec<Vec<f64>> = cast
-        .ensembles
-        .iter()
-        .map(|e| {
-            e.head(looking).map_or_else(Vec::new, |h| {
-                h.bins
-                    .iter()
-                    .map(|b| b.echo_counts.unwrap_or(f64::NAN))
-                    .collect()
-            })
-        })
-        .collect();
-    let n = echo.len();
-    let mut window = Vec::with_capacity(2 * ECHO_BASELINE_HALF_WIDTH + 1);
-    (0..n)
-        .map(|i| {
-            let (from, to) = (
-                i.saturating_sub(ECHO_BASELINE_HALF_WIDTH),
-                (i + ECHO_BASELINE_HALF_WIDTH + 1).min(n),
-            );
-            (0..echo[i].len())
-                .map(|j| {
-                    window.clear();
-                    window.extend(
-                        echo[from..to]
+/// One head's echo intensity, per ensemble and cell (`NaN` without echo),
+/// from which a cell's baseline is made where it is needed.
+struct EchoTable(Vec<Vec<f64>>);
+
+impl EchoTable {
+    fn new(cast: &Cast, looking: Looking) -> Self {
+        EchoTable(
+            cast.ensembles
+                .iter()
+                .map(|e| {
+                    e.head(looking).map_or_else(Vec::new, |h| {
+                        h.bins
                             .iter()
-                            .filter_map(|e| e.get(j).copied().filter(|x| x.is_finite())),
-                    );
-                    if window.is_empty() {
-                        return f64::NAN;
-                    }
-                    let mid = window.len() / 2;
-                    *window.select_nth_unstable_by(mid, f64::total_cmp).1
+                            .map(|b| b.echo_counts.unwrap_or(f64::NAN))
+                            .collect()
+                    })
                 })
-                .collect()
-        })
-        .collect()
+                .collect(),
+        )
+    }
+
+    /// The echo baseline of cell `j` of ensemble `i`: the median echo of
+    /// that cell over [`ECHO_BASELINE_HALF_WIDTH`] ensembles each side
+    /// (`NaN` without echo).
+    fn baseline(&self, i: usize, j: usize) -> f64 {
+        let n = self.0.len();
+        let from = i.saturating_sub(ECHO_BASELINE_HALF_WIDTH);
+        let to = (i + ECHO_BASELINE_HALF_WIDTH + 1).min(n);
+        let mut window: Vec<f64> = self.0[from..to]
+            .iter()
+            .filter_map(|e| e.get(j).copied().filter(|x| x.is_finite()))
+            .collect();
+        if window.is_empty() {
+            return f64::NAN;
+        }
+        let mid = window.len() / 2;
+        *window.select_nth_unstable_by(mid, f64::total_cmp).1
+    }
 }
 
 /// Uncertainty of the sound speed between the head and the boundary that
@@ -349,14 +346,14 @@ const PPI_SOUND_SPEED_SPAN_M_S: f64 = 50.0;
 
 /// The bins of `h` that the previous ping's boundary echo contaminates,
 /// for the layer `(lo, hi)` (vertical range, m) predicted for the ping
-/// interval `dt` (s), with `base` the cells' echo baseline
-/// ([`echo_baseline`]): see [`EditConfig::ppi_echo_excess_counts`]. Where
+/// interval `dt` (s), `h` being ensemble `i` of the head's `echo`
+/// ([`EchoTable::baseline`]): see [`EditConfig::ppi_echo_excess_counts`]. Where
 /// the echo can tell, the cells near the predicted layer brighter than
 /// their baseline by more than the excess, and their neighbours (a cell
 /// the layer only grazes is less bright); else the predicted layer.
 fn previous_ping_bins(
     h: &HeadEnsemble,
-    base: &[f64],
+    (echo, i): (&EchoTable, usize),
     (lo, hi): (f64, f64),
     (cell, dt): (f64, f64),
     excess: f64,
@@ -369,19 +366,21 @@ fn previous_ping_bins(
     // Where the layer may lie: the sound speed's span moves it by up to
     // `span dt / 2`.
     let reach = cell + 0.5 * PPI_SOUND_SPEED_SPAN_M_S * dt;
+    if excess <= 0.0 {
+        return in_layer;
+    }
     let anomaly: Vec<f64> = h
         .bins
         .iter()
-        .zip(base)
-        .map(|(b, &m)| {
-            if b.range_m >= lo - reach && b.range_m <= hi + reach {
-                b.echo_counts.unwrap_or(f64::NAN) - m
-            } else {
-                f64::NAN
+        .enumerate()
+        .map(|(j, b)| match b.echo_counts {
+            Some(x) if b.range_m >= lo - reach && b.range_m <= hi + reach => {
+                x - echo.baseline(i, j)
             }
+            _ => f64::NAN,
         })
         .collect();
-    if excess <= 0.0 || anomaly.iter().all(|a| !a.is_finite()) {
+    if anomaly.iter().all(|a| !a.is_finite()) {
         return in_layer;
     }
     let bright = |j: usize| anomaly.get(j).is_some_and(|&a| a > excess);
@@ -417,13 +416,7 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
         _ => None,
     };
     let ppi: Option<Vec<bool>> = ppi.zip(ctx.ping_interval_s).map(|(layer, dt)| {
-        let bins = previous_ping_bins(
-            h,
-            ctx.echo_baseline,
-            layer,
-            (cell, dt),
-            cfg.ppi_echo_excess_counts,
-        );
+        let bins = previous_ping_bins(h, ctx.echo, layer, (cell, dt), cfg.ppi_echo_excess_counts);
         let within = h
             .bins
             .iter()
