@@ -369,50 +369,65 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
     assert!(ma.abs() < 0.1 && mb.abs() < 0.1, "({ma}, {mb})");
 }
 
-// Each head's velocities and ranges are scaled by the CTD's sound speed
-// over that head's own: cast 018 (full depth, noise-free, true headings)
-// with the uplooker computing its sound speed from its own temperature at
-// salinity 35 (1464-1487 m/s here) while the downlooker assumes 1500. With
-// the downlooker's sound speed for both heads the uplooker's velocities
-// were 1-2.5 % off the downlooker's and the profile 1.8 cm/s RMS off the
-// truth; with each head's own it is the cast's both-at-1500 result (0.46
-// cm/s) within 0.1 mm/s. Without any correction the heads disagree by the
-// same 1-2.5 %, and the profile is off by as much again.
-#[test]
-fn each_head_is_corrected_with_its_own_sound_speed() {
+/// North-atlantic cast 018 (full depth, with an uplooker), noise-free,
+/// simulated after `setup` changed the cruise and processed with true
+/// headings and `cfg`: the profile's RMS against the truth, the result and
+/// the uplooker's ensembles.
+fn cast_018(
+    setup: impl Fn(&mut ladcp_sim::Cruise),
+    cfg: &Config,
+) -> (f64, ladcp_shear::CastResult, Vec<ladcp_rdi::Ensemble>) {
     let full = ladcp_sim::Cruise::build(
         ladcp_sim::Scenario::NorthAtlantic,
         ladcp_sim::Scenario::DEFAULT_SEED,
     )
     .expect("cruise");
+    let mut cruise = full.clone();
+    cruise.noise = false;
+    cruise.casts = vec![full.casts[17].clone()];
+    setup(&mut cruise);
+    let files = files_of(&cruise);
+    let sim = cruise.simulate_cast(0).expect("simulate");
+    let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
+    let inputs = CastInputs {
+        down: &down,
+        up: Some(&up),
+        ctd: Some(&ctd),
+        nav: Some(&nav),
+        correction: &sim.compass,
+        reference: &[],
+    };
+    let r = process_cast(&inputs, cfg).expect("processes");
+    let truth = truth_profile(&files["truth/profiles/018.csv"]);
+    (rms_vs_truth(r.final_profile(), &truth), r, up)
+}
+
+// Each head's velocities and ranges are scaled by the CTD's sound speed
+// over that head's own: cast 018 (full depth, noise-free, true headings)
+// with the uplooker computing its sound speed from its own temperature at
+// salinity 35 (1464-1487 m/s here) while the downlooker assumes 1500. With
+// the downlooker's sound speed for both heads the uplooker's velocities
+// were 1-2.5 % off the downlooker's and the profile 1.89 cm/s RMS off the
+// truth; with each head's own it is the cast's both-at-1500 result (0.33
+// cm/s) within 0.1 mm/s. Without any correction the heads disagree by the
+// same 1-2.5 %, and the profile is off by as much again (1.83).
+#[test]
+fn each_head_is_corrected_with_its_own_sound_speed() {
     let run = |up_computes: bool, correction: bool| {
-        let mut cruise = full.clone();
-        cruise.noise = false;
-        cruise.casts = vec![full.casts[17].clone()];
-        if up_computes {
-            cruise.up.as_mut().expect("uplooker").sound_speed_m_s = None;
-        }
-        let files = files_of(&cruise);
-        let sim = cruise.simulate_cast(0).expect("simulate");
-        let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
+        let mut cfg = Config::default();
+        cfg.processing.sound_speed_correction = correction;
+        let setup = |c: &mut ladcp_sim::Cruise| {
+            if up_computes {
+                c.up.as_mut().expect("uplooker").sound_speed_m_s = None;
+            }
+        };
+        let (rms, _, up) = cast_018(setup, &cfg);
         let (lo, hi) = up.iter().fold((u16::MAX, 0), |(lo, hi), e| {
             let c = e.variable.sound_speed_m_s;
             (lo.min(c), hi.max(c))
         });
         assert_eq!(up_computes, (lo, hi) != (1500, 1500), "{lo}..{hi}");
-        let inputs = CastInputs {
-            down: &down,
-            up: Some(&up),
-            ctd: Some(&ctd),
-            nav: Some(&nav),
-            correction: &sim.compass,
-            reference: &[],
-        };
-        let mut cfg = Config::default();
-        cfg.processing.sound_speed_correction = correction;
-        let r = process_cast(&inputs, &cfg).expect("processes");
-        let truth = truth_profile(&files["truth/profiles/018.csv"]);
-        rms_vs_truth(r.final_profile(), &truth)
+        rms
     };
     let alike = run(false, true);
     let own = run(true, true);
@@ -440,36 +455,14 @@ fn each_head_is_corrected_with_its_own_sound_speed() {
 // contamination spoils the profile.
 #[test]
 fn previous_ping_interference_is_removed_where_the_echo_shows_it() {
-    let full = ladcp_sim::Cruise::build(
-        ladcp_sim::Scenario::NorthAtlantic,
-        ladcp_sim::Scenario::DEFAULT_SEED,
-    )
-    .expect("cruise");
     let run = |ppi_counts: f64, excess: f64| {
-        let mut cruise = full.clone();
-        cruise.noise = false;
-        cruise.casts = vec![full.casts[17].clone()];
-        cruise.down.previous_ping_echo_counts = ppi_counts;
-        cruise
-            .up
-            .as_mut()
-            .expect("uplooker")
-            .previous_ping_echo_counts = ppi_counts;
-        let files = files_of(&cruise);
-        let sim = cruise.simulate_cast(0).expect("simulate");
-        let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
-        let inputs = CastInputs {
-            down: &down,
-            up: Some(&up),
-            ctd: Some(&ctd),
-            nav: Some(&nav),
-            correction: &sim.compass,
-            reference: &[],
-        };
         let mut cfg = Config::default();
         cfg.editing.ppi_echo_excess_counts = excess;
-        let r = process_cast(&inputs, &cfg).expect("processes");
-        let truth = truth_profile(&files["truth/profiles/018.csv"]);
+        let setup = |c: &mut ladcp_sim::Cruise| {
+            c.down.previous_ping_echo_counts = ppi_counts;
+            c.up.as_mut().expect("uplooker").previous_ping_echo_counts = ppi_counts;
+        };
+        let (rms, r, _) = cast_018(setup, &cfg);
         let counts = r
             .log
             .iter()
@@ -478,7 +471,7 @@ fn previous_ping_interference_is_removed_where_the_echo_shows_it() {
                 _ => None,
             })
             .expect("editing logged");
-        (rms_vs_truth(r.final_profile(), &truth), counts)
+        (rms, counts)
     };
     let (clean, c0) = run(0.0, 10.0);
     let (edited, c1) = run(40.0, 10.0);
