@@ -51,14 +51,14 @@ pub struct EditConfig {
     /// Default 1500.
     pub ppi_sound_speed_m_s: f64,
     /// The layer is removed from an ensemble only where its echo shows the
-    /// interference: some cell within a cell of the layer brighter, by more
-    /// than this many counts, than the brightest of the two cells on each
-    /// side beyond it. The echo falls with range, so a layer without the
-    /// previous ping's boundary echo is never brighter than its nearer
-    /// neighbours; the bottom's echo is tens of counts above the water's.
-    /// Where the file has no echo intensity, or the layer has no
-    /// neighbours, it is removed. Default 10 (about 4.5 dB); 0 removes the
-    /// layer whatever its echo.
+    /// interference: the cells near the predicted layer (a cell, and the
+    /// sound speed's span, beyond it) whose echo exceeds that cell's
+    /// running median over 201 ensembles by more than this many counts,
+    /// and their neighbours. The layer crosses a cell in a few tens of
+    /// ensembles as the package moves, so the median is the water's echo;
+    /// a boundary's echo is tens of counts above it. Where the file has no
+    /// echo intensity the predicted layer is removed. Default 10 (about 4.5
+    /// dB); 0 removes the predicted layer whatever its echo.
     pub ppi_echo_excess_counts: f64,
     /// Use bottom track at all. Default true; false gives a profile
     /// referenced by navigation alone (or a relative one without it).
