@@ -27,7 +27,7 @@
 //!    and ranges are scaled by `c_CTD / c_instrument` at the package, with
 //!    that head's own `c_instrument` (TEOS-10 sound speed from the in-situ
 //!    temperature's potential temperature; reference salinity stands for
-//!    absolute salinity, an error in `c` below 0.03 m/s).
+//!    absolute salinity: errors in `c` below 0.05 m/s).
 //! 5. Uplooker ensembles are matched, on the CTD clock, to the nearest
 //!    downlooker ensemble within half the downlooker's median ensemble
 //!    interval. The uplooker is put on the downlooker's compass, ping by
@@ -996,7 +996,7 @@ fn sound_speed_at_package(
             return f64::NAN;
         };
         // Reference salinity for absolute salinity: the regional anomaly
-        // (< 0.03 g/kg) changes c by < 0.03 m/s.
+        // (< 0.03 g/kg) changes c by < 0.05 m/s.
         let sa = gsw::conversions::sr_from_sp(sp);
         let pt = ladcp_units::seawater::potential_temperature_deg_c(sp, t, p, 0.0);
         gsw::conversions::ct_from_pt(sa, pt)
