@@ -345,7 +345,7 @@ impl EchoTable {
 const PPI_SOUND_SPEED_SPAN_M_S: f64 = 50.0;
 
 /// The bins of `h` that the previous ping's boundary echo contaminates,
-/// for the layer `(lo, hi)` (vertical range, m) predicted for the ping
+/// for the layer `(lo, hi)` (vertical range, m; `in_layer` its bins) predicted for the ping
 /// interval `dt` (s), `h` being ensemble `i` of the head's `echo`
 /// ([`EchoTable::baseline`]): see [`EditConfig::ppi_echo_excess_counts`]. Where
 /// the echo can tell, the cells near the predicted layer brighter than
@@ -354,15 +354,10 @@ const PPI_SOUND_SPEED_SPAN_M_S: f64 = 50.0;
 fn previous_ping_bins(
     h: &HeadEnsemble,
     (echo, i): (&EchoTable, usize),
-    (lo, hi): (f64, f64),
+    ((lo, hi), in_layer): ((f64, f64), Vec<bool>),
     (cell, dt): (f64, f64),
     excess: f64,
 ) -> Vec<bool> {
-    let in_layer: Vec<bool> = h
-        .bins
-        .iter()
-        .map(|b| b.range_m >= lo && b.range_m <= hi)
-        .collect();
     // Where the layer may lie: the sound speed's span moves it by up to
     // `span dt / 2`.
     let reach = cell + 0.5 * PPI_SOUND_SPEED_SPAN_M_S * dt;
@@ -415,13 +410,21 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
         }
         _ => None,
     };
-    let ppi: Option<Vec<bool>> = ppi.zip(ctx.ping_interval_s).map(|(layer, dt)| {
-        let bins = previous_ping_bins(h, ctx.echo, layer, (cell, dt), cfg.ppi_echo_excess_counts);
-        let within = h
+    let ppi: Option<Vec<bool>> = ppi.zip(ctx.ping_interval_s).map(|((lo, hi), dt)| {
+        let in_layer: Vec<bool> = h
             .bins
             .iter()
-            .any(|b| b.range_m >= layer.0 && b.range_m <= layer.1);
-        if within && !bins.iter().any(|&x| x) {
+            .map(|b| b.range_m >= lo && b.range_m <= hi)
+            .collect();
+        let within = in_layer.contains(&true);
+        let bins = previous_ping_bins(
+            h,
+            ctx.echo,
+            ((lo, hi), in_layer),
+            (cell, dt),
+            cfg.ppi_echo_excess_counts,
+        );
+        if within && !bins.contains(&true) {
             counts.previous_ping_clear += 1;
         }
         bins

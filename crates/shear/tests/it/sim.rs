@@ -185,32 +185,11 @@ fn simulated_casts_recover_the_truth() {
 // 1.4 s off.
 #[test]
 fn uplooker_offset_and_clock_on_a_full_depth_cast() {
-    let full = ladcp_sim::Cruise::build(
-        ladcp_sim::Scenario::NorthAtlantic,
-        ladcp_sim::Scenario::DEFAULT_SEED,
-    )
-    .expect("cruise");
-    let mut cruise = full.clone();
-    cruise.noise = false;
-    cruise.casts = vec![full.casts[17].clone()];
-    let spec = &cruise.casts[0];
-    assert_eq!(spec.id, "018");
+    let cast = Cast018::new(|_| {});
+    let spec = &cast.spec;
     assert!((spec.clock_offset_up_s - spec.clock_offset_s).abs() > 1.0);
-    let files = files_of(&cruise);
-    let sim = cruise.simulate_cast(0).expect("simulate");
-    let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
-    let truth = truth_profile(&files["truth/profiles/018.csv"]);
-    let inputs = CastInputs {
-        down: &down,
-        up: Some(&up),
-        ctd: Some(&ctd),
-        nav: Some(&nav),
-        correction: &sim.compass,
-        reference: &[],
-    };
-    let r = process_cast(&inputs, &Config::default()).expect("processes");
+    let (inv, r) = cast.process(&Config::default());
     let offset = r.up_down_offset_deg.expect("offset estimated");
-    let inv = rms_vs_truth(r.final_profile(), &truth);
     eprintln!("cast 018: up/down offset {offset:.3} deg, inverse rms {inv:.4} m/s");
     // The uplooker's clock offset is estimated (log) and within one
     // ensemble of the truth; the clock of the downlooker as before.
@@ -240,7 +219,7 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     assert!(m.abs() < 0.5 && !applied, "mounting {m}, applied {applied}");
     let mut first = Config::default();
     first.processing.first_pass_of_fit = true;
-    let f = process_cast(&inputs, &first).expect("processes");
+    let (_, f) = cast.process(&first);
     assert_eq!(f.up_down_offset_deg, None);
 }
 
@@ -370,36 +349,52 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
 }
 
 /// North-atlantic cast 018 (full depth, with an uplooker), noise-free,
-/// simulated after `setup` changed the cruise and processed with true
-/// headings and `cfg`: the profile's RMS against the truth, the result and
-/// the uplooker's ensembles.
-fn cast_018(
-    setup: impl Fn(&mut ladcp_sim::Cruise),
-    cfg: &Config,
-) -> (f64, ladcp_shear::CastResult, Vec<ladcp_rdi::Ensemble>) {
-    let full = ladcp_sim::Cruise::build(
-        ladcp_sim::Scenario::NorthAtlantic,
-        ladcp_sim::Scenario::DEFAULT_SEED,
-    )
-    .expect("cruise");
-    let mut cruise = full.clone();
-    cruise.noise = false;
-    cruise.casts = vec![full.casts[17].clone()];
-    setup(&mut cruise);
-    let files = files_of(&cruise);
-    let sim = cruise.simulate_cast(0).expect("simulate");
-    let CastFiles { down, up, ctd, nav } = cast_files(&files, "018");
-    let inputs = CastInputs {
-        down: &down,
-        up: Some(&up),
-        ctd: Some(&ctd),
-        nav: Some(&nav),
-        correction: &sim.compass,
-        reference: &[],
-    };
-    let r = process_cast(&inputs, cfg).expect("processes");
-    let truth = truth_profile(&files["truth/profiles/018.csv"]);
-    (rms_vs_truth(r.final_profile(), &truth), r, up)
+/// simulated once after a change to the cruise, to be processed with true
+/// headings under several configurations.
+struct Cast018 {
+    spec: ladcp_sim::CastSpec,
+    files: CastFiles,
+    compass: ladcp_compass::CompassModel,
+    truth: Truth,
+}
+
+impl Cast018 {
+    fn new(setup: impl Fn(&mut ladcp_sim::Cruise)) -> Self {
+        let full = ladcp_sim::Cruise::build(
+            ladcp_sim::Scenario::NorthAtlantic,
+            ladcp_sim::Scenario::DEFAULT_SEED,
+        )
+        .expect("cruise");
+        let mut cruise = full.clone();
+        cruise.noise = false;
+        cruise.casts = vec![full.casts[17].clone()];
+        setup(&mut cruise);
+        let spec = cruise.casts[0].clone();
+        assert_eq!(spec.id, "018");
+        let files = files_of(&cruise);
+        Cast018 {
+            spec,
+            compass: cruise.simulate_cast(0).expect("simulate").compass,
+            truth: truth_profile(&files["truth/profiles/018.csv"]),
+            files: cast_files(&files, "018"),
+        }
+    }
+
+    /// The cast processed with true headings under `cfg`, and the profile's
+    /// RMS against the truth.
+    fn process(&self, cfg: &Config) -> (f64, ladcp_shear::CastResult) {
+        let CastFiles { down, up, ctd, nav } = &self.files;
+        let inputs = CastInputs {
+            down,
+            up: Some(up),
+            ctd: Some(ctd),
+            nav: Some(nav),
+            correction: &self.compass,
+            reference: &[],
+        };
+        let r = process_cast(&inputs, cfg).expect("processes");
+        (rms_vs_truth(r.final_profile(), &self.truth), r)
+    }
 }
 
 // Each head's velocities and ranges are scaled by the CTD's sound speed
@@ -413,25 +408,23 @@ fn cast_018(
 // same 1-2.5 %, and the profile is off by as much again (1.83).
 #[test]
 fn each_head_is_corrected_with_its_own_sound_speed() {
-    let run = |up_computes: bool, correction: bool| {
-        let mut cfg = Config::default();
-        cfg.processing.sound_speed_correction = correction;
-        let setup = |c: &mut ladcp_sim::Cruise| {
-            if up_computes {
-                c.up.as_mut().expect("uplooker").sound_speed_m_s = None;
-            }
-        };
-        let (rms, _, up) = cast_018(setup, &cfg);
-        let (lo, hi) = up.iter().fold((u16::MAX, 0), |(lo, hi), e| {
+    let alike_cast = Cast018::new(|_| {});
+    let computing = Cast018::new(|c| c.up.as_mut().expect("uplooker").sound_speed_m_s = None);
+    for (cast, computes) in [(&alike_cast, false), (&computing, true)] {
+        let (lo, hi) = cast.files.up.iter().fold((u16::MAX, 0), |(lo, hi), e| {
             let c = e.variable.sound_speed_m_s;
             (lo.min(c), hi.max(c))
         });
-        assert_eq!(up_computes, (lo, hi) != (1500, 1500), "{lo}..{hi}");
-        rms
+        assert_eq!(computes, (lo, hi) != (1500, 1500), "{lo}..{hi}");
+    }
+    let run = |cast: &Cast018, correction: bool| {
+        let mut cfg = Config::default();
+        cfg.processing.sound_speed_correction = correction;
+        cast.process(&cfg).0
     };
-    let alike = run(false, true);
-    let own = run(true, true);
-    let uncorrected = run(true, false);
+    let alike = run(&alike_cast, true);
+    let own = run(&computing, true);
+    let uncorrected = run(&computing, false);
     eprintln!(
         "cast 018: heads at 1500 m/s {alike:.4}, uplooker computing its own {own:.4}, uncorrected {uncorrected:.4} m/s"
     );
@@ -455,14 +448,15 @@ fn each_head_is_corrected_with_its_own_sound_speed() {
 // contamination spoils the profile.
 #[test]
 fn previous_ping_interference_is_removed_where_the_echo_shows_it() {
-    let run = |ppi_counts: f64, excess: f64| {
+    let clean_cast = Cast018::new(|_| {});
+    let interfered = Cast018::new(|c| {
+        c.down.previous_ping_echo_counts = 40.0;
+        c.up.as_mut().expect("uplooker").previous_ping_echo_counts = 40.0;
+    });
+    let run = |cast: &Cast018, excess: f64| {
         let mut cfg = Config::default();
         cfg.editing.ppi_echo_excess_counts = excess;
-        let setup = |c: &mut ladcp_sim::Cruise| {
-            c.down.previous_ping_echo_counts = ppi_counts;
-            c.up.as_mut().expect("uplooker").previous_ping_echo_counts = ppi_counts;
-        };
-        let (rms, r, _) = cast_018(setup, &cfg);
+        let (rms, r) = cast.process(&cfg);
         let counts = r
             .log
             .iter()
@@ -473,10 +467,10 @@ fn previous_ping_interference_is_removed_where_the_echo_shows_it() {
             .expect("editing logged");
         (rms, counts)
     };
-    let (clean, c0) = run(0.0, 10.0);
-    let (edited, c1) = run(40.0, 10.0);
-    let (kept, c2) = run(40.0, 1000.0);
-    let (always, c3) = run(0.0, 0.0);
+    let (clean, c0) = run(&clean_cast, 10.0);
+    let (edited, c1) = run(&interfered, 10.0);
+    let (kept, c2) = run(&interfered, 1000.0);
+    let (always, c3) = run(&clean_cast, 0.0);
     eprintln!(
         "cast 018: clean {clean:.4} ({} removed, {} clear), interference edited {edited:.4} ({} removed, {} clear), kept {kept:.4}, layer always removed {always:.4} ({} removed) m/s",
         c0.previous_ping,
