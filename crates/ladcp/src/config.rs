@@ -174,6 +174,10 @@ pub struct HeadingConfig {
     pub min_depth_m: Option<f64>,
     /// Deepest depth compared, m. Default 400.
     pub max_depth_m: f64,
+    /// In the fit's second round, judge the outliers of every cast the
+    /// first round corrects again under that correction (docs/heading.md,
+    /// "The fit's second round"). Default false.
+    pub rejudge_outliers: bool,
     /// `[heading.search]`: grid, running mean, refinement, flags.
     pub search: SearchConfig,
 }
@@ -187,6 +191,7 @@ impl Default for HeadingConfig {
             max_distance_km: 5.0,
             min_depth_m: None,
             max_depth_m: 400.0,
+            rejudge_outliers: false,
             search: SearchConfig::default(),
         }
     }

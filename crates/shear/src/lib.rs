@@ -103,7 +103,8 @@ pub use invert::{
 };
 pub use process::{
     BarotropicReferences, CastError, CastInputs, CastResult, Config, MOUNTED_ALIKE_DEG,
-    ProcessingConfig, Summary, process_cast, residual_up_down_offset, with_more_up_down_offset,
+    ProcessingConfig, Summary, judged_under, process_cast, residual_up_down_offset,
+    with_more_up_down_offset,
 };
 pub use reprocess::{ReprocessError, reprocess_cast};
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};
@@ -131,11 +132,27 @@ pub fn process_profiles(
     inv_cfg: &InversionConfig,
     deltas: &Deltas,
 ) -> Result<Profiles, InversionError> {
+    process_profiles_judged_under(cast, edit_cfg, inv_cfg, deltas, deltas)
+}
+
+/// [`process_profiles`] with the outlier passes judging the residuals
+/// under the heading changes `judge` and the profiles made under `deltas`.
+/// A heading fit's evidence needs it: outliers judged under headings that
+/// are off are the bins that disagree with those headings, so a mask made
+/// under the measured headings pulls a fit towards them
+/// (`docs/heading.md`, "The fit's second round").
+pub fn process_profiles_judged_under(
+    cast: &Cast,
+    edit_cfg: &EditConfig,
+    inv_cfg: &InversionConfig,
+    deltas: &Deltas,
+    judge: &Deltas,
+) -> Result<Profiles, InversionError> {
     let mut mask = edit(cast, edit_cfg);
     for &k in &edit_cfg.outlier_sigmas {
         let sys = System::new(cast, &mask, inv_cfg)?;
         // The residuals alone: the profiles and their errors are the last pass's.
-        let (_, res) = invert::misfit(cast, &sys, deltas)?;
+        let (_, res) = invert::misfit(cast, &sys, judge)?;
         // Magnitudes of the residual vectors, so that the rule does not
         // depend on the orientation of the axes.
         let n = res.len().max(1) as f64;

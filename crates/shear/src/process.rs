@@ -54,6 +54,7 @@ use ladcp_rdi::{BeamGeometry, CoordinateSystem, Rotation};
 use ladcp_units::UtcTime;
 use serde::{Deserialize, Serialize};
 
+use crate::Profiles;
 use crate::cast::{
     Bin, BottomTrack, Cast, Deltas, Ensemble, HeadEnsemble, HeadSetup, Looking, ReferenceVelocity,
     ShipDisplacement, median, rotate,
@@ -62,7 +63,6 @@ use crate::edit::{EditConfig, Mask, edit};
 use crate::events::{CastWarning, LogEvent};
 use crate::invert::{InversionConfig, InversionError, Profile};
 use crate::lag::{ClockOffset, LagConfig, LagError, estimate_clock_offset};
-use crate::{Profiles, process_profiles};
 use ladcp_io::ctd::CtdSeries;
 use ladcp_io::nav::NavSeries;
 
@@ -726,7 +726,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
     let up_down_offset_deg =
         align_uplooker(&mut cast, &matched.up_time_s, &headings, cfg, &mut log);
     let deltas = headings.of(&cast);
-    let computed = compute_profiles(&cast, &deltas, cfg, &mut log)?;
+    let computed = compute_profiles(&cast, &deltas, None, cfg, &mut log)?;
     let summary = Summary {
         start_time: span.0,
         end_time: span.1,
@@ -1227,13 +1227,22 @@ pub(crate) struct Computed {
     pub(crate) bottom_track_profile: Option<Profile>,
 }
 
+/// The profiles of `cast` under `deltas`, its outliers judged under
+/// `judge` ([`crate::process_profiles_judged_under`]; `None`: `deltas`).
 pub(crate) fn compute_profiles(
     cast: &Cast,
     deltas: &Deltas,
+    judge: Option<&Deltas>,
     cfg: &Config,
     log: &mut Vec<LogEvent>,
 ) -> Result<Computed, CastError> {
-    let profiles = process_profiles(cast, &cfg.editing, &cfg.inversion, deltas)?;
+    let profiles = crate::process_profiles_judged_under(
+        cast,
+        &cfg.editing,
+        &cfg.inversion,
+        deltas,
+        judge.unwrap_or(deltas),
+    )?;
     let d = &profiles.inversion.diagnostics;
     log.push(LogEvent::Editing(profiles.mask.counts));
     log.push(LogEvent::Inversion(Box::new(d.clone())));
@@ -1303,6 +1312,32 @@ fn offset_under(
 ) -> Option<f64> {
     let mask = edit(cast, &cfg.editing);
     up_down_offset(cast, &mask, &headings.of(cast), up_time_s, &cfg.inversion)
+}
+
+/// `r` with its outliers judged again under the heading correction
+/// `correction` (its declination `r`'s) and its profiles made again with
+/// that mask under `r`'s own heading changes: the cast a heading fit's
+/// second round takes as its evidence. Outliers judged under the measured
+/// headings are the bins that disagree with those headings, so the first
+/// round's mask pulls the fit towards the measured headings
+/// (`docs/heading.md`, "The fit's second round"). `r`'s log is kept as it was.
+pub fn judged_under(
+    r: &CastResult,
+    correction: &dyn HeadingCorrection,
+    cfg: &Config,
+) -> Result<CastResult, CastError> {
+    let judge = HeadingChanges {
+        correction,
+        declination_deg: r.summary.declination_deg,
+    }
+    .of(&r.cast);
+    let computed = compute_profiles(&r.cast, &r.deltas, Some(&judge), cfg, &mut Vec::new())?;
+    Ok(CastResult {
+        profiles: computed.profiles,
+        barotropic: computed.barotropic,
+        bottom_track_profile: computed.bottom_track_profile,
+        ..r.clone()
+    })
 }
 
 /// `r` with its uplooker's velocities rotated by `offset_deg` more (and its

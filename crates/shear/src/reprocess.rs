@@ -60,7 +60,7 @@ pub fn reprocess_cast(
     };
     let up_down_offset_deg = align_uplooker(&mut cast, &first.up_time_s, &headings, cfg, &mut log);
     let deltas = headings.of(&cast);
-    let computed = compute_profiles(&cast, &deltas, cfg, &mut log)?;
+    let computed = compute_profiles(&cast, &deltas, None, cfg, &mut log)?;
     let summary = Summary {
         max_depth_m: cast.max_depth_m(),
         bottom_depth_m: cast.bottom_depth_m(),

@@ -90,12 +90,17 @@ pub const MIN_SADCP_CELLS: usize = 6;
 /// pass, [`first_pass`](super::first_pass)), every cast's result held in
 /// full: [`cast_part`] of each, then [`fit_parts`].
 ///
-/// Where a cast's heads are mounted apart, its uplooker carries the up/down
-/// offset estimated before the correction was known, and the fit follows
-/// that offset's error (docs/heading.md, "Two heads, one compass"). Those
-/// casts' offsets are then estimated again under the fitted correction, as
-/// the corrected pass will estimate them, and the fit is done once more on
-/// the casts with their uplookers turned by the difference.
+/// The first pass's evidence leans towards the measured headings: where a
+/// cast's heads are mounted apart, its uplooker carries the up/down offset
+/// estimated before the correction was known, and its outlier passes
+/// removed the bins that disagree with the measured headings
+/// (docs/heading.md, "Two heads, one compass" and "The fit's second
+/// round"). So the casts with heads mounted apart have their offsets
+/// estimated again under the first fit's correction, as the corrected pass
+/// will estimate them, and their uplookers turned by the difference; with
+/// `[heading] rejudge_outliers`, every cast the first fit corrects also has
+/// its outliers judged again under its correction
+/// ([`ladcp_shear::judged_under`]). The fit is then done once more.
 pub fn fit_headings(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -117,7 +122,7 @@ pub fn fit_headings(
 
 /// What the heading fit takes of one processed cast (of the first pass):
 /// its SADCP windows (or why there are none), its problem, and whether its
-/// heads are mounted apart (the second fit needs its result again). Made
+/// heads are mounted apart (the second round turns its uplooker). Made
 /// as soon as the cast's first pass is done, so that its pings need not be
 /// held through the fit.
 pub struct CastPart {
@@ -186,7 +191,7 @@ fn sadcp_of(inputs: &CruiseInputs) -> Result<&ladcp_sadcp::SadcpData> {
 pub fn cast_part(cruise: &Cruise, inputs: &CruiseInputs, o: &CastOutcome) -> Result<CastPart> {
     let sadcp = sadcp_of(inputs)?;
     Ok(match &o.result {
-        Ok(r) => part_of(cruise, sadcp, &o.config, r, None),
+        Ok(r) => part_of(cruise, sadcp, &o.config, r),
         Err(_) => CastPart {
             config: o.config.clone(),
             windows: Err(NoComparison::NotProcessed),
@@ -196,15 +201,12 @@ pub fn cast_part(cruise: &Cruise, inputs: &CruiseInputs, o: &CastOutcome) -> Res
     })
 }
 
-/// [`cast_part`] of a processed cast `r`, its uplooker turned by `turn`
-/// degrees more of up/down offset where given (the turned copy made and
-/// dropped with its problem).
+/// [`cast_part`] of a processed cast `r`.
 fn part_of(
     cruise: &Cruise,
     sadcp: &ladcp_sadcp::SadcpData,
     config: &crate::config::CastConfig,
     r: &CastResult,
-    turn: Option<f64>,
 ) -> CastPart {
     let h = &cruise.heading;
     let copts = CompareOptions {
@@ -213,14 +215,12 @@ fn part_of(
     };
     let mut windows = cast_windows(cruise, sadcp, r);
     let consistency = ladcp_shear::ConsistencyConfig::default();
-    let turned = turn.map(|d| ladcp_shear::with_more_up_down_offset(r, d));
-    let turned = turned.as_ref().unwrap_or(r);
     let group = config.group.as_deref().unwrap_or("default");
     let make = |w| {
         cast_problem(
             &config.id,
             group,
-            turned,
+            r,
             &cruise.shear.inversion,
             w,
             &copts,
@@ -247,11 +247,13 @@ fn part_of(
 }
 
 /// The heading fit on every cast's part (`parts`, one per cast of the
-/// cruise, in cruise order; [`cast_part`]). Where heads are mounted apart,
-/// the second fit of [`fit_headings`]: each such cast's first-pass result
-/// (`first(k)` for cast `k`: held, or made again from its files) gives its
-/// offset under the first fit's correction, and its part is made again
-/// with its uplooker turned by it; the other casts keep theirs.
+/// cruise, in cruise order; [`cast_part`]), in two rounds where a cast
+/// needs it (see [`fit_headings`]): such a cast's first-pass result
+/// (`first(k)` for cast `k`: held, or made again from its files) has its
+/// uplooker turned by its offset under the first round's correction where
+/// its heads are mounted apart, its outliers judged again under that
+/// correction with `[heading] rejudge_outliers`, and its part is made again
+/// from it; the other casts keep theirs.
 pub fn fit_parts<'a>(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -262,17 +264,35 @@ pub fn fit_parts<'a>(
     let fit = fit_once(cruise, parts)?;
     let again: Vec<(usize, CastPart)> = {
         let correction = corrections(&fit);
-        let apart: Vec<usize> = (0..parts.len()).filter(|&k| parts[k].heads_apart).collect();
-        apart
+        // The first pass's configuration: these results feed the fit alone.
+        let judge_cfg = super::first_pass(cruise, true).shear;
+        let rejudge = cruise.heading.rejudge_outliers;
+        let again: Vec<usize> = (0..parts.len())
+            .filter(|&k| parts[k].problem.is_some())
+            .filter(|&k| {
+                parts[k].heads_apart
+                    || rejudge && fit.applied[k].as_ref().is_some_and(|a| a.applied())
+            })
+            .collect();
+        again
             .par_iter()
             .filter_map(|&k| {
                 let r = first(k)?;
-                let d = ladcp_shear::residual_up_down_offset(
-                    &r,
-                    correction(k).as_ref(),
-                    &cruise.shear,
-                )?;
-                Some((k, part_of(cruise, sadcp, &parts[k].config, &r, Some(d))))
+                let c = correction(k);
+                let turned = if parts[k].heads_apart {
+                    let d = ladcp_shear::residual_up_down_offset(&r, c.as_ref(), &cruise.shear)?;
+                    Some(ladcp_shear::with_more_up_down_offset(&r, d))
+                } else {
+                    None
+                };
+                let r = turned.as_ref().unwrap_or(&r);
+                let judged = if rejudge {
+                    Some(ladcp_shear::judged_under(r, c.as_ref(), &judge_cfg).ok()?)
+                } else {
+                    None
+                };
+                let r = judged.as_ref().unwrap_or(r);
+                Some((k, part_of(cruise, sadcp, &parts[k].config, r)))
             })
             .collect()
     };

@@ -383,7 +383,7 @@ pub fn reprocess_all(
 /// alone (`keep_for_products`: no bins). So memory holds per cast its
 /// result and its cast problem, not its pings, whatever the cruise's
 /// length. The fit is [`fit_parts`](super::fit_parts) with
-/// [`first_again`] (heads mounted apart); the corrected pass reads the
+/// [`first_again`] (its second round); the corrected pass reads the
 /// casts' files again ([`corrected_pass`]).
 pub fn first_pass_for_fit(
     cruise: &Cruise,
@@ -408,8 +408,8 @@ pub fn first_pass_for_fit(
 }
 
 /// Cast `k`'s result of [`first_pass_for_fit`] made again from its files,
-/// in full (`None` if it fails): what the second fit of a cast with its
-/// heads mounted apart takes ([`fit_parts`](super::fit_parts)).
+/// in full (`None` if it fails): what the fit's second round takes of a
+/// cast ([`fit_parts`](super::fit_parts)).
 pub fn first_again<'a>(
     cruise: &Cruise,
     inputs: &CruiseInputs,
@@ -674,35 +674,47 @@ mod tests {
     #[test]
     fn a_fit_on_the_parts_is_the_fit_on_the_held_results() {
         let (cruise, inputs) = example();
+        let plain = fit_on_parts_and_held(&cruise, &inputs);
+        // The second round with every corrected cast's outliers judged
+        // again: the casts are made again from their files, or taken held,
+        // and the fit moves.
+        let mut rejudged = cruise.clone();
+        rejudged.heading.rejudge_outliers = true;
+        assert_ne!(fit_on_parts_and_held(&rejudged, &inputs), plain);
+    }
+
+    /// [`a_fit_on_the_parts_is_the_fit_on_the_held_results`] for one
+    /// configuration; the corrections fitted.
+    fn fit_on_parts_and_held(cruise: &Cruise, inputs: &CruiseInputs) -> String {
         let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
         let (mut before, mut parts) =
-            first_pass_for_fit(&cruise, &inputs, Verbosity::Quiet).unwrap();
-        let first = first_pass(&cruise, true);
-        let mut held = process_streaming(&first, &inputs, none, "process", Verbosity::Quiet);
+            first_pass_for_fit(cruise, inputs, Verbosity::Quiet).unwrap();
+        let first = first_pass(cruise, true);
+        let mut held = process_streaming(&first, inputs, none, "process", Verbosity::Quiet);
         for (b, h) in before.iter().zip(&held) {
             assert_eq!(bins_of(b), 0, "cast {}", b.config.id);
             assert!(bins_of(h) > 1000, "cast {}", h.config.id);
         }
-        let fit = super::super::fit_parts(&cruise, &inputs, &mut parts, |k| {
-            first_again(&cruise, &inputs, k)
+        let fit = super::super::fit_parts(cruise, inputs, &mut parts, |k| {
+            first_again(cruise, inputs, k)
         })
         .unwrap();
-        let fit_held = super::super::fit_headings(&cruise, &inputs, &held).unwrap();
+        let fit_held = super::super::fit_headings(cruise, inputs, &held).unwrap();
         assert!(fit.applied.iter().flatten().count() > 1);
         assert_eq!(
             format!("{:?}", fit.applied),
             format!("{:?}", fit_held.applied)
         );
         let after = corrected_pass(
-            &cruise,
-            &inputs,
+            cruise,
+            inputs,
             &mut before,
             super::super::corrections(&fit),
             Verbosity::Quiet,
         );
         let after_held = reprocess_all(
-            &cruise,
-            &inputs,
+            cruise,
+            inputs,
             &mut held,
             super::super::corrections(&fit_held),
             "correct",
@@ -712,10 +724,11 @@ mod tests {
             assert_eq!(a.sources, h.sources, "cast {}", a.config.id);
             let p = |o: &CastOutcome| {
                 let r = o.result.as_ref().unwrap();
-                format!("{:?}", cast_product(&cruise, r, None, &o.sources, &[]))
+                format!("{:?}", cast_product(cruise, r, None, &o.sources, &[]))
             };
             assert_eq!(p(a), p(h), "cast {}", a.config.id);
         }
+        format!("{:?}", fit.applied)
     }
 
     /// The corrected pass (and any pass for the products alone) keeps no bin of

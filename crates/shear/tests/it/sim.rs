@@ -237,15 +237,21 @@ fn true_first_harmonic(files: &BTreeMap<String, Vec<u8>>, id: &str) -> (f64, f64
     (f("a_deg"), f("b_deg"))
 }
 
+/// A cast's own heading fit ([`own_fit_alone`]).
+struct OwnFit {
+    id: String,
+    fit: ladcp_shear::ConsistencyFit,
+    /// The truth's first harmonic `(A, B)`, degrees.
+    truth: (f64, f64),
+    /// The uncorrected processing the fit was made on.
+    result: ladcp_shear::CastResult,
+}
+
 /// Cast `k` of `full` simulated alone (with or without noise), processed
 /// without correction, and the correction its pings support by themselves
 /// (`fit_consistency`, defaults), with its id and the truth's first
 /// harmonic.
-fn own_fit_alone(
-    full: &ladcp_sim::Cruise,
-    k: usize,
-    noise: bool,
-) -> (String, ladcp_shear::ConsistencyFit, (f64, f64)) {
+fn own_fit_alone(full: &ladcp_sim::Cruise, k: usize, noise: bool) -> OwnFit {
     let mut cruise = full.clone();
     cruise.noise = noise;
     cruise.casts = vec![full.casts[k].clone()];
@@ -262,10 +268,15 @@ fn own_fit_alone(
     };
     let cfg = Config::default();
     let r = process_cast(&inputs, &cfg).expect("processes");
-    let f =
+    let fit =
         ladcp_shear::fit_consistency(&r, &cfg.inversion, &Default::default()).expect("a minimum");
     let truth = true_first_harmonic(&files, &id);
-    (id, f, truth)
+    OwnFit {
+        id,
+        fit,
+        truth,
+        result: r,
+    }
 }
 
 // The correction a cast supports by itself (`fit_consistency`: the pings
@@ -292,7 +303,12 @@ fn a_cast_supports_its_own_heading_correction() {
         .position(|c| c.motion.heading.kind == "vane")
         .expect("a vane cast");
     for (k, noise) in [(17, false), (17, true), (vane, true)] {
-        let (id, f, (a0, b0)) = own_fit_alone(&full, k, noise);
+        let OwnFit {
+            id,
+            fit: f,
+            truth: (a0, b0),
+            ..
+        } = own_fit_alone(&full, k, noise);
         let (sa, sb) = f.sigma_deg();
         let (ea, eb) = (f.a_deg - a0, f.b_deg - b0);
         eprintln!(
@@ -333,7 +349,12 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
     assert!(spins.len() >= 4, "{spins:?}");
     let (mut ea, mut eb) = (Vec::new(), Vec::new());
     for k in spins {
-        let (id, f, (a0, b0)) = own_fit_alone(&full, k, false);
+        let OwnFit {
+            id,
+            fit: f,
+            truth: (a0, b0),
+            ..
+        } = own_fit_alone(&full, k, false);
         eprintln!(
             "cast {id}: ({:+.3}, {:+.3}) off ({a0:.2}, {b0:.2})",
             f.a_deg - a0,
@@ -346,6 +367,60 @@ fn a_cast_own_correction_is_unbiased_at_large_r() {
     let (ma, mb) = (mean(&ea), mean(&eb));
     eprintln!("mean error ({ma:+.3}, {mb:+.3}) degrees");
     assert!(ma.abs() < 0.1 && mb.abs() < 0.1, "({ma}, {mb})");
+}
+
+// Outliers judged under the measured headings are the bins that disagree
+// with those headings, and removing them pulls a fit towards the measured
+// headings: towards no correction. The heading fit's second round judges
+// them under the first round's correction (`judged_under`). The same
+// spinning casts as above (north-atlantic seed 13, first harmonics of
+// 41-51 degrees), now with noise, each fitted on its own, then again with
+// its outliers judged under its own first fit: the same pings, so the
+// difference between the two fits is the mask's alone. Every cast's fit
+// must move outwards (away from no correction), and the move must be a
+// change of amplitude, not of phase (its mean tangential part under a
+// quarter of its mean radial part). Judged under no correction, the cast
+// is the uncorrected processing's exactly.
+#[test]
+fn outliers_judged_under_the_correction_do_not_shrink_it() {
+    let full = ladcp_sim::Cruise::build(ladcp_sim::Scenario::NorthAtlantic, 13).expect("cruise");
+    let cfg = Config::default();
+    let spins: Vec<usize> = (15..22)
+        .filter(|&k| full.casts[k].motion.heading.kind == "spin")
+        .collect();
+    assert!(spins.len() >= 4, "{spins:?}");
+    let (mut radial_moves, mut tangential_moves) = (Vec::new(), Vec::new());
+    for (n, k) in spins.into_iter().enumerate() {
+        let own = own_fit_alone(&full, k, true);
+        if n == 0 {
+            let same = ladcp_shear::judged_under(&own.result, &NoCorrection, &cfg).expect("edits");
+            assert_eq!(same.profiles, own.result.profiles);
+        }
+        let (a0, b0) = own.truth;
+        let amp = a0.hypot(b0);
+        // Components of a fit's error along the truth and across it, degrees.
+        let parts = |f: &ladcp_shear::ConsistencyFit| {
+            let (ea, eb) = (f.a_deg - a0, f.b_deg - b0);
+            ((ea * a0 + eb * b0) / amp, (eb * a0 - ea * b0) / amp)
+        };
+        let again = ladcp_shear::judged_under(&own.result, &own.fit.planar, &cfg).expect("edits");
+        let fit = ladcp_shear::fit_consistency(&again, &cfg.inversion, &Default::default())
+            .expect("a minimum");
+        let (r0, t0) = parts(&own.fit);
+        let (r1, t1) = parts(&fit);
+        eprintln!(
+            "cast {}: amplitude {amp:.1}, error along {r0:+.3} -> {r1:+.3}, across {t0:+.3} -> {t1:+.3} deg; outliers {} -> {}",
+            own.id, own.result.profiles.mask.counts.outlier, again.profiles.mask.counts.outlier,
+        );
+        radial_moves.push(r1 - r0);
+        tangential_moves.push(t1 - t0);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    assert!(radial_moves.iter().all(|&m| m > 0.0), "{radial_moves:?}");
+    assert!(
+        mean(&tangential_moves).abs() < 0.25 * mean(&radial_moves),
+        "{radial_moves:?} {tangential_moves:?}"
+    );
 }
 
 /// North-atlantic cast 018 (full depth, with an uplooker), noise-free,
