@@ -687,8 +687,7 @@ mod tests {
     /// configuration; the corrections fitted.
     fn fit_on_parts_and_held(cruise: &Cruise, inputs: &CruiseInputs) -> String {
         let none = |_| Box::new(NoCorrection) as Box<dyn HeadingCorrection>;
-        let (mut before, mut parts) =
-            first_pass_for_fit(cruise, inputs, Verbosity::Quiet).unwrap();
+        let (mut before, mut parts) = first_pass_for_fit(cruise, inputs, Verbosity::Quiet).unwrap();
         let first = first_pass(cruise, true);
         let mut held = process_streaming(&first, inputs, none, "process", Verbosity::Quiet);
         for (b, h) in before.iter().zip(&held) {
