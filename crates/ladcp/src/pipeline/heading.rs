@@ -286,11 +286,11 @@ pub fn fit_parts<'a>(
                     None
                 };
                 let r = turned.as_ref().unwrap_or(&r);
-                let judged = if rejudge {
-                    Some(ladcp_shear::judged_under(r, c.as_ref(), &judge_cfg).ok()?)
-                } else {
-                    None
-                };
+                // Where the profiles fail again (as they did not in the
+                // first pass), the first pass's editing stays.
+                let judged = rejudge
+                    .then(|| ladcp_shear::judged_under(r, c.as_ref(), &judge_cfg).ok())
+                    .flatten();
                 let r = judged.as_ref().unwrap_or(r);
                 Some((k, part_of(cruise, sadcp, &parts[k].config, r)))
             })
