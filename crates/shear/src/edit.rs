@@ -406,11 +406,11 @@ fn edit_head(h: &HeadEnsemble, ctx: &Ctx, counts: &mut EditCounts) -> Vec<bool> 
             let a = (hb - half) * cos_b;
             let b = hb - half * cos_b;
             let m = cfg.ppi_margin_cells * cell;
-            Some((a.min(b) - m, a.max(b) + m))
+            Some(((a.min(b) - m, a.max(b) + m), dt))
         }
         _ => None,
     };
-    let ppi: Option<Vec<bool>> = ppi.zip(ctx.ping_interval_s).map(|((lo, hi), dt)| {
+    let ppi: Option<Vec<bool>> = ppi.map(|((lo, hi), dt)| {
         let in_layer: Vec<bool> = h
             .bins
             .iter()

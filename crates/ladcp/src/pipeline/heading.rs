@@ -264,15 +264,13 @@ pub fn fit_parts<'a>(
     let fit = fit_once(cruise, parts)?;
     let again: Vec<(usize, CastPart)> = {
         let correction = corrections(&fit);
-        // The first pass's configuration: these results feed the fit alone.
-        let judge_cfg = super::first_pass(cruise, true).shear;
         let rejudge = cruise.heading.rejudge_outliers;
+        // The first pass's configuration: these results feed the fit alone.
+        let judge_cfg = rejudge.then(|| super::first_pass(cruise, true).shear);
+        let applied = |k: usize| fit.applied[k].as_ref().is_some_and(|a| a.applied());
         let again: Vec<usize> = (0..parts.len())
             .filter(|&k| parts[k].problem.is_some())
-            .filter(|&k| {
-                parts[k].heads_apart
-                    || rejudge && fit.applied[k].as_ref().is_some_and(|a| a.applied())
-            })
+            .filter(|&k| parts[k].heads_apart || rejudge && applied(k))
             .collect();
         again
             .par_iter()
@@ -288,9 +286,10 @@ pub fn fit_parts<'a>(
                 let r = turned.as_ref().unwrap_or(&r);
                 // Where the profiles fail again (as they did not in the
                 // first pass), the first pass's editing stays.
-                let judged = rejudge
-                    .then(|| ladcp_shear::judged_under(r, c.as_ref(), &judge_cfg).ok())
-                    .flatten();
+                let judged = judge_cfg
+                    .as_ref()
+                    .filter(|_| applied(k))
+                    .and_then(|cfg| ladcp_shear::judged_under(r, c.as_ref(), cfg).ok());
                 let r = judged.as_ref().unwrap_or(r);
                 Some((k, part_of(cruise, sadcp, &parts[k].config, r)))
             })
