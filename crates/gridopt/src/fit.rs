@@ -11,9 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::models::{FieldFit, PlanarFit, fit_exact, fit_field, planar_series};
 use crate::response::{DEFAULT_MAX_HARMONIC, RotationSeries, SINUSOID_MAX_HARMONIC};
-use crate::search::{
-    CastProblem, CastSearch, Flag, Scratch, SearchConfig, group_order, search, windows,
-};
+use crate::search::{CastProblem, CastSearch, Flag, Scratch, SearchConfig, group_order, search};
 
 /// A heading-error model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, Serialize)]
@@ -975,8 +973,8 @@ pub fn fit(
     }
     let results = search(casts, cfg);
     // The running-mean windows the search used, within each segment.
+    let wins: Vec<Vec<usize>> = results.iter().map(|r| r.window.clone()).collect();
     let segment: Vec<usize> = results.iter().map(|r| r.segment).collect();
-    let wins = windows(casts, &segment, cfg.window);
     // The models' fits are independent given the search: in parallel (each
     // is parallel inside too; together they keep every core busy through
     // the others' serial steps).

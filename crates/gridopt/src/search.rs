@@ -261,8 +261,9 @@ pub struct CastSearch {
     pub raw: Option<Field>,
     /// The running mean of the fields of its window.
     pub smoothed: Option<Field>,
-    /// Number of casts whose fields went into the running mean.
-    pub n_smoothed: usize,
+    /// The casts whose fields went into the running mean (its window,
+    /// [`windows`]), as indices into the cruise's cast problems.
+    pub window: Vec<usize>,
     /// Grid minimum of the smoothed field, degrees.
     pub grid_min_deg: Option<(f64, f64)>,
     /// The chosen (A, B), degrees: refined minimum of the smoothed field.
@@ -510,7 +511,7 @@ fn search_cast(
         group: cast.group.clone(),
         raw: raw[j].clone(),
         smoothed: None,
-        n_smoothed: win.len(),
+        window: win.clone(),
         grid_min_deg: None,
         a_deg: 0.0,
         b_deg: 0.0,

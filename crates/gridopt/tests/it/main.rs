@@ -288,7 +288,7 @@ fn uncertainty_covers_errors_shared_by_a_casts_cells() {
     let casts = offset_by_one_vector(&toys, &mut state, |k| k as u64 + 7);
     let results = search(&casts, &SearchConfig::default());
     let (mut z2, mut z2_sandwich) = (Vec::new(), Vec::new());
-    for r in results.iter().filter(|r| r.n_smoothed == 5) {
+    for r in results.iter().filter(|r| r.window.len() == 5) {
         assert!(
             r.within_cast_correlation > 0.9,
             "{}",
