@@ -133,10 +133,9 @@ fn bench_binary(bin: &Path, root: &Path, cruise: &Path, runs: usize) -> Result<R
         walls.push(m.wall_s);
         ab_peak = ab_peak.max(m.vm_hwm_kb);
     }
-    walls.sort_by(f64::total_cmp);
     Ok(Results {
         heading,
-        process_median_s: walls[walls.len() / 2],
+        process_median_s: crate::validate::quantile(&mut walls, 0.5),
         process_runs: walls.len(),
         process_peak_kb: ab_peak,
         load,

@@ -22,8 +22,8 @@ use ladcp::pipeline::{
 };
 
 use crate::validate::{
-    BAR_AB_DEG, MODELS, Run, TruthRow, ab_error, generate, name, process_perfect, read_truth,
-    rms_vs_truth, truth_by_cast, write_section,
+    BAR_AB_DEG, MODELS, Run, TruthRow, ab_error, generate, name, process_perfect, quantile,
+    read_truth, rms_vs_truth, truth_by_cast, write_section,
 };
 
 /// Per model and group, over the realisations.
@@ -55,14 +55,6 @@ struct Tally {
     applied: usize,
     /// Per realisation: the model the group's casts carry.
     chosen: Vec<String>,
-}
-
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Run `n` noise realisations of `scenario`'s cruise drawn with `seed`.

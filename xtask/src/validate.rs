@@ -120,6 +120,24 @@ pub(crate) fn truth_by_cast<'a>(cruise: &Cruise, truth: &'a [Truth]) -> Result<V
 /// A correction's error against the truth's first harmonic, degrees (the
 /// larger of A's and B's), and that over its sigma (the larger of the two
 /// ratios) where it has one.
+/// The `q` quantile of `v` (sorted in place), interpolated linearly
+/// between the order statistics at `(len - 1) q` (Hyndman and Fan's type
+/// 7, numpy's default): the median of an even count is the mean of the two
+/// middle values. NaN for an empty slice.
+pub(crate) fn quantile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let Some(last) = v.len().checked_sub(1) else {
+        return f64::NAN;
+    };
+    let x = last as f64 * q.clamp(0.0, 1.0);
+    let (i, frac) = (x.floor() as usize, x.fract());
+    if i >= last {
+        v[last]
+    } else {
+        v[i] + frac * (v[i + 1] - v[i])
+    }
+}
+
 pub(crate) fn ab_error(a: &Applied, t: &TruthRow) -> (f64, Option<f64>) {
     let (ea, eb) = ((a.a_deg - t.a_deg).abs(), (a.b_deg - t.b_deg).abs());
     let over_sigma = a
@@ -630,14 +648,13 @@ impl<'a> Report<'a> {
         for (m, run) in runs.iter().enumerate() {
             let [(wd, nwd), (fl, nfl)] = worst[m];
             let zs = &mut z[m];
-            zs.sort_by(f64::total_cmp);
             let calibration = match zs.len() {
                 0 => "-".to_string(),
                 len => format!(
                     "{:.2}, {:.2}, {:.2} ({len})",
-                    zs[len / 2],
-                    zs[(9 * len / 10).min(len - 1)],
-                    zs[len - 1]
+                    quantile(zs, 0.5),
+                    quantile(zs, 0.9),
+                    quantile(zs, 1.0)
                 ),
             };
             let _ = writeln!(
@@ -902,4 +919,22 @@ pub(crate) fn write_section(doc: &Path, scenario: &str, command: &str, body: &st
         _ => format!("{}\n{block}\n", old.trim_end()),
     };
     std::fs::write(doc, new).with_context(|| format!("writing {}", doc.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::quantile;
+
+    #[test]
+    fn quantiles_interpolate_between_order_statistics() {
+        // Worked by hand: (len - 1) q = 1.5 for the median of four values,
+        // 0.9 for the 90th percentile of two.
+        assert_eq!(quantile(&mut [4.0, 1.0, 3.0, 2.0], 0.5), 2.5);
+        assert_eq!(quantile(&mut [3.0, 1.0, 2.0], 0.5), 2.0);
+        assert!((quantile(&mut [0.0, 10.0], 0.9) - 9.0).abs() < 1e-12);
+        assert_eq!(quantile(&mut [5.0, 7.0], 0.0), 5.0);
+        assert_eq!(quantile(&mut [5.0, 7.0], 1.0), 7.0);
+        assert_eq!(quantile(&mut [5.0], 0.9), 5.0);
+        assert!(quantile(&mut [], 0.5).is_nan());
+    }
 }
