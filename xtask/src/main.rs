@@ -96,8 +96,13 @@ enum Command {
         /// the heading fits judged on each (the section
         /// SCENARIO-realisations of docs/validation.md for the default
         /// seed, target/validate/SCENARIO-seedN-realisations.md otherwise).
-        #[arg(long, conflicts_with_all = ["out", "noise_free"])]
+        #[arg(long, conflicts_with_all = ["out", "noise_free", "noise_seed"])]
         realisations: Option<u64>,
+        /// One run with this noise seed instead of the cruise's seed: draw N
+        /// of `--realisations`, with every cast's tables (the results go to
+        /// target/validate/SCENARIO[-seedS]-noiseN.md).
+        #[arg(long, conflicts_with = "noise_free")]
+        noise_seed: Option<u64>,
         /// Set a configuration key of the generated cruise, `section.key=value`
         /// (TOML value; repeatable), as the Python `load` overrides do. The results then
         /// go to target/validate/, never to docs/validation.md.
@@ -146,6 +151,7 @@ fn main() -> Result<()> {
             noise_free,
             seed,
             realisations,
+            noise_seed,
             set,
         } => {
             let root = project_root();
@@ -157,7 +163,7 @@ fn main() -> Result<()> {
             };
             match realisations {
                 Some(n) => realisations::run(&root, &run, n, &doc),
-                None => validate::run(&root, &run, out, noise_free, &doc),
+                None => validate::run(&root, &run, out, noise_free, noise_seed, &doc),
             }
         }
         Command::BenchCruise {

@@ -276,15 +276,19 @@ impl Run<'_> {
 /// its section is `<scenario>-noise-free`. With a `seed` other than the
 /// simulator's default the cruise is another realisation of the scenario;
 /// its section (`<label>-seed<N>`) goes to `target/validate/<label>.md`,
-/// not to `doc`, as a check on the committed one.
+/// not to `doc`, as a check on the committed one. A `noise_seed` other
+/// than `seed` draws the noise of that draw of `--realisations` (label
+/// `-noise<N>`, also to `target/validate/`).
 pub fn run(
     root: &Path,
     run: &Run,
     out: Option<PathBuf>,
     noise_free: bool,
+    noise_seed: Option<u64>,
     doc: &Path,
 ) -> Result<()> {
     let (scenario, seed) = (run.scenario, run.seed);
+    let noise = noise_seed.filter(|&n| n != seed);
     let mut label = if noise_free {
         format!("{scenario}-noise-free")
     } else {
@@ -294,13 +298,16 @@ pub fn run(
     if !default_seed {
         label = format!("{label}-seed{seed}");
     }
+    if let Some(n) = noise {
+        label = format!("{label}-noise{n}");
+    }
     label.push_str(&run.set_label());
-    let to_doc = default_seed && run.set.is_empty();
+    let to_doc = default_seed && run.set.is_empty() && noise.is_none();
     let dir = match (scenario, out, noise_free, to_doc) {
         ("example", None, false, true) => root.join("fixtures/example"),
         (_, out, _, _) => {
             let dir = out.unwrap_or_else(|| root.join("target/validate").join(&label));
-            generate(scenario, noise_free, seed, seed, &dir)?;
+            generate(scenario, noise_free, seed, noise.unwrap_or(seed), &dir)?;
             dir
         }
     };
@@ -393,13 +400,14 @@ pub fn run(
         root.join("target/validate").join(format!("{label}.md"))
     };
     let command = format!(
-        "cargo xtask validate --scenario {scenario}{}{}{}",
+        "cargo xtask validate --scenario {scenario}{}{}{}{}",
         if noise_free { " --noise-free" } else { "" },
         if default_seed {
             String::new()
         } else {
             format!(" --seed {seed}")
         },
+        noise.map_or(String::new(), |n| format!(" --noise-seed {n}")),
         run.set_args()
     );
     write_section(&doc, &label, &command, &section)?;
