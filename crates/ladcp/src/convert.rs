@@ -242,7 +242,18 @@ fn diagnostics(r: &CastResult) -> Vec<(String, f64)> {
         ("smoothness_residual_rms_m_s", d.smoothness_residual_rms_m_s),
         ("down_minus_up_rms_m_s", d.down_up_rms_m_s),
         ("bin_residual_rms_m_s", Some(d.bin_residual_rms_m_s)),
-        ("up_down_compass_offset_deg", r.up_down_offset_deg),
+        (
+            "up_down_compass_offset_deg",
+            r.up_down_offset.map(|o| o.offset_deg),
+        ),
+        (
+            "up_down_compass_offset_sigma_deg",
+            r.up_down_offset.map(|o| o.sigma_deg),
+        ),
+        (
+            "up_down_compass_offset_removed",
+            r.up_down_offset.map(|o| if o.removed { 1.0 } else { 0.0 }),
+        ),
         ("up_down_heading_difference_deg", mounting.map(|m| m.0)),
         (
             "uplooker_on_downlooker_compass",

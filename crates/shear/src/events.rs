@@ -122,11 +122,9 @@ pub enum LogEvent {
         /// mounted alike, each head kept its own compass).
         applied: bool,
     },
-    /// The compass offset removed from the uplooker's velocities (step 5).
-    UpDownOffset {
-        /// Degrees, clockwise.
-        offset_deg: f64,
-    },
+    /// The compass offset between the heads, estimated, and removed from
+    /// the uplooker's velocities where it stands out of its noise (step 5).
+    UpDownOffset(crate::UpDownOffset),
     /// The editing outcome (step 7).
     Editing(EditCounts),
     /// The inversion's diagnostics (step 7).
@@ -272,9 +270,16 @@ impl fmt::Display for LogEvent {
                 f,
                 "heads mounted alike (mean heading difference up - down {mean_deg:.2} deg, rms {rms_deg:.2} deg, {n_pings} pings): each on its own compass"
             ),
-            LogEvent::UpDownOffset { offset_deg } => {
-                write!(f, "uplooker compass offset {offset_deg:.2} deg removed")
-            }
+            LogEvent::UpDownOffset(o) if o.removed => write!(
+                f,
+                "uplooker compass offset {:.2} +- {:.2} deg removed",
+                o.offset_deg, o.sigma_deg
+            ),
+            LogEvent::UpDownOffset(o) => write!(
+                f,
+                "uplooker compass offset {:.2} +- {:.2} deg kept: within its noise (up_down_offset_min_sigmas)",
+                o.offset_deg, o.sigma_deg
+            ),
             LogEvent::Editing(c) => write!(f, "editing: {c}"),
             LogEvent::Inversion(d) => write!(f, "inversion: {d}"),
             LogEvent::Constraints {

@@ -103,8 +103,8 @@ pub use invert::{
 };
 pub use process::{
     BarotropicReferences, CastError, CastInputs, CastResult, Config, MOUNTED_ALIKE_DEG,
-    ProcessingConfig, Summary, judged_under, process_cast, residual_up_down_offset,
-    with_more_up_down_offset,
+    ProcessingConfig, Summary, UpDownOffset, judged_under, process_cast, up_down_offset_under,
+    with_up_down_offset,
 };
 pub use reprocess::{ReprocessError, reprocess_cast};
 pub use response::{HeadingResponse, ProfileKind, ResponseCell, ResponseEntry, ResponseSpec};

@@ -49,7 +49,7 @@
 //!    position and time, or configured); then editing, the inversion, the
 //!    shear method and the bottom-track profile.
 
-use ladcp_compass::{Attitude, HeadingCorrection, geomagnetic_field};
+use ladcp_compass::{Attitude, HeadingCorrection, geomagnetic_field, wrap_180};
 use ladcp_rdi::{BeamGeometry, CoordinateSystem, Rotation};
 use ladcp_units::UtcTime;
 use serde::{Deserialize, Serialize};
@@ -94,6 +94,12 @@ pub struct ProcessingConfig {
     /// Estimate and remove the compass offset between up- and downlooker.
     /// Default true.
     pub up_down_offset: bool,
+    /// Remove the estimated up/down offset only where it is at least this
+    /// many of its standard errors from zero ([`UpDownOffset`]); 0 removes
+    /// every estimate. Default 3: removing an offset that is not there
+    /// costs as much as keeping one of the same size that is
+    /// (docs/heading.md, "Two heads, one compass").
+    pub up_down_offset_min_sigmas: f64,
     /// Put the uplooker on the downlooker's compass, ping by ping: rotate
     /// its velocities by the downlooker's heading (interpolated to the
     /// uplooker's ping time) plus the heads' mean heading difference (their
@@ -133,6 +139,7 @@ impl Default for ProcessingConfig {
             beam_min_percent_good: 1,
             min_pressure_dbar: 3.0,
             up_down_offset: true,
+            up_down_offset_min_sigmas: 3.0,
             up_compass_from_down: true,
             first_pass_of_fit: false,
             nav_max_gap_s: 600.0,
@@ -363,8 +370,9 @@ pub struct CastResult {
     pub bottom_track_profile: Option<Profile>,
     /// The clock offset and how it was found.
     pub clock: ClockOffset,
-    /// Compass offset removed from the uplooker, degrees.
-    pub up_down_offset_deg: Option<f64>,
+    /// The up/down compass offset estimated for the uplooker (`None`: not
+    /// estimated), and whether it was removed.
+    pub up_down_offset: Option<UpDownOffset>,
     /// The barotropic velocity from each reference separately.
     pub barotropic: BarotropicReferences,
     /// True time of each ensemble's uplooker ping, seconds (NaN without
@@ -394,6 +402,40 @@ impl CastResult {
             } => Some((*mean_deg, *applied)),
             _ => None,
         })
+    }
+
+    /// The up/down compass offset removed from the uplooker's velocities,
+    /// degrees clockwise (`None`: none removed).
+    pub fn up_down_offset_deg(&self) -> Option<f64> {
+        self.up_down_offset.and_then(|o| o.removed_deg())
+    }
+}
+
+/// The compass offset between the heads (step 5), estimated as the
+/// rotation of the uplooker's velocities onto what the downlooker alone
+/// predicts for them ([`up_down_offset`]), with its standard error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UpDownOffset {
+    /// The estimate, degrees clockwise.
+    pub offset_deg: f64,
+    /// Its standard error, degrees: a jackknife over
+    /// [`UpDownOffset::BLOCKS`] consecutive stretches of the cast's
+    /// ensembles, so that what the downlooker-only profile gets wrong
+    /// along the cast (correlated over many pings) enters it, not only the
+    /// pings' noise.
+    pub sigma_deg: f64,
+    /// Whether it was removed: it is at least `up_down_offset_min_sigmas`
+    /// standard errors from zero.
+    pub removed: bool,
+}
+
+impl UpDownOffset {
+    /// Stretches of the cast the jackknife leaves out one at a time.
+    pub const BLOCKS: usize = 20;
+
+    /// The offset removed, degrees (`None`: kept, within its noise).
+    pub fn removed_deg(&self) -> Option<f64> {
+        self.removed.then_some(self.offset_deg)
     }
 }
 
@@ -723,8 +765,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         correction: inputs.correction,
         declination_deg,
     };
-    let up_down_offset_deg =
-        align_uplooker(&mut cast, &matched.up_time_s, &headings, cfg, &mut log);
+    let up_down_offset = align_uplooker(&mut cast, &matched.up_time_s, &headings, cfg, &mut log);
     let deltas = headings.of(&cast);
     let computed = compute_profiles(&cast, &deltas, None, cfg, &mut log)?;
     let summary = Summary {
@@ -745,7 +786,7 @@ pub fn process_cast(inputs: &CastInputs, cfg: &Config) -> Result<CastResult, Cas
         profiles: computed.profiles,
         bottom_track_profile: computed.bottom_track_profile,
         clock: clocks.down,
-        up_down_offset_deg,
+        up_down_offset,
         barotropic: computed.barotropic,
         up_time_s: matched.up_time_s,
         log,
@@ -1176,14 +1217,15 @@ impl HeadingChanges<'_> {
 /// The second half of step 5, after the heading changes: the uplooker put on
 /// the downlooker's compass (if configured), and the compass offset between
 /// the heads that remains estimated and removed from the uplooker's
-/// velocities. Returns that offset, degrees.
+/// velocities where it stands out of its noise. Returns the estimate
+/// (`None`: not estimated).
 pub(crate) fn align_uplooker(
     cast: &mut Cast,
     up_time_s: &[f64],
     headings: &HeadingChanges,
     cfg: &Config,
     log: &mut Vec<LogEvent>,
-) -> Option<f64> {
+) -> Option<UpDownOffset> {
     let pc = &cfg.processing;
     // Up/down compass offset, between the CORRECTED velocities: the raw
     // ones of the two heads differ by the heading-dependent compass error
@@ -1208,15 +1250,22 @@ pub(crate) fn align_uplooker(
     // correction is still evaluated at that reading and one estimate is
     // exact (a corrected cast is then the same whatever compass error
     // the correction removes: `tests/it/injection.rs` in `ladcp`).
-    let d = offset_under(cast, up_time_s, headings, cfg)?;
-    let (c, s) = (d.to_radians().cos(), d.to_radians().sin());
+    let o = offset_under(cast, up_time_s, headings, cfg)?;
+    if let Some(d) = o.removed_deg() {
+        rotate_uplooker(cast, d);
+    }
+    log.push(LogEvent::UpDownOffset(o));
+    Some(o)
+}
+
+/// Rotate the uplooker's velocities of `cast` by `offset_deg` (clockwise).
+fn rotate_uplooker(cast: &mut Cast, offset_deg: f64) {
+    let (c, s) = (offset_deg.to_radians().cos(), offset_deg.to_radians().sin());
     for h in cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
         for b in &mut h.bins {
             (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
         }
     }
-    log.push(LogEvent::UpDownOffset { offset_deg: d });
-    Some(d)
 }
 
 /// Step 7, last: editing, the inversion, the shear method, the barotropic
@@ -1277,41 +1326,73 @@ pub(crate) fn compute_profiles(
     })
 }
 
-/// The up/down compass offset still in a processed cast's uplooker once the
-/// heading correction `correction` is applied, degrees clockwise: what the
-/// corrected processing would estimate and remove beyond the offset the
-/// cast's uplooker velocities already carry (`r.up_down_offset_deg`).
-/// `None` without an uplooker or with too few bins (as
-/// [`CastResult::up_down_offset_deg`]). The uplooker's pings are taken at
-/// their ensembles' times.
+/// The up/down compass offset of a processed cast's uplooker once the
+/// heading correction `correction` is applied: what the corrected
+/// processing would estimate, and whether it would remove it, from the
+/// uplooker as it was assembled (the rotation `r`'s velocities already
+/// carry, [`CastResult::up_down_offset_deg`], taken back out). `None`
+/// without an uplooker or with too few bins. The uplooker's pings are
+/// taken at their ensembles' times.
 ///
 /// A heading fit needs it for heads mounted apart: their offset estimated
 /// before the correction is known carries the heading error, and the fit
 /// follows the uplooker's rotation closely (docs/heading.md, "Two heads,
-/// one compass").
-pub fn residual_up_down_offset(
+/// one compass"). [`with_up_down_offset`] assembles the cast with it.
+pub fn up_down_offset_under(
     r: &CastResult,
     correction: &dyn HeadingCorrection,
     cfg: &Config,
-) -> Option<f64> {
+) -> Option<UpDownOffset> {
     r.cast.up_setup.as_ref()?;
     let headings = HeadingChanges {
         correction,
         declination_deg: r.summary.declination_deg,
     };
-    offset_under(&r.cast, &[], &headings, cfg)
+    // The estimate rotates with the uplooker exactly (the argument of a
+    // sum whose uplooker factor turns by the rotation), so the cast's own
+    // rotation is added back rather than undone in its velocities.
+    let carried = r.up_down_offset_deg().unwrap_or(0.0);
+    let o = up_down_offset_estimate(&r.cast, &[], &headings, cfg)?;
+    Some(gated(
+        UpDownOffset {
+            offset_deg: o.offset_deg + carried,
+            ..o
+        },
+        &cfg.processing,
+    ))
 }
 
 /// The up/down compass offset of `cast`'s uplooker under the heading
-/// changes `headings`, over the bins the editing keeps ([`up_down_offset`]).
+/// changes `headings`, over the bins the editing keeps ([`up_down_offset`]),
+/// and whether it is removed (`up_down_offset_min_sigmas`).
 fn offset_under(
     cast: &Cast,
     up_time_s: &[f64],
     headings: &HeadingChanges,
     cfg: &Config,
-) -> Option<f64> {
+) -> Option<UpDownOffset> {
+    let o = up_down_offset_estimate(cast, up_time_s, headings, cfg)?;
+    Some(gated(o, &cfg.processing))
+}
+
+/// [`up_down_offset`] over the bins the editing keeps.
+fn up_down_offset_estimate(
+    cast: &Cast,
+    up_time_s: &[f64],
+    headings: &HeadingChanges,
+    cfg: &Config,
+) -> Option<UpDownOffset> {
     let mask = edit(cast, &cfg.editing);
     up_down_offset(cast, &mask, &headings.of(cast), up_time_s, &cfg.inversion)
+}
+
+/// `o`, removed where it is at least `up_down_offset_min_sigmas` standard
+/// errors from zero.
+fn gated(o: UpDownOffset, pc: &ProcessingConfig) -> UpDownOffset {
+    UpDownOffset {
+        removed: o.offset_deg.abs() >= pc.up_down_offset_min_sigmas * o.sigma_deg,
+        ..o
+    }
 }
 
 /// `r` with its outliers judged again under the heading correction
@@ -1340,18 +1421,17 @@ pub fn judged_under(
     })
 }
 
-/// `r` with its uplooker's velocities rotated by `offset_deg` more (and its
-/// recorded offset with them): the cast as processing with that much more
-/// up/down offset would have assembled it.
-pub fn with_more_up_down_offset(r: &CastResult, offset_deg: f64) -> CastResult {
+/// `r` with its uplooker assembled with the up/down offset `offset`
+/// instead of its own (its velocities turned by the difference of the two
+/// removed rotations, and `offset` recorded): the cast as processing that
+/// found `offset` would have assembled it ([`up_down_offset_under`]).
+pub fn with_up_down_offset(r: &CastResult, offset: UpDownOffset) -> CastResult {
     let mut out = r.clone();
-    let (c, s) = (offset_deg.to_radians().cos(), offset_deg.to_radians().sin());
-    for h in out.cast.ensembles.iter_mut().filter_map(|e| e.up.as_mut()) {
-        for b in &mut h.bins {
-            (b.u_m_s, b.v_m_s) = rotate(b.u_m_s, b.v_m_s, c, s);
-        }
+    let turn = offset.removed_deg().unwrap_or(0.0) - r.up_down_offset_deg().unwrap_or(0.0);
+    if turn != 0.0 {
+        rotate_uplooker(&mut out.cast, turn);
     }
-    out.up_down_offset_deg = Some(r.up_down_offset_deg.unwrap_or(0.0) + offset_deg);
+    out.up_down_offset = Some(offset);
     out
 }
 
@@ -1459,7 +1539,12 @@ fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDif
 /// alone predicts for them: the ocean of a downlooker-only inversion at the
 /// bin's depth minus that inversion's package velocity, interpolated to the
 /// uplooker's ping time `up_time_s[i]` (true clock; NaN: the ensemble's).
-/// `-arg(sum z_pred conj z_up)` with `z = u + i v` over the kept up bins.
+/// `-arg(sum z_pred conj z_up)` with `z = u + i v` over the kept up bins,
+/// and its jackknife standard error: the sum left without each of
+/// [`UpDownOffset::BLOCKS`] consecutive stretches of the ensembles in turn
+/// (not yet judged: `removed` is false). Its calibration on simulated
+/// casts whose true offset is zero is in `docs/validation.md`, "Session
+/// 16".
 ///
 /// Comparing the bins nearest the package instead (above against below)
 /// is biased by an ocean whose velocity turns with depth, and comparing at
@@ -1470,7 +1555,7 @@ fn up_down_offset(
     deltas: &Deltas,
     up_time_s: &[f64],
     inv_cfg: &InversionConfig,
-) -> Option<f64> {
+) -> Option<UpDownOffset> {
     let mut down_only = cast.clone();
     down_only.up_setup = None;
     for e in &mut down_only.ensembles {
@@ -1486,9 +1571,13 @@ fn up_down_offset(
         let a = pkg.ensemble.binary_search(&i).ok()?;
         Some((*pkg.u_m_s.get(a)?, *pkg.v_m_s.get(a)?))
     };
-    let (mut re, mut im, mut n) = (0.0, 0.0, 0usize);
+    // z_pred * conj(z_up), summed per stretch of the cast.
+    let mut blocks = [(0.0f64, 0.0f64); UpDownOffset::BLOCKS];
+    let mut n = 0usize;
+    let n_ens = cast.ensembles.len();
     for (i, e) in cast.ensembles.iter().enumerate() {
         let Some(h) = &e.up else { continue };
+        let block = &mut blocks[i * UpDownOffset::BLOCKS / n_ens];
         let Some((pu, pv)) = p_at(i) else { continue };
         let t = up_time_s.get(i).copied().unwrap_or(f64::NAN);
         let (pu, pv) = if t.is_finite() {
@@ -1515,13 +1604,36 @@ fn up_down_offset(
             };
             let (uu, vu) = rotate(b.u_m_s, b.v_m_s, c, s);
             let (ud, vd) = (xu - pu, xv - pv);
-            // z_pred * conj(z_up)
-            re += ud * uu + vd * vu;
-            im += vd * uu - ud * vu;
+            block.0 += ud * uu + vd * vu;
+            block.1 += vd * uu - ud * vu;
             n += 1;
         }
     }
-    (n >= 50 && re.hypot(im) > 0.0).then(|| -im.atan2(re).to_degrees())
+    let (re, im) = blocks
+        .iter()
+        .fold((0.0, 0.0), |(a, b), x| (a + x.0, b + x.1));
+    if n < 50 || re.hypot(im) == 0.0 {
+        return None;
+    }
+    let offset_deg = -im.atan2(re).to_degrees();
+    // Leave one stretch out (only stretches that hold up bins count).
+    let held: Vec<f64> = blocks
+        .iter()
+        .filter(|x| x.0 != 0.0 || x.1 != 0.0)
+        .map(|x| offset_deg + wrap_180(-(im - x.1).atan2(re - x.0).to_degrees() - offset_deg))
+        .collect();
+    let k = held.len() as f64;
+    let mean = held.iter().sum::<f64>() / k;
+    let sigma_deg = if held.len() >= 2 {
+        ((k - 1.0) / k * held.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    Some(UpDownOffset {
+        offset_deg,
+        sigma_deg,
+        removed: false,
+    })
 }
 
 /// Cell means of `u_bin - u_bt` over the bottom-tracking ensembles, on the
@@ -1657,8 +1769,37 @@ mod tests {
         .expect("offset");
         // Exact data: the downlooker-only profile is exact up to its
         // smoothness term (negligible on 8 m cells), so the rotation is
-        // found to 0.1 degree.
-        assert!((d - 7.0).abs() < 0.1, "{d}");
+        // found to 0.1 degree, every stretch of the cast agrees on it, and
+        // it is removed.
+        assert!((d.offset_deg - 7.0).abs() < 0.1, "{d:?}");
+        assert!(d.sigma_deg < 0.1, "{d:?}");
+        assert!(gated(d, &ProcessingConfig::default()).removed);
+    }
+
+    // The gate: an estimate within `up_down_offset_min_sigmas` of its
+    // standard errors from zero is kept, one beyond it removed, and 0
+    // removes every estimate.
+    #[test]
+    fn an_up_down_offset_within_its_noise_is_kept() {
+        let pc = ProcessingConfig::default();
+        let o = |offset_deg: f64| UpDownOffset {
+            offset_deg,
+            sigma_deg: 0.4,
+            removed: false,
+        };
+        let edge = pc.up_down_offset_min_sigmas * 0.4;
+        assert!(!gated(o(edge - 0.01), &pc).removed);
+        assert!(gated(o(-edge - 0.01), &pc).removed);
+        assert_eq!(
+            gated(o(-edge - 0.01), &pc).removed_deg(),
+            Some(-edge - 0.01)
+        );
+        assert_eq!(gated(o(0.3), &pc).removed_deg(), None);
+        let always = ProcessingConfig {
+            up_down_offset_min_sigmas: 0.0,
+            ..pc
+        };
+        assert!(gated(o(0.01), &always).removed);
     }
 
     /// An uplooker mounted `mount_deg` from the downlooker whose compass

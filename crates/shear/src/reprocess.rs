@@ -44,7 +44,7 @@ pub fn reprocess_cast(
     correction: &dyn HeadingCorrection,
     cfg: &Config,
 ) -> Result<CastResult, ReprocessError> {
-    let aligned = first.up_down_offset_deg.is_some() || first.mounting().is_some_and(|m| m.1);
+    let aligned = first.up_down_offset_deg().is_some() || first.mounting().is_some_and(|m| m.1);
     let assembled = first
         .log
         .iter()
@@ -58,7 +58,7 @@ pub fn reprocess_cast(
         correction,
         declination_deg: first.summary.declination_deg,
     };
-    let up_down_offset_deg = align_uplooker(&mut cast, &first.up_time_s, &headings, cfg, &mut log);
+    let up_down_offset = align_uplooker(&mut cast, &first.up_time_s, &headings, cfg, &mut log);
     let deltas = headings.of(&cast);
     let computed = compute_profiles(&cast, &deltas, None, cfg, &mut log)?;
     let summary = Summary {
@@ -74,7 +74,7 @@ pub fn reprocess_cast(
         profiles: computed.profiles,
         bottom_track_profile: computed.bottom_track_profile,
         clock: first.clock.clone(),
-        up_down_offset_deg,
+        up_down_offset,
         barotropic: computed.barotropic,
         up_time_s: first.up_time_s.clone(),
         log,

@@ -55,6 +55,12 @@ pub struct Instrument {
     /// and their velocity mostly the boundary's (as side lobes). 0: none
     /// (the default).
     pub previous_ping_echo_counts: f64,
+    /// A constant error of the instrument's compass, degrees clockwise,
+    /// added to every heading it reads (a calibration of its own; the
+    /// package field's error is the cruise's compass model). 0: none (the
+    /// default). Two heads whose biases differ have an up/down compass
+    /// offset to find.
+    pub compass_bias_deg: f64,
 }
 
 /// The Janus beam angle of Workhorse LADCPs, degrees.
@@ -87,6 +93,7 @@ impl Instrument {
             mount_deg: 0.0,
             sound_speed_m_s: Some(1500.0),
             previous_ping_echo_counts: 0.0,
+            compass_bias_deg: 0.0,
         }
     }
 
@@ -110,6 +117,7 @@ impl Instrument {
             mount_deg: 0.0,
             sound_speed_m_s: Some(1500.0),
             previous_ping_echo_counts: 0.0,
+            compass_bias_deg: 0.0,
         }
     }
 
@@ -256,6 +264,7 @@ fn headings(
             context: format!("cast {}: compass", cast.id),
             source,
         })?;
+    let measured = measured + inst.compass_bias_deg;
     // Compass precision about 0.5 degree, tilt 0.1 degree (TRDI specification).
     let heading_cdeg = ((measured + n(rng, 0.3)).rem_euclid(360.0) * 100.0).round() as u16 % 36000;
     let pitch_cdeg = ((s.pitch_deg + n(rng, 0.1)) * 100.0).round() as i16;

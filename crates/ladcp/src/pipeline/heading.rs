@@ -278,8 +278,8 @@ pub fn fit_parts<'a>(
                 let r = first(k)?;
                 let c = correction(k);
                 let turned = if parts[k].heads_apart {
-                    let d = ladcp_shear::residual_up_down_offset(&r, c.as_ref(), &cruise.shear)?;
-                    Some(ladcp_shear::with_more_up_down_offset(&r, d))
+                    let o = ladcp_shear::up_down_offset_under(&r, c.as_ref(), &cruise.shear)?;
+                    Some(ladcp_shear::with_up_down_offset(&r, o))
                 } else {
                     None
                 };
@@ -305,9 +305,10 @@ pub fn fit_parts<'a>(
 }
 
 /// Whether the uplooker of a processed cast went on the downlooker's
-/// compass (heads mounted apart) with an up/down offset estimated.
+/// compass (heads mounted apart) with an up/down offset estimated (removed
+/// or not: under the correction it may stand out of its noise).
 fn heads_apart(r: &CastResult) -> bool {
-    r.up_down_offset_deg.is_some() && r.mounting().is_some_and(|m| m.1)
+    r.up_down_offset.is_some() && r.mounting().is_some_and(|m| m.1)
 }
 
 /// One fit of the heading correction on the casts' parts (their problems

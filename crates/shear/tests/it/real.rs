@@ -618,23 +618,46 @@ fn test_cast_004_heads_mounted_apart_share_the_downlooker_compass() {
     let mut first = Config::default();
     first.processing.first_pass_of_fit = true;
     let fp = process_cast(&inputs(&f, None), &first).expect("processes");
-    assert_eq!(fp.up_down_offset_deg, r.up_down_offset_deg);
-    assert!(r.up_down_offset_deg.is_some());
-    // The offset left once the same (no) correction is applied is none, up
-    // to the uplooker's pings taken at their ensembles' times; turned by 3
-    // degrees more, the cast's uplooker has 3 degrees to take back. The
-    // estimate is linear in a rotation of the uplooker (0.05 degree for
-    // the ping times, measured 0.014).
+    assert_eq!(fp.up_down_offset, r.up_down_offset);
+    // The offset stands out of its noise (2.77 +- 0.45 degrees when this
+    // was written) and is removed.
+    let o = r.up_down_offset.expect("offset estimated");
+    assert!(o.removed && o.offset_deg.abs() > 4.0 * o.sigma_deg, "{o:?}");
+    // Under the same (no) correction, the offset found again is the one
+    // removed, up to the uplooker's pings taken at their ensembles' times;
+    // with the cast's uplooker turned by 3 degrees more, it is 3 degrees
+    // more, and the cast assembled with it is turned back. The estimate is
+    // linear in a rotation of the uplooker (0.05 degree for the ping
+    // times, measured 0.014).
     let cfg = Config::default();
-    let none = ladcp_shear::residual_up_down_offset(&r, &NoCorrection, &cfg).expect("offset");
-    let turned = ladcp_shear::with_more_up_down_offset(&r, 3.0);
-    let back = ladcp_shear::residual_up_down_offset(&turned, &NoCorrection, &cfg).expect("offset");
-    eprintln!("residual offset {none:.4}, after 3 degrees more {back:.4}");
-    assert!(none.abs() < 0.05, "{none}");
-    assert!((back - none + 3.0).abs() < 1e-6, "{back} {none}");
-    assert_eq!(
-        turned.up_down_offset_deg,
-        r.up_down_offset_deg.map(|d| d + 3.0)
+    let again = ladcp_shear::up_down_offset_under(&r, &NoCorrection, &cfg).expect("offset");
+    eprintln!("offset {o:?}, found again {again:?}");
+    assert!((again.offset_deg - o.offset_deg).abs() < 0.05, "{again:?}");
+    assert!((again.sigma_deg - o.sigma_deg).abs() < 0.05, "{again:?}");
+    let more = ladcp_shear::UpDownOffset {
+        offset_deg: o.offset_deg + 3.0,
+        ..o
+    };
+    let turned = ladcp_shear::with_up_down_offset(&r, more);
+    assert_eq!(turned.up_down_offset_deg(), Some(o.offset_deg + 3.0));
+    let back = ladcp_shear::up_down_offset_under(&turned, &NoCorrection, &cfg).expect("offset");
+    assert!(
+        (back.offset_deg - again.offset_deg).abs() < 1e-6,
+        "{back:?} {again:?}"
+    );
+    // Kept (within its noise), the cast's uplooker is turned back to none.
+    let kept = ladcp_shear::with_up_down_offset(
+        &turned,
+        ladcp_shear::UpDownOffset {
+            removed: false,
+            ..more
+        },
+    );
+    assert_eq!(kept.up_down_offset_deg(), None);
+    let none = ladcp_shear::up_down_offset_under(&kept, &NoCorrection, &cfg).expect("offset");
+    assert!(
+        (none.offset_deg - again.offset_deg).abs() < 1e-6,
+        "{none:?} {again:?}"
     );
 }
 
@@ -657,7 +680,7 @@ fn reprocessing_the_assembled_cast_is_processing_the_files() {
     first_cfg.processing.up_down_offset = false;
     first_cfg.skip_barotropic_references = true;
     let first = process_cast(&inputs(&f, Some(&nav)), &first_cfg).expect("first pass");
-    assert!(first.up_down_offset_deg.is_none());
+    assert!(first.up_down_offset.is_none());
     assert!(first.barotropic.navigation_only_m_s.is_none());
     let correction = ladcp_compass::Sinusoid {
         a_deg: 4.0,
@@ -673,7 +696,7 @@ fn reprocessing_the_assembled_cast_is_processing_the_files() {
         &cfg,
     )
     .expect("corrected pass");
-    assert!(from_files.up_down_offset_deg.is_some(), "offset estimated");
+    assert!(from_files.up_down_offset.is_some(), "offset estimated");
     assert!(from_files.barotropic.navigation_only_m_s.is_some());
     // Compared by their Debug text: every double printed exactly (shortest
     // round trip) and NaN equal to NaN, which `==` would not take.

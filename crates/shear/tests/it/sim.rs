@@ -189,8 +189,9 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     let spec = &cast.spec;
     assert!((spec.clock_offset_up_s - spec.clock_offset_s).abs() > 1.0);
     let (inv, r) = cast.process(&Config::default());
-    let offset = r.up_down_offset_deg.expect("offset estimated");
-    eprintln!("cast 018: up/down offset {offset:.3} deg, inverse rms {inv:.4} m/s");
+    let o = r.up_down_offset.expect("offset estimated");
+    let offset = o.offset_deg;
+    eprintln!("cast 018: up/down offset {o:?}, inverse rms {inv:.4} m/s");
     // The uplooker's clock offset is estimated (log) and within one
     // ensemble of the truth; the clock of the downlooker as before.
     let up_clock = r
@@ -220,7 +221,42 @@ fn uplooker_offset_and_clock_on_a_full_depth_cast() {
     let mut first = Config::default();
     first.processing.first_pass_of_fit = true;
     let (_, f) = cast.process(&first);
-    assert_eq!(f.up_down_offset_deg, None);
+    assert_eq!(f.up_down_offset, None);
+}
+
+// The up/down offset's gate on the same cast, with noise and the TRUE
+// compass correction: an uplooker whose compass reads 1.5 degrees high
+// (its velocities turned 1.5 degrees clockwise) has an offset of -1.5 to
+// find, and removing it brings the profile nearer the truth than leaving
+// it; without the bias, whatever is estimated stays within its noise and
+// the cast is the one processed without an offset estimate at all.
+#[test]
+fn an_up_down_offset_is_removed_only_where_it_stands_out_of_its_noise() {
+    let biased = Cast018::new(|c| {
+        c.noise = true;
+        c.up.as_mut().expect("uplooker").compass_bias_deg = 1.5;
+    });
+    let (inv, r) = biased.process(&Config::default());
+    let o = r.up_down_offset.expect("offset estimated");
+    let mut off = Config::default();
+    off.processing.up_down_offset = false;
+    let (inv_kept, _) = biased.process(&off);
+    eprintln!("biased by 1.5 deg: {o:?}; inverse rms {inv:.4} m/s removed, {inv_kept:.4} kept");
+    // Three standard errors: a 0.3 % chance of failing for a calibrated
+    // one (its calibration over many casts: docs/validation.md, session 16).
+    assert!(
+        o.removed && (o.offset_deg + 1.5).abs() < 3.0 * o.sigma_deg,
+        "{o:?}"
+    );
+    assert!(inv < inv_kept, "removed {inv}, kept {inv_kept}");
+
+    let plain = Cast018::new(|c| c.noise = true);
+    let (inv, r) = plain.process(&Config::default());
+    let o = r.up_down_offset.expect("offset estimated");
+    let (inv_off, _) = plain.process(&off);
+    eprintln!("no bias: {o:?}; inverse rms {inv:.4} m/s, {inv_off:.4} without an estimate");
+    assert!(!o.removed && r.up_down_offset_deg().is_none(), "{o:?}");
+    assert_eq!(inv, inv_off);
 }
 
 /// The first harmonic `(A, B)` of cast `id` in a simulated cruise's truth.
