@@ -413,7 +413,7 @@ impl CastResult {
 
 /// The compass offset between the heads (step 5), estimated as the
 /// rotation of the uplooker's velocities onto what the downlooker alone
-/// predicts for them ([`up_down_offset`]), with its standard error.
+/// predicts for them (step 5 of [`process_cast`]), with its standard error.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct UpDownOffset {
     /// The estimate, degrees clockwise.
