@@ -32,7 +32,7 @@ pub enum ReprocessError {
 /// cast's files with that correction and configuration, bit for bit, when
 /// `cfg`'s cast assembly (clock offset, beam screening, pressure limit,
 /// sound speed, navigation gap) is the first processing's and the first
-/// processing did not align the uplooker (no up/down offset estimated, and
+/// processing did not align the uplooker (no up/down offset removed, and
 /// no uplooker put on the downlooker's compass, as for heads mounted alike
 /// in a heading fit's first pass; else [`ReprocessError::Aligned`]).
 /// Steps 1 to 6 and the declination are the first processing's (its log
