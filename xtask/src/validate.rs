@@ -117,9 +117,6 @@ pub(crate) fn truth_by_cast<'a>(cruise: &Cruise, truth: &'a [Truth]) -> Result<V
         .collect()
 }
 
-/// A correction's error against the truth's first harmonic, degrees (the
-/// larger of A's and B's), and that over its sigma (the larger of the two
-/// ratios) where it has one.
 /// The `q` quantile of `v` (sorted in place), interpolated linearly
 /// between the order statistics at `(len - 1) q` (Hyndman and Fan's type
 /// 7, numpy's default): the median of an even count is the mean of the two
@@ -138,6 +135,9 @@ pub(crate) fn quantile(v: &mut [f64], q: f64) -> f64 {
     }
 }
 
+/// A correction's error against the truth's first harmonic, degrees (the
+/// larger of A's and B's), and that over its sigma (the larger of the two
+/// ratios) where it has one.
 pub(crate) fn ab_error(a: &Applied, t: &TruthRow) -> (f64, Option<f64>) {
     let (ea, eb) = ((a.a_deg - t.a_deg).abs(), (a.b_deg - t.b_deg).abs());
     let over_sigma = a
