@@ -483,7 +483,7 @@ fn apply_own_evidence(
                 .filter(|&m| segment[m] == segment[k])
                 .collect();
             let pos = same.iter().position(|&m| m == k).unwrap_or(pos);
-            let pooled = window_own(casts, &same, pos, cfg.window);
+            let pooled = window_own(casts, &same, pos, cfg);
             if let Some(corr) = out[k].as_mut() {
                 combine(corr, pooled.as_ref().unwrap_or(own), cfg);
             }
@@ -507,18 +507,18 @@ fn window_own(
     casts: &[CastProblem],
     members: &[usize],
     pos: usize,
-    window: usize,
+    cfg: &SearchConfig,
 ) -> Option<ladcp_shear::ConsistencyFit> {
     let k = members[pos];
     let this = casts[k].consistency.as_ref()?;
     let h = casts[k].horizontal_nt?;
-    let half = window / 2;
+    let half = cfg.window / 2;
     let lo = pos.saturating_sub(half);
     let hi = (pos + half + 1).min(members.len());
     let a0 = this.planar.alpha_deg().to_radians();
     let s0 = this.planar.r() * h;
-    let ((u, v), cov) =
-        own_field(casts, &members[lo..hi], (s0 * a0.cos(), s0 * a0.sin()), 2).ok()?;
+    let start = (s0 * a0.cos(), s0 * a0.sin());
+    let ((u, v), cov) = own_field(casts, &members[lo..hi], start, 2, cfg).ok()?;
     let ((a, b), planar) = field_harmonic(u, v, h)?;
     let j = field_jacobian(u, v, h)?;
     Some(ladcp_shear::ConsistencyFit {
@@ -656,15 +656,26 @@ fn harmonic_cov(j: [[f64; 2]; 2], cov: [f64; 3]) -> [f64; 3] {
 /// about it must be below the 99.9 % point of its degrees of freedom
 /// (`Pooling::Inconsistent`). `Pooling::NotPossible` where fewer than
 /// `min_casts` have own evidence and the earth's field, or the fit fails.
+///
+/// Casts below `min_heading_coverage` (`LowHeadingCoverage`) are left
+/// out: a cast that sampled few headings fixes the correction at those
+/// headings only, and along the combination it leaves free its chi-square
+/// is far from the quadratic its covariance describes. At r = 0.6-0.85
+/// such casts' own evidence was off by several of its sigmas, the same way
+/// on every noise draw, and made one true field look inconsistent. They
+/// take the field the others fix, as they take the SADCP's.
 fn own_field(
     casts: &[CastProblem],
     idx: &[usize],
     start: (f64, f64),
     min_casts: usize,
+    cfg: &SearchConfig,
 ) -> Result<((f64, f64), [f64; 3]), Pooling> {
-    // The casts' own evidence: (h, (A, B), inverse covariance).
+    // The casts' own evidence: (h, (A, B), inverse covariance), of the
+    // casts that sampled enough headings for it to be a Gaussian.
     let own: Vec<(f64, (f64, f64), [f64; 3])> = idx
         .iter()
+        .filter(|&&k| casts[k].heading_coverage >= cfg.min_heading_coverage)
         .filter_map(|&k| {
             let f = casts[k].consistency.as_ref()?;
             let h = casts[k].horizontal_nt?;
@@ -740,7 +751,7 @@ fn pool_field(
         c * s * (sl - st),
         s * s * sl + c * c * st,
     ];
-    let ((u, v), cov_o) = match own_field(casts, members, (us, vs), 1) {
+    let ((u, v), cov_o) = match own_field(casts, members, (us, vs), 1, cfg) {
         Ok(f) => f,
         Err(p) => return p,
     };
@@ -1554,7 +1565,12 @@ mod tests {
         let hs = [20000.0, 22000.0, 24000.0, 26000.0];
         let mut casts = field_casts(&hs);
         let members = [0, 1, 2, 3];
-        let w = window_own(&casts, &members, 1, 5).expect("one field");
+        let w5 = SearchConfig::default();
+        let w1 = SearchConfig {
+            window: 1,
+            ..SearchConfig::default()
+        };
+        let w = window_own(&casts, &members, 1, &w5).expect("one field");
         let ((a, b), _) = field_harmonic(u0, v0, hs[1]).unwrap();
         assert!((w.a_deg - a).abs() < 1e-6 && (w.b_deg - b).abs() < 1e-6);
         assert!(
@@ -1567,9 +1583,9 @@ mod tests {
             "{:?}",
             w.cov_deg2
         );
-        assert!(window_own(&casts, &members, 1, 1).is_none());
+        assert!(window_own(&casts, &members, 1, &w1).is_none());
         casts[3].consistency = Some(own_of_field(3000.0, 200.0, hs[3]));
-        assert!(window_own(&casts, &members, 1, 5).is_none());
+        assert!(window_own(&casts, &members, 1, &w5).is_none());
     }
 
     #[test]
@@ -1628,5 +1644,14 @@ mod tests {
         let p = pool_field(&two, &[0, 1, 2], &field, &cfg, &mut out);
         assert!(matches!(p, Pooling::Inconsistent { dof: 4, .. }), "{p:?}");
         assert_eq!(out[0].as_ref().unwrap().a_deg, 1.0);
+        // The same third cast, having sampled too few headings for its own
+        // evidence to be a Gaussian: left out, and the other two pool into
+        // their field, which the third cast then takes.
+        two[2].heading_coverage = 0.5 * cfg.min_heading_coverage;
+        let p = pool_field(&two, &[0, 1, 2], &field, &cfg, &mut out);
+        assert_eq!(p, Pooling::Pooled);
+        let ((a, b), _) = field_harmonic(u0, v0, hs[2]).unwrap();
+        let c = out[2].as_ref().unwrap();
+        assert!((c.a_deg - a).abs() < 1.0 && (c.b_deg - b).abs() < 1.0);
     }
 }
