@@ -483,7 +483,7 @@ fn apply_own_evidence(
                 .filter(|&m| segment[m] == segment[k])
                 .collect();
             let pos = same.iter().position(|&m| m == k).unwrap_or(pos);
-            let pooled = window_own(casts, &same, pos, cfg);
+            let pooled = window_own(casts, &same, pos, cfg.window);
             if let Some(corr) = out[k].as_mut() {
                 combine(corr, pooled.as_ref().unwrap_or(own), cfg);
             }
@@ -507,18 +507,24 @@ fn window_own(
     casts: &[CastProblem],
     members: &[usize],
     pos: usize,
-    cfg: &SearchConfig,
+    window: usize,
 ) -> Option<ladcp_shear::ConsistencyFit> {
     let k = members[pos];
     let this = casts[k].consistency.as_ref()?;
     let h = casts[k].horizontal_nt?;
-    let half = cfg.window / 2;
+    let half = window / 2;
     let lo = pos.saturating_sub(half);
     let hi = (pos + half + 1).min(members.len());
     let a0 = this.planar.alpha_deg().to_radians();
     let s0 = this.planar.r() * h;
-    let start = (s0 * a0.cos(), s0 * a0.sin());
-    let ((u, v), cov) = own_field(casts, &members[lo..hi], start, 2, cfg).ok()?;
+    let ((u, v), cov) = own_field(
+        casts,
+        &members[lo..hi],
+        (s0 * a0.cos(), s0 * a0.sin()),
+        2,
+        Some(k),
+    )
+    .ok()?;
     let ((a, b), planar) = field_harmonic(u, v, h)?;
     let j = field_jacobian(u, v, h)?;
     Some(ladcp_shear::ConsistencyFit {
@@ -588,10 +594,7 @@ fn inv2(m: [f64; 3]) -> Option<[f64; 3]> {
 /// `own` (horizontal intensity, `(A, B)`, inverse covariance): Gauss-Newton
 /// on `sum_c d_c^T W_c d_c`, `d_c` the field's first harmonic at cast `c`
 /// minus its own, from `start`; with the normal matrix at the solution.
-fn field_of_own(
-    own: &[(f64, (f64, f64), [f64; 3])],
-    start: (f64, f64),
-) -> Option<((f64, f64), [f64; 3])> {
+fn field_of_own(own: &[Own], start: (f64, f64)) -> Option<((f64, f64), [f64; 3])> {
     let (mut u, mut v) = start;
     let mut normal = None;
     for _ in 0..20 {
@@ -657,35 +660,60 @@ fn harmonic_cov(j: [[f64; 2]; 2], cov: [f64; 3]) -> [f64; 3] {
 /// (`Pooling::Inconsistent`). `Pooling::NotPossible` where fewer than
 /// `min_casts` have own evidence and the earth's field, or the fit fails.
 ///
-/// Casts below `min_heading_coverage` (`LowHeadingCoverage`) are left
-/// out: a cast that sampled few headings fixes the correction at those
-/// headings only, and along the combination it leaves free its chi-square
-/// is far from the quadratic its covariance describes. At r = 0.6-0.85
-/// such casts' own evidence was off by several of its sigmas, the same way
-/// on every noise draw, and made one true field look inconsistent. They
-/// take the field the others fix, as they take the SADCP's.
+/// A cast whose own evidence the field of the others leaves beyond
+/// [`DISAGREE_CHI2`] is left out first, the worst first and at most a
+/// quarter of the casts: one cast whose chi-square is far from the
+/// quadratic its covariance describes (a cast of few headings at large
+/// `r`, off by several of its sigmas the same way on every noise draw)
+/// would otherwise make one true field look inconsistent, or pull it.
+/// It takes the field the others fix, as it takes the SADCP's.
 fn own_field(
     casts: &[CastProblem],
     idx: &[usize],
     start: (f64, f64),
     min_casts: usize,
-    cfg: &SearchConfig,
+    keep: Option<usize>,
 ) -> Result<((f64, f64), [f64; 3]), Pooling> {
-    // The casts' own evidence: (h, (A, B), inverse covariance), of the
-    // casts that sampled enough headings for it to be a Gaussian.
-    let own: Vec<(f64, (f64, f64), [f64; 3])> = idx
+    // The casts' own evidence: (h, (A, B), inverse covariance).
+    let mut own: Vec<(usize, Own)> = idx
         .iter()
-        .filter(|&&k| casts[k].heading_coverage >= cfg.min_heading_coverage)
         .filter_map(|&k| {
             let f = casts[k].consistency.as_ref()?;
             let h = casts[k].horizontal_nt?;
-            Some((h, (f.a_deg, f.b_deg), inv2(f.cov_deg2)?))
+            Some((k, (h, (f.a_deg, f.b_deg), inv2(f.cov_deg2)?)))
         })
         .collect();
     if own.is_empty() || own.len() < min_casts {
         return Err(Pooling::NotPossible);
     }
-    let ((u, v), normal) = field_of_own(&own, start).ok_or(Pooling::NotPossible)?;
+    let evidence = |own: &[(usize, Own)]| own.iter().map(|o| o.1).collect::<Vec<Own>>();
+    let mut fit = field_of_own(&evidence(&own), start).ok_or(Pooling::NotPossible)?;
+    for _ in 0..own.len() / 4 {
+        // The cast the field fits worst, against the field of the others.
+        let Some((i, _)) = own
+            .iter()
+            .enumerate()
+            .filter_map(|(i, o)| Some((i, own_term(&o.1, fit.0)?)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            break;
+        };
+        if Some(own[i].0) == keep {
+            break;
+        }
+        let mut rest = own.clone();
+        let (_, out) = rest.remove(i);
+        let Some(f) = field_of_own(&evidence(&rest), fit.0) else {
+            break;
+        };
+        if !own_term(&out, f.0).is_some_and(|d2| d2 > DISAGREE_CHI2) {
+            break;
+        }
+        own = rest;
+        fit = f;
+    }
+    let own = evidence(&own);
+    let ((u, v), normal) = fit;
     let mut cov = inv2(normal).ok_or(Pooling::NotPossible)?;
     // The casts' scatter about their field against their sigmas: the
     // goodness of fit of one field to the casts' own evidence.
@@ -705,14 +733,19 @@ fn own_field(
 
 /// The chi-square of the casts' own first harmonics `own` (horizontal
 /// intensity, `(A, B)`, inverse covariance) about the field `(u, v)` nT.
-fn own_chi2(own: &[(f64, (f64, f64), [f64; 3])], (u, v): (f64, f64)) -> f64 {
-    own.iter()
-        .filter_map(|&(hn, (oa, ob), w)| {
-            let ((ma, mb), _) = field_harmonic(u, v, hn)?;
-            let (da, db) = (ma - oa, mb - ob);
-            Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
-        })
-        .sum()
+fn own_chi2(own: &[Own], field: (f64, f64)) -> f64 {
+    own.iter().filter_map(|o| own_term(o, field)).sum()
+}
+
+/// A cast's own evidence as the one-field fits take it: horizontal
+/// intensity (nT), first harmonic `(A, B)` (degrees), inverse covariance.
+type Own = (f64, (f64, f64), [f64; 3]);
+
+/// One cast's term of [`own_chi2`].
+fn own_term(&(hn, (oa, ob), w): &Own, (u, v): (f64, f64)) -> Option<f64> {
+    let ((ma, mb), _) = field_harmonic(u, v, hn)?;
+    let (da, db) = (ma - oa, mb - ob);
+    Some(w[0] * da * da + 2.0 * w[1] * da * db + w[2] * db * db)
 }
 
 /// The field model's group `field` with its casts' own evidence pooled in:
@@ -751,7 +784,7 @@ fn pool_field(
         c * s * (sl - st),
         s * s * sl + c * c * st,
     ];
-    let ((u, v), cov_o) = match own_field(casts, members, (us, vs), 1, cfg) {
+    let ((u, v), cov_o) = match own_field(casts, members, (us, vs), 1, None) {
         Ok(f) => f,
         Err(p) => return p,
     };
@@ -1565,12 +1598,7 @@ mod tests {
         let hs = [20000.0, 22000.0, 24000.0, 26000.0];
         let mut casts = field_casts(&hs);
         let members = [0, 1, 2, 3];
-        let w5 = SearchConfig::default();
-        let w1 = SearchConfig {
-            window: 1,
-            ..SearchConfig::default()
-        };
-        let w = window_own(&casts, &members, 1, &w5).expect("one field");
+        let w = window_own(&casts, &members, 1, 5).expect("one field");
         let ((a, b), _) = field_harmonic(u0, v0, hs[1]).unwrap();
         assert!((w.a_deg - a).abs() < 1e-6 && (w.b_deg - b).abs() < 1e-6);
         assert!(
@@ -1583,9 +1611,19 @@ mod tests {
             "{:?}",
             w.cov_deg2
         );
-        assert!(window_own(&casts, &members, 1, &w1).is_none());
+        assert!(window_own(&casts, &members, 1, 1).is_none());
+        // The fourth cast's evidence from another field (3000 nT at 200
+        // degrees: tens of its sigmas away): left out, and the second cast
+        // takes the field of the other three.
         casts[3].consistency = Some(own_of_field(3000.0, 200.0, hs[3]));
-        assert!(window_own(&casts, &members, 1, &w5).is_none());
+        let w = window_own(&casts, &members, 1, 5).expect("one field without the fourth");
+        assert!((w.a_deg - a).abs() < 1e-6 && (w.b_deg - b).abs() < 1e-6);
+        // The second cast's own from it instead: the cast whose window it
+        // is is never left out (a battery swap just before it), so no one
+        // field fits, and it keeps its own.
+        casts[3].consistency = Some(own_of_field(6000.0, 40.0, hs[3]));
+        casts[1].consistency = Some(own_of_field(3000.0, 200.0, hs[1]));
+        assert!(window_own(&casts, &members, 1, 5).is_none());
     }
 
     #[test]
@@ -1644,14 +1682,20 @@ mod tests {
         let p = pool_field(&two, &[0, 1, 2], &field, &cfg, &mut out);
         assert!(matches!(p, Pooling::Inconsistent { dof: 4, .. }), "{p:?}");
         assert_eq!(out[0].as_ref().unwrap().a_deg, 1.0);
-        // The same third cast, having sampled too few headings for its own
-        // evidence to be a Gaussian: left out, and the other two pool into
-        // their field, which the third cast then takes.
-        two[2].heading_coverage = 0.5 * cfg.min_heading_coverage;
-        let p = pool_field(&two, &[0, 1, 2], &field, &cfg, &mut out);
+        // Of four casts, one may be left out: the same odd cast among
+        // three of the field, which every cast then takes, the odd one too.
+        let hs4 = [20000.0, 25000.0, 30000.0, 27000.0];
+        let mut four = field_casts(&hs4);
+        four[2].consistency = Some(own_of_field(3000.0, 200.0, hs4[2]));
+        let mut out: Vec<Option<Correction>> = (0..4)
+            .map(|_| Some(correction(1.0, 2.0, Some((5.0, 5.0)))))
+            .collect();
+        let p = pool_field(&four, &[0, 1, 2, 3], &field, &cfg, &mut out);
         assert_eq!(p, Pooling::Pooled);
-        let ((a, b), _) = field_harmonic(u0, v0, hs[2]).unwrap();
-        let c = out[2].as_ref().unwrap();
-        assert!((c.a_deg - a).abs() < 1.0 && (c.b_deg - b).abs() < 1.0);
+        for (k, &h) in hs4.iter().enumerate() {
+            let c = out[k].as_ref().unwrap();
+            let ((a, b), _) = field_harmonic(u0, v0, h).unwrap();
+            assert!((c.a_deg - a).abs() < 1.0 && (c.b_deg - b).abs() < 1.0);
+        }
     }
 }
