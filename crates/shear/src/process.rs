@@ -419,10 +419,10 @@ pub struct UpDownOffset {
     /// The estimate, degrees clockwise.
     pub offset_deg: f64,
     /// Its standard error, degrees: a jackknife over
-    /// [`UpDownOffset::BLOCKS`] consecutive stretches of the cast's
-    /// ensembles, so that what the downlooker-only profile gets wrong
-    /// along the cast (correlated over many pings) enters it, not only the
-    /// pings' noise.
+    /// [`UpDownOffset::BLOCKS`] layers of the package's depth, so that what
+    /// the downlooker-only profile gets wrong at a depth (shared by the
+    /// down- and up-cast passing it, and by many pings) enters it, not
+    /// only the pings' noise.
     pub sigma_deg: f64,
     /// Whether it was removed: it is at least `up_down_offset_min_sigmas`
     /// standard errors from zero.
@@ -430,7 +430,7 @@ pub struct UpDownOffset {
 }
 
 impl UpDownOffset {
-    /// Stretches of the cast the jackknife leaves out one at a time.
+    /// Layers of the package's depth the jackknife leaves out one at a time.
     pub const BLOCKS: usize = 20;
 
     /// The offset removed, degrees (`None`: kept, within its noise).
@@ -1541,10 +1541,15 @@ fn up_compass_from_down(cast: &mut Cast, up_time_s: &[f64]) -> Option<CompassDif
 /// uplooker's ping time `up_time_s[i]` (true clock; NaN: the ensemble's).
 /// `-arg(sum z_pred conj z_up)` with `z = u + i v` over the kept up bins,
 /// and its jackknife standard error: the sum left without each of
-/// [`UpDownOffset::BLOCKS`] consecutive stretches of the ensembles in turn
-/// (not yet judged: `removed` is false). Its calibration on simulated
+/// [`UpDownOffset::BLOCKS`] equal layers of the package's depth in turn,
+/// each holding the down- and the up-cast through it (not yet judged:
+/// `removed` is false). Leaving out stretches of time instead split the
+/// error of the downlooker-only profile at a depth between the two
+/// passes, which the jackknife then took as independent: on simulated
+/// casts whose true offset is zero the standard error came out too small
+/// on the casts most sensitive to it. Its calibration on simulated
 /// casts whose true offset is zero is in `docs/validation.md`, "Session
-/// 16".
+/// 17".
 ///
 /// Comparing the bins nearest the package instead (above against below)
 /// is biased by an ocean whose velocity turns with depth, and comparing at
@@ -1571,13 +1576,19 @@ fn up_down_offset(
         let a = pkg.ensemble.binary_search(&i).ok()?;
         Some((*pkg.u_m_s.get(a)?, *pkg.v_m_s.get(a)?))
     };
-    // z_pred * conj(z_up), summed per stretch of the cast.
+    // z_pred * conj(z_up), summed per layer of the package's depth.
     let mut blocks = [(0.0f64, 0.0f64); UpDownOffset::BLOCKS];
     let mut n = 0usize;
-    let n_ens = cast.ensembles.len();
+    let max_depth_m = cast
+        .ensembles
+        .iter()
+        .filter(|e| e.up.is_some())
+        .map(|e| e.depth_m)
+        .fold(0.0f64, f64::max);
     for (i, e) in cast.ensembles.iter().enumerate() {
         let Some(h) = &e.up else { continue };
-        let block = &mut blocks[i * UpDownOffset::BLOCKS / n_ens];
+        let b = (e.depth_m.max(0.0) / max_depth_m * UpDownOffset::BLOCKS as f64) as usize;
+        let block = &mut blocks[b.min(UpDownOffset::BLOCKS - 1)];
         let Some((pu, pv)) = p_at(i) else { continue };
         let t = up_time_s.get(i).copied().unwrap_or(f64::NAN);
         let (pu, pv) = if t.is_finite() {
@@ -1616,7 +1627,7 @@ fn up_down_offset(
         return None;
     }
     let offset_deg = -im.atan2(re).to_degrees();
-    // Leave one stretch out (only stretches that hold up bins count).
+    // Leave one layer out (only layers that hold up bins count).
     let held: Vec<f64> = blocks
         .iter()
         .filter(|x| x.0 != 0.0 || x.1 != 0.0)
@@ -1769,7 +1780,7 @@ mod tests {
         .expect("offset");
         // Exact data: the downlooker-only profile is exact up to its
         // smoothness term (negligible on 8 m cells), so the rotation is
-        // found to 0.1 degree, every stretch of the cast agrees on it, and
+        // found to 0.1 degree, every layer of the cast agrees on it, and
         // it is removed.
         assert!((d.offset_deg - 7.0).abs() < 0.1, "{d:?}");
         assert!(d.sigma_deg < 0.1, "{d:?}");
