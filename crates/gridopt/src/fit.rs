@@ -499,10 +499,11 @@ fn apply_own_evidence(
 /// window's evidence must fit one field (chi-square about it below the
 /// 99.9 % point of its degrees of freedom) and its covariance is scaled by
 /// the reduced chi-square where that is above 1, as for the group's field
-/// ([`own_field`]). `None` (the cast's own evidence alone) where fewer
-/// than two casts of the window have own evidence, the earth's field is
-/// not known, or they do not fit one field (a battery swap within the
-/// window).
+/// ([`own_field`], which may leave out a neighbour whose own evidence the
+/// others' field rejects, never the cast itself). `None` (the cast's own
+/// evidence alone) where fewer than two casts of the window have own
+/// evidence, the earth's field is not known, or they do not fit one field
+/// (a battery swap within the window, just before the cast or after it).
 fn window_own(
     casts: &[CastProblem],
     members: &[usize],
@@ -660,9 +661,11 @@ fn harmonic_cov(j: [[f64; 2]; 2], cov: [f64; 3]) -> [f64; 3] {
 /// (`Pooling::Inconsistent`). `Pooling::NotPossible` where fewer than
 /// `min_casts` have own evidence and the earth's field, or the fit fails.
 ///
-/// A cast whose own evidence the field of the others leaves beyond
-/// [`DISAGREE_CHI2`] is left out first, the worst first and at most a
-/// quarter of the casts: one cast whose chi-square is far from the
+/// A cast whose own evidence the field of the others leaves beyond what
+/// the largest of the casts' chi-squares (2 degrees of freedom each)
+/// reaches once in a thousand groups by chance ([`outlier_chi2`]) is left
+/// out first, the worst first and at most a quarter of the casts: one
+/// cast whose chi-square is far from the
 /// quadratic its covariance describes (a cast of few headings at large
 /// `r`, off by several of its sigmas the same way on every noise draw)
 /// would otherwise make one true field look inconsistent, or pull it.
@@ -706,7 +709,7 @@ fn own_field(
         let Some(f) = field_of_own(&evidence(&rest), fit.0) else {
             break;
         };
-        if !own_term(&out, f.0).is_some_and(|d2| d2 > DISAGREE_CHI2) {
+        if !own_term(&out, f.0).is_some_and(|d2| d2 > outlier_chi2(idx.len())) {
             break;
         }
         own = rest;
@@ -729,6 +732,14 @@ fn own_field(
         }
     }
     Ok(((u, v), cov))
+}
+
+/// The chi-square (2 degrees of freedom) that the largest of `n` casts'
+/// exceeds by chance with a probability of 0.1 %: `P(chi2 > t) =
+/// exp(-t / 2)` per cast, at `0.001 / n` (Bonferroni). 18.8 for 12 casts,
+/// 17.0 for a window of 5; one cast alone would be [`DISAGREE_CHI2`].
+fn outlier_chi2(n: usize) -> f64 {
+    -2.0 * (0.001 / n.max(1) as f64).ln()
 }
 
 /// The chi-square of the casts' own first harmonics `own` (horizontal
