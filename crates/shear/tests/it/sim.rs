@@ -243,7 +243,7 @@ fn an_up_down_offset_is_removed_only_where_it_stands_out_of_its_noise() {
     let (inv_kept, _) = biased.process(&off);
     eprintln!("biased by 1.5 deg: {o:?}; inverse rms {inv:.4} m/s removed, {inv_kept:.4} kept");
     // Three standard errors: a 0.3 % chance of failing for a calibrated
-    // one (its calibration over many casts: docs/validation.md, session 16).
+    // one (its calibration over many casts: docs/validation.md, session 17).
     assert!(
         o.removed && (o.offset_deg + 1.5).abs() < 3.0 * o.sigma_deg,
         "{o:?}"
